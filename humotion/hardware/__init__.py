@@ -1,0 +1,1 @@
+"""humotion.hardware"""

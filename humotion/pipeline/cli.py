@@ -1,0 +1,83 @@
+"""The ``humotion`` command line.
+
+Each stage owns its subcommands in ``humotion/<stage>/cli.py`` through a
+``register(subparsers)`` function that adds parsers with ``set_defaults(func=run)``, where
+``run(args) -> int`` returns the exit code. This module only collects them and maps errors to
+exit codes scripts can trust: 0 ok, 1 a plan or check failed validation, 2 bad input,
+3 a hardware fault.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from humotion import __version__
+from humotion.errors import HardwareError, HumotionError, InputError, ValidationFailed
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_HARDWARE = 0, 1, 2, 3
+
+# Stage modules that contribute subcommands; a stage not yet present is skipped.
+STAGE_CLIS = (
+    "humotion.pipeline.commands",
+    "humotion.motion.cli",
+    "humotion.model.cli",
+    "humotion.retarget.cli",
+    "humotion.sim.cli",
+    "humotion.hardware.cli",
+)
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="humotion",
+        description="Keyframes in, a motion a real humanoid robot can perform out.",
+        epilog="Run `humotion demo` for the whole pipeline on bundled files, "
+        "`humotion COMMAND --help` for one command.",
+        formatter_class=_Formatter,
+    )
+    parser.add_argument("--version", action="version", version=f"humotion {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in STAGE_CLIS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as e:
+            if e.name == name:
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_OK
+    try:
+        return int(args.func(args) or 0)
+    except InputError as e:
+        print(f"humotion {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValidationFailed as e:
+        print(f"humotion {args.command}: failed: {e}", file=sys.stderr)
+        return EXIT_FAILED
+    except HardwareError as e:
+        print(f"humotion {args.command}: hardware fault: {e}", file=sys.stderr)
+        return EXIT_HARDWARE
+    except HumotionError as e:
+        print(f"humotion {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"humotion {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
