@@ -1,0 +1,128 @@
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from humotion.errors import InputError
+from humotion.motion.bvh import parse_bvh, read_bvh, write_bvh
+from humotion.motion.canonical import to_canonical
+
+SMALL = """HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 0 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+\tJOINT Chest
+\t{
+\t\tOFFSET 0 50 0
+\t\tCHANNELS 3 Yrotation Xrotation Zrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 20 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 2
+Frame Time: 0.04
+0 100 0 0 0 0 0 0 0
+10 100 0 90 0 0 0 0 0
+"""
+
+
+def test_small_file_units_axes_and_end_site():
+    m = parse_bvh(SMALL)
+    assert m.skeleton.names == ("Hips", "Chest", "Chest_end")
+    assert m.fps == 25.0
+    assert m.meta["unit_scale"] == 0.01  # extent 170 units -> centimetres
+    # y-up 100 cm -> z = 1.0 m; BVH X -> our y.
+    np.testing.assert_allclose(m.positions[0, 0], [0, 0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(m.positions[0, 2], [0, 0, 1.7], atol=1e-6)
+    np.testing.assert_allclose(m.positions[1, 0], [0, 0.1, 1.0], atol=1e-6)
+    # Zrotation 90 on the root turns the chest (BVH +Y) onto BVH -X, our -y.
+    np.testing.assert_allclose(m.positions[1, 1], [0, 0.1 - 0.5, 1.0], atol=1e-6)
+
+
+def test_channel_order_is_respected():
+    a = SMALL.replace("10 100 0 90 0 0 0 0 0", "0 100 0 0 0 0 0 30 40").replace("Frames: 2", "Frames: 2")
+    b = a.replace("CHANNELS 3 Yrotation Xrotation Zrotation", "CHANNELS 3 Zrotation Xrotation Yrotation")
+    ma, mb = parse_bvh(a), parse_bvh(b)
+    assert not np.allclose(ma.positions[1, 2], mb.positions[1, 2])
+
+
+@pytest.mark.parametrize(
+    "broken, line",
+    [
+        (SMALL.replace("Frames: 2", "Frames: 3"), 17),
+        (SMALL.replace("10 100 0 90 0 0 0 0 0", "10 100 0 90 0 0 0 0"), 20),
+        (SMALL.replace("10 100 0 90", "10 nan 0 90"), 20),
+        (SMALL.replace("OFFSET 0 50 0", "OFFSET 0 fifty 0"), 8),
+        (SMALL.replace("CHANNELS 3 Yrotation", "CHANNELS 3 Wrotation"), 9),
+    ],
+)
+def test_errors_name_the_line(broken, line):
+    with pytest.raises(InputError) as e:
+        parse_bvh(broken, source="x.bvh")
+    assert e.value.path == "x.bvh" and e.value.line == line, str(e.value)
+
+
+def test_missing_file_is_a_clean_error(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        read_bvh(tmp_path / "nope.bvh")
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    cut=st.integers(0, len(SMALL)),
+    junk=st.text(alphabet=" \t\n{}0123456789.-eJOINTnaCHS", max_size=12),
+    pos=st.integers(0, len(SMALL)),
+)
+def test_broken_files_always_give_a_clean_error(cut, junk, pos):
+    """Truncate the file and splice junk in: it parses or fails with InputError, nothing else."""
+    text = SMALL[:cut]
+    text = text[:pos] + junk + text[pos:]
+    try:
+        m = parse_bvh(text, source="fuzz.bvh")
+    except InputError as e:
+        assert str(e).startswith("fuzz.bvh")
+    else:
+        assert np.isfinite(m.positions).all()
+
+
+def test_round_trip(tmp_path):
+    m = parse_bvh(SMALL)
+    path = write_bvh(m, tmp_path / "out.bvh")
+    back = read_bvh(path)
+    assert back.skeleton.names[:2] == ("Hips", "Chest")
+    np.testing.assert_allclose(back.positions[:, :3], m.positions, atol=1e-5)
+    assert back.fps == pytest.approx(m.fps)
+
+
+def test_bandai_plausibility_and_round_trip(shared_data, tmp_path):
+    path = shared_data / "bandai-namco-1/data/dataset-1_walk_normal_001.bvh"
+    m = read_bvh(path)
+    assert m.fps == 30.0
+    head = m.joint("Head")[:, 2]
+    assert 1.2 < head.min() and head.max() < 1.9
+    toes = np.minimum(m.joint("Toes_L")[:, 2], m.joint("Toes_R")[:, 2])
+    assert np.percentile(toes, 10) < 0.06  # a toe is near the floor most of the time
+    # bone lengths constant within 1 mm (the root-to-hips link carries the travel: skip it)
+    bones = m.skeleton.bone_lengths(m.positions)[:, 2:]
+    assert np.ptp(bones, axis=0).max() < 1e-3
+    # walks travel along +x
+    hips = m.joint("Hips")
+    assert hips[-1, 0] - hips[0, 0] > 3.0
+    # the walking stride lasts about a second: left-right foot fore-aft difference period
+    d = m.joint("Foot_L")[:, 0] - m.joint("Foot_R")[:, 0]
+    d = d - d.mean()
+    ac = np.correlate(d, d, "full")[len(d) - 1:]
+    period = (np.argmax(ac[10:60]) + 10) / m.fps
+    assert 0.7 < period < 1.5
+    back = read_bvh(write_bvh(m, tmp_path / "w.bvh"))
+    np.testing.assert_allclose(back.positions, m.positions, atol=2e-5)
+
+
+def test_dataset2_tabs_and_left_hand(shared_data):
+    m = to_canonical(read_bvh(shared_data / "bandai-namco-2/data/dataset-2_wave-left-hand_normal_001.bvh"))
+    assert m.joint("l_wrist")[:, 2].max() > m.joint("head")[:, 2].max()  # the left hand waves above the head
+    assert m.joint("r_wrist")[:, 2].max() < 1.2
+    assert not m.mask[:, m.skeleton.index("l_hand")].any()  # Bandai has no hand point: missing, not invented
