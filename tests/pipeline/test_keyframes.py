@@ -1,0 +1,69 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from humotion.errors import InputError
+from humotion.motion.canonical import CANONICAL_JOINTS
+from humotion.pipeline.keyframes import load_keyframes
+
+GOOD = """duration: 4
+action: wave-right-hand
+keys:
+  - {time: 0, pose: stand}
+  - {time: 1.2, pose: wave-up}
+  - {time: 1.8, pose: wave-down}
+  - time: 2.4
+    joints: {r_wrist: [0.1, -0.5, 1.8]}
+  - {time: 4, pose: stand}
+"""
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "keys.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_good_file_to_partial_motion(tmp_path):
+    k = load_keyframes(_write(tmp_path, GOOD))
+    m = k.to_partial_motion()
+    assert m.num_frames == 101 and m.fps == 25 and m.action == "wave-right-hand"
+    assert list(np.flatnonzero(m.mask.any(axis=1))) == [0, 30, 45, 60, 100]
+    assert m.mask[60].sum() == 1 and m.mask[60, CANONICAL_JOINTS.index("r_wrist")]
+    np.testing.assert_allclose(m.positions[60, CANONICAL_JOINTS.index("r_wrist")], [0.1, -0.5, 1.8])
+
+
+@pytest.mark.parametrize(
+    "edit, line, field, words",
+    [
+        (("wave-down", "wave-dwn"), 6, "keys[2].pose", "unknown pose"),
+        (("r_wrist:", "r_wristt:"), 8, "keys[3].joints.r_wristt", "unknown joint"),
+        (("time: 1.8", "time: 1.0"), 6, "keys[2].time", "must increase"),
+        (("time: 4,", "time: 5,"), 9, "keys[4].time", "beyond the duration"),
+        (("1.8]}", ".nan]}"), 8, "keys[3].joints.r_wrist", "NaN"),
+        (("1.8]}", "3.8]}"), 7, "keys[3].joints.r_wrist", "out of human reach"),
+        (("duration: 4", "duration: -1"), 1, "duration", "positive"),
+        (("action:", "acton:"), 2, "acton", "unknown field"),
+    ],
+)
+def test_errors_name_line_and_field(tmp_path, edit, line, field, words):
+    with pytest.raises(InputError) as e:
+        load_keyframes(_write(tmp_path, GOOD.replace(*edit)))
+    assert e.value.line == line and e.value.field == field and words in str(e.value), str(e.value)
+
+
+def test_from_file_key(tmp_path, shared_data):
+    bvh = shared_data / "bandai-namco-1/data/dataset-1_bow_normal_001.bvh"
+    text = f"duration: 2\nkeys:\n  - {{time: 0, pose: stand}}\n  - time: 1\n    from_file: {{path: {bvh}, frame: 40}}\n"
+    m = load_keyframes(_write(tmp_path, text)).to_partial_motion()
+    assert m.mask[25].sum() == 19  # Bandai has no hand points
+    assert abs(m.positions[25, 0, 0]) < 1e-6 and abs(m.positions[25, 0, 1]) < 1e-6  # pelvis over the origin
+
+
+def test_cli_exit_code_2(tmp_path):
+    p = _write(tmp_path, GOOD.replace("wave-down", "wave-dwn"))
+    r = subprocess.run([sys.executable, "-m", "humotion.pipeline.cli", "plan", str(p), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "keys.yaml:6" in r.stderr
