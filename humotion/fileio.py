@@ -29,7 +29,7 @@ def atomic_write(path, write, mode: str = "wb") -> None:
 def write_json(path, obj) -> Path:
     """Write ``obj`` as indented JSON atomically."""
     path = Path(path)
-    atomic_write(path, lambda f: f.write(json.dumps(obj, indent=2, default=_json_default) + "\n"), mode="w")
+    atomic_write(path, lambda f: f.write(json.dumps(obj, indent=2, default=json_default) + "\n"), mode="w")
     return path
 
 
@@ -39,7 +39,8 @@ def write_text(path, text: str) -> Path:
     return path
 
 
-def _json_default(o):
+def json_default(o):
+    """``json.dumps(default=...)`` for numpy scalars and arrays, paths and objects with to_dict()."""
     import numpy as np
 
     if isinstance(o, np.generic):
@@ -48,4 +49,6 @@ def _json_default(o):
         return o.tolist()
     if isinstance(o, Path):
         return str(o)
+    if hasattr(o, "to_dict"):
+        return o.to_dict()
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")

@@ -1,0 +1,148 @@
+"""`Plan`: the result of ``humotion plan`` — human motion, robot motion and validation in one
+versioned file (``plan.npz``), with a JSON summary (``plan.json``).
+
+``plan.npz`` schema, version 1:
+
+=====================  ===========================================================
+``schema``             "humotion.plan"
+``schema_version``     1
+``meta_json``          JSON: keyframes file, robot, action, seed, versions, timings
+``human_positions``    (T, 21, 3) float32 canonical joint locations, metres
+``human_mask``         (T, 21) bool: True where the keyframes constrained the joint
+``human_fps``          float
+``robot_qpos``         (T', nq) float64 MuJoCo qpos (free joint first)
+``robot_fps``          float
+``robot_joint_names``  (J,) str
+``robot_name``         str
+``validation_json``    JSON: the physics check (passed, reasons, margins, ...)
+``retarget_json``      JSON: retarget quality metrics
+``candidates_json``    JSON: one summary per candidate motion
+=====================  ===========================================================
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from humotion.errors import InputError
+from humotion.fileio import atomic_write, json_default, write_json
+from humotion.motion.canonical import CANONICAL
+from humotion.motion.motion import Motion
+from humotion.motion.robot_motion import RobotMotion
+
+SCHEMA = "humotion.plan"
+SCHEMA_VERSION = 1
+
+
+@dataclass
+class Plan:
+    """A validated robot plan.
+
+    Attributes:
+        human: the chosen synthesized human Motion (canonical skeleton); its mask marks the
+            keyframe constraints.
+        robot_motion: the robot trajectory to play or stream.
+        validation: the physics check of ``robot_motion`` (``passed`` is the verdict).
+        retarget_metrics: retarget quality metrics of ``robot_motion``.
+        candidates: one summary dict per candidate that was tried.
+        meta: provenance and timings.
+    """
+
+    human: Motion
+    robot_motion: RobotMotion
+    validation: dict
+    retarget_metrics: dict = field(default_factory=dict)
+    candidates: list = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.validation.get("passed", False))
+
+    def summary(self) -> dict:
+        v = self.validation
+        return {
+            "schema": SCHEMA,
+            "schema_version": SCHEMA_VERSION,
+            "passed": self.passed,
+            "robot": self.robot_motion.robot,
+            "duration_s": round(self.robot_motion.duration, 3),
+            "frames": self.robot_motion.num_frames,
+            "fps": self.robot_motion.fps,
+            "action": self.human.action,
+            "reasons": v.get("reasons", []),
+            "min_margin_m": v.get("min_margin_m"),
+            "max_torque_ratio": v.get("max_torque_ratio"),
+            "fell_at_s": v.get("fell_at_s"),
+            "repaired": bool(self.meta.get("repaired", False)),
+            "chosen_candidate": self.meta.get("chosen_candidate"),
+            "candidates": self.candidates,
+            "retarget": self.retarget_metrics,
+            "meta": self.meta,
+        }
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        rm = self.robot_motion
+        arrays = {
+            "schema": np.array(SCHEMA),
+            "schema_version": np.int64(SCHEMA_VERSION),
+            "meta_json": np.array(json.dumps(self.meta, default=str)),
+            "human_positions": self.human.positions,
+            "human_mask": self.human.mask,
+            "human_fps": np.float64(self.human.fps),
+            "human_action": np.array(self.human.action or ""),
+            "robot_qpos": rm.qpos,
+            "robot_fps": np.float64(rm.fps),
+            "robot_joint_names": np.array(rm.joint_names),
+            "robot_name": np.array(rm.robot),
+            "robot_has_free_joint": np.bool_(rm.has_free_joint),
+            "validation_json": np.array(json.dumps(self.validation, default=json_default)),
+            "retarget_json": np.array(json.dumps(self.retarget_metrics, default=json_default)),
+            "candidates_json": np.array(json.dumps(self.candidates, default=json_default)),
+        }
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        return path
+
+    def save_summary(self, path) -> Path:
+        return write_json(path, self.summary())
+
+    @classmethod
+    def load(cls, path) -> "Plan":
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                if "schema" not in z or str(z["schema"]) != SCHEMA:
+                    raise InputError("not a humotion plan file (no 'schema': humotion.plan)", path=path)
+                version = int(z["schema_version"])
+                if version > SCHEMA_VERSION:
+                    raise InputError(f"plan schema version {version} is newer than this humotion ({SCHEMA_VERSION})", path=path)
+                human = Motion(z["human_positions"], float(z["human_fps"]), CANONICAL, action=str(z["human_action"]) or None,
+                               mask=z["human_mask"], source=str(path))
+                rm = RobotMotion(z["robot_qpos"], float(z["robot_fps"]), tuple(str(s) for s in z["robot_joint_names"]),
+                                 robot=str(z["robot_name"]), has_free_joint=bool(z["robot_has_free_joint"]))
+                return cls(human, rm, json.loads(str(z["validation_json"])), json.loads(str(z["retarget_json"])),
+                           json.loads(str(z["candidates_json"])), json.loads(str(z["meta_json"])))
+        except FileNotFoundError:
+            raise InputError("no such file", path=path) from None
+        except (KeyError, ValueError, OSError) as e:
+            if isinstance(e, InputError):
+                raise
+            raise InputError(f"not a humotion plan file ({e})", path=path) from None
+
+
+def load_robot_motion(path) -> RobotMotion:
+    """A RobotMotion from a ``robot_motion.npz`` or the robot part of a ``plan.npz``."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            is_plan = "schema" in z and str(z["schema"]) == SCHEMA
+    except FileNotFoundError:
+        raise InputError("no such file", path=path) from None
+    except (ValueError, OSError) as e:
+        raise InputError(f"not an .npz file ({e})", path=path) from None
+    return Plan.load(path).robot_motion if is_plan else RobotMotion.load(path)
