@@ -54,3 +54,7 @@ class ValidationFailed(HumotionError):
 
 class HardwareError(HumotionError):
     """A servo-bus fault: timeout, CRC error, missing servo, hardware error status."""
+
+
+class RobotConfigMismatch(ConfigError, RetargetError):
+    """A robot config names a body, site, geom or joint its MJCF lacks (names the file and field)."""

@@ -1,0 +1,43 @@
+# Retarget config for the bundled humo20 (OP3 kinematics, XM430-W350 servos).
+# Layout and meaning of every field: humotion/retarget/robot_config.py and docs/retarget.md.
+robot: humo20
+mjcf: humo20.xml
+root_body: body_link
+posture_keyframe: stand
+posture_weight: 0.02
+
+targets:                       # canonical human joint -> robot frame (site or body)
+  pelvis:     {frame: body_link, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: trunk}
+  neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
+  head:       {frame: head, type: site, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
+  l_shoulder: {frame: l_sho_roll_link, type: body, position_weight: 0.0}
+  l_elbow:    {frame: l_el_link, type: body, position_weight: 1.0}
+  l_wrist:    {frame: l_hand, type: site, position_weight: 3.0}
+  r_shoulder: {frame: r_sho_roll_link, type: body, position_weight: 0.0}
+  r_elbow:    {frame: r_el_link, type: body, position_weight: 1.0}
+  r_wrist:    {frame: r_hand, type: site, position_weight: 3.0}
+  l_hip:      {frame: l_hip_pitch_link, type: body, position_weight: 0.0}
+  l_knee:     {frame: l_knee_link, type: body, position_weight: 1.0}
+  l_ankle:    {frame: l_ank_roll_link, type: body, position_weight: 0.0}
+  r_hip:      {frame: r_hip_pitch_link, type: body, position_weight: 0.0}
+  r_knee:     {frame: r_knee_link, type: body, position_weight: 1.0}
+  r_ankle:    {frame: r_ank_roll_link, type: body, position_weight: 0.0}
+
+feet:                          # sole-centre sites; pinned flat on z = 0 while the human foot is in contact
+  left:  {frame: l_foot, type: site, ankle: l_ankle, toe: l_toe, geoms: [l_foot_long, l_foot_wide], position_weight: 8.0, orientation_weight: 2.0}
+  right: {frame: r_foot, type: site, ankle: r_ankle, toe: r_toe, geoms: [r_foot_long, r_foot_wide], position_weight: 8.0, orientation_weight: 2.0}
+
+scale: {torso: auto, head: auto, arms: auto, legs: auto}   # auto: per-bone robot/human length ratio
+
+velocity_limits: {default: 4.8}   # XM430-W350 no-load speed, 46 rpm, rad/s
+
+collision_pairs:
+  - [[l_thigh, l_shin, l_ankle, l_foot_long, l_foot_wide], [r_thigh, r_shin, r_ankle, r_foot_long, r_foot_wide]]
+  - [[l_forearm, l_upper_arm], [torso, head, l_thigh, l_hip]]
+  - [[r_forearm, r_upper_arm], [torso, head, r_thigh, r_hip]]
+  - [[l_forearm], [r_forearm]]
+
+actuators:                     # the servos already in humo20.xml, for reference by the sim stage
+  default: {kp: 21.1, damping: 0.85, force: 4.1}
+
+contact: {height: 0.05, speed: 0.6}   # human foot contact: within 5 cm of its floor level, slower than 0.6 m/s

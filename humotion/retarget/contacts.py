@@ -1,0 +1,85 @@
+"""Human foot contacts and the floor, found from the data (no hard-coded offsets).
+
+A foot is in contact in a frame when its ankle or its toe is near that joint's floor level
+(a low percentile of its height over the clip) and slower than a speed threshold. Short gaps
+and blips are closed / removed. Clips captured on a treadmill (root fixed, stance feet
+sweeping backwards, like the CMU benchmark files) get their root travel back from the planted
+feet before contact detection.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import binary_closing, binary_opening
+
+FLOOR_PERCENTILE = 3.0
+
+
+def floor_level(z: np.ndarray) -> float:
+    """Floor level of one joint: a low percentile of its height. z: (T,) metres."""
+    return float(np.percentile(z, FLOOR_PERCENTILE))
+
+
+def _speed(p: np.ndarray, fps: float) -> np.ndarray:
+    """(T,) horizontal speed of a (T, 3) track, m/s (central differences)."""
+    if len(p) < 2:
+        return np.zeros(len(p))
+    return np.linalg.norm(np.gradient(p[:, :2], axis=0), axis=1) * fps
+
+
+def detect_foot_contacts(
+    ankle: np.ndarray,
+    toe: np.ndarray | None,
+    fps: float,
+    height: float = 0.05,
+    speed: float = 0.6,
+) -> np.ndarray:
+    """Contact flags of one human foot.
+
+    Args:
+        ankle: (T, 3) ankle locations, metres, z-up.
+        toe: (T, 3) toe locations, or None when the source has no toe.
+        fps: frames per second.
+        height: a joint within this height of its floor level counts as low (m).
+        speed: and slower than this (m/s) counts as planted.
+    Returns:
+        (T,) bool, True where the foot is on the floor.
+    """
+    points = [ankle] if toe is None else [ankle, toe]
+    contact = np.zeros(len(ankle), bool)
+    for p in points:
+        low = p[:, 2] - floor_level(p[:, 2]) < height
+        contact |= low & (_speed(p, fps) < speed)
+    if len(contact) >= 5:
+        contact = binary_closing(contact, structure=np.ones(3), border_value=0) | contact
+        contact = binary_opening(contact, structure=np.ones(3))
+    return contact
+
+
+def reconstruct_root_travel(positions: np.ndarray, foot_joints: list[int], fps: float) -> np.ndarray:
+    """Give a treadmill clip its travel back: shift each frame so the lowest foot stays put.
+
+    Args:
+        positions: (T, J, 3) joint locations.
+        foot_joints: indices of the joints that touch the floor (ankles, toes).
+        fps: frames per second.
+    Returns:
+        (T, J, 3) positions with a horizontal per-frame offset added; unchanged when the clip
+        already travels (root speed comparable to the planted-foot speed).
+    """
+    T = len(positions)
+    if T < 10 or not foot_joints:
+        return positions
+    feet = positions[:, foot_joints]  # (T, F, 3)
+    lowest = np.argmin(feet[:, :, 2], axis=1)
+    vel = np.zeros((T, 2))
+    d = np.diff(feet[:, :, :2], axis=0)  # (T-1, F, 2)
+    vel[1:] = d[np.arange(T - 1), lowest[:-1]]
+    planted_speed = np.median(np.linalg.norm(vel, axis=1)) * fps
+    root_speed = np.median(np.linalg.norm(np.diff(positions[:, 0, :2], axis=0), axis=1)) * fps
+    if planted_speed < 0.2 or root_speed > 0.25 * planted_speed:
+        return positions
+    offset = -np.cumsum(vel, axis=0)
+    out = positions.copy()
+    out[:, :, :2] += offset[:, None, :].astype(out.dtype)
+    return out

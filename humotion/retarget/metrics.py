@@ -1,0 +1,166 @@
+"""Quality metrics of a retargeted motion, computed by forward kinematics on the result.
+
+Every retarget reports them (``retarget_metrics.json``): keypoint and hand errors against the
+scaled targets (mm), joint-limit and velocity-limit violations (counts; must be 0),
+self-collision frames (configured pairs penetrating), foot sliding while in contact (mm/frame),
+sole height in contact and floor penetration (mm), and jitter (mean |joint acceleration|, rad/s^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from humotion.retarget.ik import FLOOR_GEOM, robot_collision_geoms, self_collision_pairs
+from humotion.retarget.robots import Robot
+from humotion.retarget.targets import Targets
+
+HAND_JOINTS = ("l_wrist", "r_wrist", "l_hand", "r_hand")
+LIMIT_TOL = 1e-6  # rad
+VELOCITY_TOL = 1e-6  # relative
+
+
+@dataclass
+class RetargetMetrics:
+    """Quality of one retargeted clip (lengths in mm, angles in rad, time in s)."""
+
+    frames: int
+    fps: float
+    keypoint_error_mean_mm: float
+    keypoint_error_max_mm: float
+    hand_error_mean_mm: float
+    hand_error_max_mm: float
+    joint_limit_violations: int
+    velocity_limit_violations: int
+    max_velocity_ratio: float
+    self_collision_frames: int
+    min_self_distance_mm: float
+    contact_frames: int
+    contact_height_mean_mm: float
+    contact_height_max_mm: float
+    foot_sliding_mean_mm_per_frame: float
+    foot_sliding_max_mm_per_frame: float
+    floor_penetration_mm: float
+    jitter_rad_s2: float
+    ik_residual_mean_mm: float
+    frames_per_second: float = 0.0
+
+    def to_dict(self) -> dict:
+        return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in asdict(self).items()}
+
+
+class MetricsEvaluator:
+    """Computes :class:`RetargetMetrics`; build once per robot (geom pairs are resolved once)."""
+
+    def __init__(self, robot: Robot, model: mujoco.MjModel):
+        self.robot = robot
+        self.model = model  # the IK model (robot + floor plane)
+        self.data = mujoco.MjData(model)
+        pairs = self_collision_pairs(robot, model)
+        self.self_pairs = np.array(
+            mink.CollisionAvoidanceLimit(model, pairs).geom_id_pairs if pairs else np.zeros((0, 2)), int
+        ).reshape(-1, 2)
+        self.floor = model.geom(FLOOR_GEOM).id
+        self.robot_geoms = np.array(robot_collision_geoms(model), int)
+        joints = robot.joint_names
+        self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
+        self.ranges = np.array([model.joint(j).range for j in joints])
+        self.limited = np.array([bool(model.joint(j).limited[0]) for j in joints])
+        vl = robot.velocity_limits()
+        self.vel_limit = np.array([vl.get(j, np.inf) for j in joints])
+
+    def _frame_pos(self, kind: str, name: str) -> np.ndarray:
+        d = self.data
+        return {"site": d.site, "body": d.body, "geom": d.geom}[kind](name).xpos
+
+    def evaluate(self, qpos: np.ndarray, fps: float, targets: Targets, pinned: np.ndarray | None = None):
+        """Metrics of ``qpos`` (T, nq) against ``targets``.
+
+        Args:
+            pinned: (T, 2) frames where each foot counts as in contact (default: human contacts).
+        Returns:
+            (RetargetMetrics, ik_residuals (T,) metres).
+        """
+        m, d = self.model, self.data
+        T = len(qpos)
+        contacts = targets.contacts if pinned is None else pinned
+        tracked = [f for f in targets.frames if f.position_weight > 0]
+        errors = np.zeros((T, len(tracked)))
+        soles = np.zeros((T, 2, 3))
+        feet = targets.feet
+        min_self = np.inf
+        collide_frames = 0
+        min_floor = np.inf
+        rb = m.geom_rbound
+        fromto = np.empty(6)
+        for t in range(T):
+            d.qpos[:] = qpos[t]
+            mujoco.mj_kinematics(m, d)
+            for k, f in enumerate(tracked):
+                errors[t, k] = np.linalg.norm(self._frame_pos(f.kind, f.name) - f.pose[t, 4:])
+            for s, f in enumerate(feet):
+                soles[t, s] = self._frame_pos(f.kind, f.name)
+            if len(self.self_pairs):
+                g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
+                gap = np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2], axis=1) - rb[g1] - rb[g2]
+                hit = False
+                for i in np.where(gap < 0.02)[0]:
+                    dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.02, fromto)
+                    min_self = min(min_self, dist)
+                    hit |= dist < 0.0
+                collide_frames += int(hit)
+            low = self.robot_geoms[d.geom_xpos[self.robot_geoms, 2] - rb[self.robot_geoms] < 0.005]
+            for g in low:
+                min_floor = min(min_floor, mujoco.mj_geomDistance(m, d, int(g), self.floor, 0.01, fromto))
+
+        angles = qpos[:, self.qadr]
+        lo, hi = self.ranges[:, 0], self.ranges[:, 1]
+        outside = ((angles < lo - LIMIT_TOL) | (angles > hi + LIMIT_TOL)) & self.limited
+        if T > 1:
+            speed = np.abs(np.diff(angles, axis=0)) * fps
+            ratio = speed / self.vel_limit
+            vel_viol = int((ratio > 1.0 + VELOCITY_TOL).sum())
+            max_ratio = float(ratio.max()) if np.isfinite(ratio).any() else 0.0
+        else:
+            vel_viol, max_ratio = 0, 0.0
+        jitter = float(np.abs(np.diff(angles, n=2, axis=0)).mean() * fps * fps) if T > 2 else 0.0
+
+        hand_cols = [k for k, f in enumerate(tracked) if f.joint in HAND_JOINTS]
+        hand = errors[:, hand_cols] if hand_cols else np.zeros((T, 0))
+        c_heights = np.abs(soles[:, :, 2][contacts]) if contacts.any() else np.zeros(0)
+        slide = []
+        for s in range(2):
+            both = contacts[1:, s] & contacts[:-1, s]
+            step = np.linalg.norm(np.diff(soles[:, s, :2], axis=0), axis=1)
+            slide.append(step[both])
+        slide = np.concatenate(slide)
+        metrics = RetargetMetrics(
+            frames=T,
+            fps=float(fps),
+            keypoint_error_mean_mm=_mm(errors.mean()) if errors.size else 0.0,
+            keypoint_error_max_mm=_mm(errors.max()) if errors.size else 0.0,
+            hand_error_mean_mm=_mm(hand.mean()) if hand.size else 0.0,
+            hand_error_max_mm=_mm(hand.max()) if hand.size else 0.0,
+            joint_limit_violations=int(outside.sum()),
+            velocity_limit_violations=vel_viol,
+            max_velocity_ratio=max_ratio,
+            self_collision_frames=collide_frames,
+            min_self_distance_mm=_mm(min_self) if np.isfinite(min_self) else 1000.0,
+            contact_frames=int(contacts.any(axis=1).sum()),
+            contact_height_mean_mm=_mm(c_heights.mean()) if c_heights.size else 0.0,
+            contact_height_max_mm=_mm(c_heights.max()) if c_heights.size else 0.0,
+            foot_sliding_mean_mm_per_frame=_mm(slide.mean()) if slide.size else 0.0,
+            foot_sliding_max_mm_per_frame=_mm(slide.max()) if slide.size else 0.0,
+            floor_penetration_mm=_mm(max(0.0, -min_floor)) if np.isfinite(min_floor) else 0.0,
+            jitter_rad_s2=jitter,
+            ik_residual_mean_mm=_mm(errors.mean()) if errors.size else 0.0,
+        )
+        residuals = errors.mean(axis=1) if errors.size else np.zeros(T)
+        return metrics, residuals
+
+
+def _mm(x) -> float:
+    return float(x) * 1000.0

@@ -1,0 +1,99 @@
+"""`retarget(motion, robot) -> RetargetResult`: a human Motion onto a robot MJCF.
+
+Steps: map onto the canonical skeleton, build scaled ground-aligned targets and foot contacts
+(:mod:`humotion.retarget.targets`), solve frame-by-frame IK with all limits
+(:mod:`humotion.retarget.ik`), measure the result (:mod:`humotion.retarget.metrics`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from humotion.errors import InputError
+from humotion.motion.canonical import to_canonical
+from humotion.motion.motion import Motion
+from humotion.motion.robot_motion import RobotMotion
+from humotion.retarget.ik import IkOptions, IkSolver
+from humotion.retarget.metrics import MetricsEvaluator, RetargetMetrics
+from humotion.retarget.robots import Robot, load_robot
+from humotion.retarget.targets import Targets, build_targets
+
+
+@dataclass
+class RetargetResult:
+    """A retargeted clip.
+
+    Attributes:
+        motion: the robot trajectory (qpos (T, nq), per-frame IK residuals in metres).
+        metrics: its quality figures.
+        targets: the scaled human targets and contacts it was solved against.
+    """
+
+    motion: RobotMotion
+    metrics: RetargetMetrics
+    targets: Targets
+
+
+class Retargeter:
+    """Reusable retargeter for one robot (builds the IK model, tasks and limits once)."""
+
+    def __init__(self, robot: Robot | str, options: IkOptions | None = None):
+        self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
+        self.solver = IkSolver(self.robot, options)
+        self.evaluator = MetricsEvaluator(self.robot, self.solver.model)
+
+    def __call__(self, motion: Motion) -> RetargetResult:
+        start = time.perf_counter()
+        canon = to_canonical(motion)
+        if canon.num_frames < 1:
+            raise InputError("motion has no frames", path=motion.source or None)
+        targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot)
+        qpos, pinned = self.solver.solve(targets, canon.fps)
+        metrics, residuals = self.evaluator.evaluate(qpos, canon.fps, targets, pinned)
+        elapsed = time.perf_counter() - start
+        metrics.frames_per_second = canon.num_frames / max(elapsed, 1e-9)
+        robot_motion = RobotMotion(
+            qpos=qpos,
+            fps=canon.fps,
+            joint_names=self.robot.joint_names,
+            robot=self.robot.name,
+            has_free_joint=True,
+            ik_residuals=residuals,
+            meta={"source": motion.source, "action": motion.action, "scale": targets.scale_info,
+                  "mjcf": str(self.robot.mjcf)},
+        )
+        return RetargetResult(motion=robot_motion, metrics=metrics, targets=targets)
+
+
+def retarget(motion: Motion, robot: Robot | str, options: IkOptions | None = None) -> RetargetResult:
+    """Retarget ``motion`` (any skeleton the canonical mapping knows) onto ``robot``.
+
+    Args:
+        motion: human joint locations (T, J, 3), metres, z-up, +x forward.
+        robot: a Robot, or a name / MJCF path for :func:`load_robot`.
+        options: IK settings (limits on by default).
+    Returns:
+        RetargetResult with the RobotMotion (qpos (T, nq) floating base first) and metrics.
+    """
+    return Retargeter(robot, options)(motion)
+
+
+def stand_motion(frames: int = 30, fps: float = 30.0) -> Motion:
+    """A human standing still in the canonical rest pose (feet on the floor), for smoke tests."""
+    from humotion.motion.canonical import CANONICAL
+
+    sk = CANONICAL
+    rest = np.zeros((sk.num_joints, 3), np.float32)
+    for j in range(sk.num_joints):
+        p = sk.parents[j]
+        rest[j] = sk.offsets[j] + (rest[p] if p >= 0 else 0)
+    # Arms down rather than the T-pose offsets.
+    for side in ("l", "r"):
+        sh = sk.index(f"{side}_shoulder")
+        for k, name in enumerate((f"{side}_elbow", f"{side}_wrist", f"{side}_hand")):
+            rest[sk.index(name)] = rest[sh] + np.array([0, 0, -(0.28, 0.53, 0.61)[k]], np.float32)
+    pos = np.repeat(rest[None], frames, axis=0)
+    return Motion(pos, fps, sk, action="stand", source="stand")

@@ -1,0 +1,350 @@
+"""Robot retarget configuration: a small YAML file per robot, validated on load.
+
+A config says which robot frame (site or body) follows which canonical human joint, how hard
+(position / orientation weights), how the human limbs are scaled to the robot, which geoms
+are the feet, which geom pairs must never collide, the joint ranges and speed limits the IK
+must respect, and the position actuators the physics check adds to an MJCF that has none.
+
+Example (``humotion/assets/robots/humo20/retarget.yaml`` is a complete one)::
+
+    robot: humo20
+    mjcf: humo20.xml                  # relative to the YAML file (or absolute)
+    root_body: body_link
+    posture_keyframe: stand
+    targets:                          # canonical human joint -> robot frame
+      pelvis: {frame: body_link, position_weight: 1.0, orientation_weight: 1.0, orientation: pelvis}
+      l_wrist: {frame: l_hand, position_weight: 2.0}
+      l_ankle: {frame: l_ank_roll_link, position_weight: 0.0}   # weight 0: used for scaling only
+    feet:
+      left: {frame: l_foot, ankle: l_ankle, toe: l_toe, geoms: [l_foot_long, l_foot_wide]}
+    scale: {torso: auto, arms: auto, legs: auto, head: auto}
+    velocity_limits: {default: 4.8}
+    collision_pairs:
+      - [[l_thigh, l_shin], [r_thigh, r_shin]]
+
+Units: metres, radians, seconds. Errors name the file and the field (``targets.l_wrist.frame``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from humotion.errors import ConfigError
+from humotion.motion.canonical import CANONICAL_JOINTS
+
+ORIENTATION_KINDS = ("pelvis", "trunk", "torso", "head", "hand")
+FRAME_TYPES = ("site", "body", "geom")
+LIMBS = ("torso", "head", "arms", "legs")
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """One robot frame following one canonical human joint.
+
+    Attributes:
+        joint: canonical human joint name.
+        frame: robot site/body/geom name.
+        frame_type: "site", "body" or "geom" (resolved against the MJCF when not given).
+        position_weight: cost on the position error (1/m); 0 = used for scaling only.
+        orientation_weight: cost on the orientation error (1/rad).
+        orientation: which joint-triplet rule gives the orientation target (see ORIENTATION_KINDS).
+    """
+
+    joint: str
+    frame: str
+    frame_type: str | None = None
+    position_weight: float = 1.0
+    orientation_weight: float = 0.0
+    orientation: str | None = None
+
+
+@dataclass(frozen=True)
+class FootSpec:
+    """A robot foot: the frame pinned while the human foot is in contact, its geoms.
+
+    Attributes:
+        side: "left" or "right".
+        frame: robot site/body at the sole centre (pinned to z = 0 in contact).
+        ankle, toe: canonical human joints that give the foot position and heading.
+        geoms: robot collision geoms of the foot (kept above the floor, checked for sliding).
+    """
+
+    side: str
+    frame: str
+    ankle: str
+    toe: str
+    geoms: tuple[str, ...]
+    frame_type: str | None = None
+    position_weight: float = 5.0
+    orientation_weight: float = 2.0
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """A position servo: proportional gain kp (N m/rad), joint damping (N m s/rad), force limit (N m)."""
+
+    kp: float
+    damping: float
+    force: float
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A validated robot retarget config (see the module docstring for the YAML layout)."""
+
+    name: str
+    mjcf: Path
+    root_body: str
+    targets: tuple[TargetSpec, ...]
+    feet: tuple[FootSpec, ...]
+    scale: dict = field(default_factory=dict)
+    posture_weight: float = 0.02
+    posture_keyframe: str | None = None
+    joint_ranges: dict = field(default_factory=dict)
+    velocity_limits: dict = field(default_factory=dict)
+    collision_pairs: tuple = ()
+    actuators_default: ActuatorSpec | None = None
+    actuators: dict = field(default_factory=dict)
+    contact_height: float = 0.05
+    contact_speed: float = 0.6
+    ik_damping: float = 1e-3
+    path: Path | None = None
+
+    def target(self, joint: str) -> TargetSpec | None:
+        for t in self.targets:
+            if t.joint == joint:
+                return t
+        return None
+
+    def velocity_limit(self, joint: str) -> float | None:
+        """Speed limit of hinge ``joint`` in rad/s (the per-joint value, else ``default``)."""
+        v = self.velocity_limits.get(joint, self.velocity_limits.get("default"))
+        return None if v is None else float(v)
+
+    def actuator(self, joint: str) -> ActuatorSpec | None:
+        """Servo model of ``joint`` (the per-joint entry, else the default), None when unset."""
+        return self.actuators.get(joint, self.actuators_default)
+
+
+# -- loading -----------------------------------------------------------------------------------
+
+_TOP_KEYS = {
+    "robot", "mjcf", "root_body", "targets", "feet", "scale", "posture_weight", "posture_keyframe",
+    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik",
+}
+
+
+def load_robot_config(path) -> RobotConfig:
+    """Read and validate a robot config YAML.
+
+    Raises:
+        ConfigError: naming the file and the field at fault.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError("no such config file", path=path) from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        raise ConfigError(f"not valid YAML: {e}", path=path, line=None if line is None else line + 1) from None
+    return parse_robot_config(raw, path=path)
+
+
+def parse_robot_config(raw, *, path=None) -> RobotConfig:
+    """Validate an already-parsed config mapping (``path`` is used in messages and for ``mjcf``)."""
+    v = _Validator(path)
+    if not isinstance(raw, dict):
+        v.fail("the config must be a mapping", None)
+    unknown = set(raw) - _TOP_KEYS
+    if unknown:
+        v.fail(f"unknown key; known: {', '.join(sorted(_TOP_KEYS))}", sorted(unknown)[0])
+    name = v.string(raw, "robot")
+    mjcf = Path(v.string(raw, "mjcf"))
+    if not mjcf.is_absolute() and path is not None:
+        mjcf = (Path(path).parent / mjcf).resolve()
+    root_body = v.string(raw, "root_body")
+
+    targets_raw = v.mapping(raw, "targets")
+    targets = []
+    for joint, spec in targets_raw.items():
+        f = f"targets.{joint}"
+        if joint not in CANONICAL_JOINTS:
+            v.fail(f"not a canonical joint; known: {', '.join(CANONICAL_JOINTS)}", f)
+        if not isinstance(spec, dict):
+            v.fail("must be a mapping with at least `frame`", f)
+        v.keys(spec, {"frame", "type", "position_weight", "orientation_weight", "orientation"}, f)
+        orientation = spec.get("orientation")
+        if orientation is not None and orientation not in ORIENTATION_KINDS:
+            v.fail(f"unknown orientation rule; known: {', '.join(ORIENTATION_KINDS)}", f + ".orientation")
+        targets.append(TargetSpec(
+            joint=joint,
+            frame=v.string(spec, "frame", f),
+            frame_type=v.frame_type(spec, f),
+            position_weight=v.number(spec, "position_weight", f, default=1.0, minimum=0.0),
+            orientation_weight=v.number(spec, "orientation_weight", f, default=0.0, minimum=0.0),
+            orientation=orientation,
+        ))
+    if not any(t.joint == "pelvis" for t in targets):
+        v.fail("must map the canonical `pelvis` (the root) to the root body", "targets.pelvis")
+    mapped = {t.joint for t in targets}
+    for side, spec in (raw.get("feet") or {}).items():
+        if isinstance(spec, dict) and spec.get("ankle") is not None and spec.get("ankle") not in mapped:
+            v.fail("the foot's ankle joint must also be mapped in `targets` (weight 0 is fine)", f"feet.{side}.ankle")
+    for t in targets:
+        if t.orientation_weight > 0 and t.orientation is None:
+            v.fail("orientation_weight > 0 needs an `orientation` rule", f"targets.{t.joint}.orientation")
+
+    feet_raw = v.mapping(raw, "feet")
+    feet = []
+    for side in ("left", "right"):
+        f = f"feet.{side}"
+        spec = feet_raw.get(side)
+        if not isinstance(spec, dict):
+            v.fail("missing foot (need `left` and `right`)", f)
+        v.keys(spec, {"frame", "type", "ankle", "toe", "geoms", "position_weight", "orientation_weight"}, f)
+        for key in ("ankle", "toe"):
+            if spec.get(key) not in CANONICAL_JOINTS:
+                v.fail("must be a canonical joint", f"{f}.{key}")
+        geoms = spec.get("geoms")
+        if not (isinstance(geoms, list) and geoms and all(isinstance(g, str) for g in geoms)):
+            v.fail("must be a non-empty list of geom names", f + ".geoms")
+        feet.append(FootSpec(
+            side=side,
+            frame=v.string(spec, "frame", f),
+            frame_type=v.frame_type(spec, f),
+            ankle=spec["ankle"],
+            toe=spec["toe"],
+            geoms=tuple(geoms),
+            position_weight=v.number(spec, "position_weight", f, default=5.0, minimum=0.0),
+            orientation_weight=v.number(spec, "orientation_weight", f, default=2.0, minimum=0.0),
+        ))
+
+    scale_raw = raw.get("scale") or {}
+    if not isinstance(scale_raw, dict):
+        v.fail("must be a mapping limb -> auto | number", "scale")
+    scale = {}
+    for limb in LIMBS:
+        s = scale_raw.get(limb, "auto")
+        if s != "auto" and not (isinstance(s, (int, float)) and not isinstance(s, bool) and s > 0):
+            v.fail("must be `auto` or a positive number", f"scale.{limb}")
+        scale[limb] = s
+    bad = set(scale_raw) - set(LIMBS)
+    if bad:
+        v.fail(f"unknown limb; known: {', '.join(LIMBS)}", f"scale.{sorted(bad)[0]}")
+
+    joint_ranges = {}
+    for joint, rng in (raw.get("joint_ranges") or {}).items():
+        f = f"joint_ranges.{joint}"
+        if not (isinstance(rng, list) and len(rng) == 2 and all(_is_number(x) for x in rng) and rng[0] < rng[1]):
+            v.fail("must be [lower, upper] in radians with lower < upper", f)
+        joint_ranges[joint] = (float(rng[0]), float(rng[1]))
+
+    velocity_limits = {}
+    for joint, lim in (raw.get("velocity_limits") or {}).items():
+        if not (_is_number(lim) and lim > 0):
+            v.fail("must be a positive speed in rad/s", f"velocity_limits.{joint}")
+        velocity_limits[joint] = float(lim)
+
+    pairs = []
+    for i, pair in enumerate(raw.get("collision_pairs") or []):
+        f = f"collision_pairs[{i}]"
+        if not (isinstance(pair, list) and len(pair) == 2 and all(
+                isinstance(g, list) and g and all(isinstance(n, str) for n in g) for g in pair)):
+            v.fail("must be [[geom, ...], [geom, ...]]", f)
+        pairs.append((tuple(pair[0]), tuple(pair[1])))
+
+    act_raw = raw.get("actuators") or {}
+    if not isinstance(act_raw, dict):
+        v.fail("must be a mapping", "actuators")
+    v.keys(act_raw, {"default", "joints"}, "actuators")
+    default_act = v.actuator(act_raw["default"], "actuators.default") if "default" in act_raw else None
+    actuators = {j: v.actuator(a, f"actuators.joints.{j}") for j, a in (act_raw.get("joints") or {}).items()}
+
+    contact = raw.get("contact") or {}
+    v.keys(contact, {"height", "speed"}, "contact")
+    ik = raw.get("ik") or {}
+    v.keys(ik, {"damping"}, "ik")
+    return RobotConfig(
+        name=name,
+        mjcf=mjcf,
+        root_body=root_body,
+        targets=tuple(targets),
+        feet=tuple(feet),
+        scale=scale,
+        posture_weight=v.number(raw, "posture_weight", None, default=0.02, minimum=0.0),
+        posture_keyframe=raw.get("posture_keyframe"),
+        joint_ranges=joint_ranges,
+        velocity_limits=velocity_limits,
+        collision_pairs=tuple(pairs),
+        actuators_default=default_act,
+        actuators=actuators,
+        contact_height=v.number(contact, "height", "contact", default=0.05, minimum=1e-4),
+        contact_speed=v.number(contact, "speed", "contact", default=0.6, minimum=1e-4),
+        ik_damping=v.number(ik, "damping", "ik", default=1e-3, minimum=0.0),
+        path=None if path is None else Path(path),
+    )
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+class _Validator:
+    """Field checks that raise ConfigError naming the file and the dotted field."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, message, field):
+        raise ConfigError(message, path=self.path, field=field)
+
+    @staticmethod
+    def _name(prefix, key):
+        return key if prefix is None else f"{prefix}.{key}"
+
+    def string(self, d, key, prefix=None):
+        val = d.get(key)
+        if not isinstance(val, str) or not val:
+            self.fail("missing or not a string", self._name(prefix, key))
+        return val
+
+    def mapping(self, d, key):
+        val = d.get(key)
+        if not isinstance(val, dict) or not val:
+            self.fail("missing or not a mapping", key)
+        return val
+
+    def number(self, d, key, prefix, default, minimum=None):
+        val = d.get(key, default)
+        if not _is_number(val) or (minimum is not None and val < minimum):
+            self.fail(f"must be a number >= {minimum}", self._name(prefix, key))
+        return float(val)
+
+    def keys(self, d, allowed, prefix):
+        if not isinstance(d, dict):
+            self.fail("must be a mapping", prefix)
+        bad = set(d) - set(allowed)
+        if bad:
+            self.fail(f"unknown key; known: {', '.join(sorted(allowed))}", f"{prefix}.{sorted(bad)[0]}")
+
+    def frame_type(self, spec, prefix):
+        t = spec.get("type")
+        if t is not None and t not in FRAME_TYPES:
+            self.fail(f"must be one of {', '.join(FRAME_TYPES)}", prefix + ".type")
+        return t
+
+    def actuator(self, a, prefix):
+        if not isinstance(a, dict):
+            self.fail("must be a mapping with kp, damping, force", prefix)
+        self.keys(a, {"kp", "damping", "force"}, prefix)
+        return ActuatorSpec(
+            kp=self.number(a, "kp", prefix, default=None, minimum=0.0) if "kp" in a else self.fail("missing", prefix + ".kp"),
+            damping=self.number(a, "damping", prefix, default=0.0, minimum=0.0),
+            force=self.number(a, "force", prefix, default=None, minimum=0.0) if "force" in a else self.fail("missing", prefix + ".force"),
+        )

@@ -1,0 +1,220 @@
+"""Robots by name or MJCF path: :func:`load_robot` returns a :class:`Robot` (model + config).
+
+Names: ``humo20`` is the bundled servo humanoid (``humotion/assets/robots/humo20``); ``op3``
+and ``g1`` are MuJoCo Menagerie's ROBOTIS OP3 and the Unitree G1 in ``../shared/robots``
+(their configs live in ``humotion/assets/robots/<name>/retarget.yaml``). Any other MJCF
+works with a config passed explicitly (``humotion robot-config ROBOT.xml`` proposes one).
+
+A config's ``mjcf`` is a path relative to the YAML, absolute, or ``shared:<path>`` for a file
+under the shared folder (``../shared`` or ``$HUMOTION_SHARED``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from humotion.errors import ConfigError, RobotConfigMismatch
+from humotion.retarget.robot_config import RobotConfig, load_robot_config, parse_robot_config
+
+ROBOTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "robots"
+KNOWN_ROBOTS = ("humo20", "op3", "g1")
+
+
+@dataclass
+class Robot:
+    """A robot ready for retargeting.
+
+    Attributes:
+        name: robot name (config ``robot``).
+        mjcf: path of the MJCF file.
+        model: compiled MuJoCo model, joint ranges from the config applied (no floor).
+        config: the validated retarget config.
+    """
+
+    name: str
+    mjcf: Path
+    model: mujoco.MjModel
+    config: RobotConfig
+
+    @property
+    def has_free_joint(self) -> bool:
+        return self.model.njnt > 0 and int(self.model.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Hinge/slide joint names in MJCF order (the columns of qpos after the root)."""
+        return tuple(
+            self.model.joint(j).name for j in range(self.model.njnt)
+            if int(self.model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        )
+
+    def joint_range(self, joint: str) -> tuple[float, float]:
+        return tuple(float(x) for x in self.model.joint(joint).range)
+
+    def velocity_limits(self) -> dict[str, float]:
+        """Joint name -> speed limit in rad/s, for the joints the config limits."""
+        out = {}
+        for j in self.joint_names:
+            v = self.config.velocity_limit(j)
+            if v is not None:
+                out[j] = v
+        return out
+
+    def posture(self) -> np.ndarray:
+        """(nq,) reference configuration: the config's keyframe, else qpos0."""
+        key = self.config.posture_keyframe
+        if key is None:
+            return self.model.qpos0.copy()
+        return self.model.key(key).qpos.copy()
+
+    def spec(self) -> mujoco.MjSpec:
+        """A fresh MjSpec of the MJCF with the config's joint ranges applied (for building
+        derived models: the IK model with a floor, the physics model with servos)."""
+        return _spec_with_ranges(self.mjcf, self.config)
+
+
+def robot_config_path(name: str) -> Path:
+    """Bundled config YAML of a known robot name."""
+    return ROBOTS_DIR / name / "retarget.yaml"
+
+
+def load_robot(name_or_mjcf, config=None) -> Robot:
+    """Load a robot by name (``humo20``, ``op3``, ``g1``) or MJCF path.
+
+    Args:
+        name_or_mjcf: a known robot name, or a path to an MJCF file.
+        config: a config YAML path, a RobotConfig, or None (the bundled config of a known
+            name, or ``retarget.yaml`` beside the MJCF).
+    Raises:
+        ConfigError: the config is invalid or cannot be found (names file and field).
+        RobotConfigMismatch: the config names a frame, geom or joint the MJCF lacks.
+    """
+    key = str(name_or_mjcf)
+    mjcf_override = None
+    if config is None:
+        if key in KNOWN_ROBOTS:
+            config = robot_config_path(key)
+        else:
+            mjcf_override = Path(key)
+            if not mjcf_override.exists():
+                raise ConfigError(
+                    f"not a known robot ({', '.join(KNOWN_ROBOTS)}) nor an existing MJCF file", path=key)
+            beside = mjcf_override.parent / "retarget.yaml"
+            if not beside.exists():
+                raise ConfigError(
+                    "no robot config for this MJCF: pass --config YAML "
+                    f"(`humotion robot-config {key}` proposes one)", path=key)
+            config = beside
+    elif key not in KNOWN_ROBOTS:
+        mjcf_override = Path(key)
+    cfg = config if isinstance(config, RobotConfig) else load_robot_config(config)
+    mjcf = resolve_mjcf(cfg) if mjcf_override is None else mjcf_override
+    if not Path(mjcf).exists():
+        raise ConfigError(f"MJCF file not found: {mjcf}", path=cfg.path, field="mjcf")
+    spec = _spec_with_ranges(Path(mjcf), cfg)
+    try:
+        model = spec.compile()
+    except Exception as e:  # mujoco raises ValueError with the compiler message
+        raise ConfigError(f"MJCF does not compile: {e}", path=mjcf) from None
+    robot = Robot(name=cfg.name, mjcf=Path(mjcf).resolve(), model=model, config=cfg)
+    check_config_against_model(robot)
+    return robot
+
+
+def resolve_mjcf(cfg: RobotConfig) -> Path:
+    """The MJCF a config points at, resolving ``shared:`` paths."""
+    text = str(cfg.mjcf)
+    marker = "shared:"
+    if marker in text:
+        from humotion.motion.datasets import shared_root
+
+        rel = text.split(marker, 1)[1].lstrip("/")
+        root = shared_root()
+        if root is None:
+            raise ConfigError(
+                f"robot `{cfg.name}` lives in the shared folder ({rel}), which is absent "
+                "(expected ../shared or $HUMOTION_SHARED)", path=cfg.path, field="mjcf")
+        return root / rel
+    return Path(cfg.mjcf)
+
+
+def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
+    try:
+        spec = mujoco.MjSpec.from_file(str(mjcf))
+    except Exception as e:
+        raise ConfigError(f"cannot read MJCF: {e}", path=mjcf) from None
+    joints = {j.name: j for j in spec.joints}
+    for name, (lo, hi) in cfg.joint_ranges.items():
+        if name not in joints:
+            raise RobotConfigMismatch(
+                f"no joint `{name}` in {mjcf.name}", path=cfg.path, field=f"joint_ranges.{name}")
+        joints[name].range = [lo, hi]
+        joints[name].limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    return spec
+
+
+def frame_type_of(model: mujoco.MjModel, name: str, frame_type: str | None) -> str | None:
+    """Resolve a frame name to "site", "body" or "geom" (that order when not given); None if absent."""
+    kinds = (frame_type,) if frame_type else ("site", "body", "geom")
+    for kind in kinds:
+        obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}[kind]
+        if mujoco.mj_name2id(model, obj, name) >= 0:
+            return kind
+    return None
+
+
+def collision_geoms(model: mujoco.MjModel, name: str) -> list[int] | None:
+    """Geom ids for a config name: the geom of that name, else every colliding geom of the body
+    of that name; None when neither exists."""
+    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    if gid >= 0:
+        return [gid]
+    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+    if bid < 0:
+        return None
+    return [g for g in range(model.ngeom)
+            if model.geom_bodyid[g] == bid and (model.geom_contype[g] or model.geom_conaffinity[g])]
+
+
+def check_config_against_model(robot: Robot) -> None:
+    """Every name the config uses must exist in the MJCF; raise RobotConfigMismatch otherwise."""
+    m, cfg, src = robot.model, robot.config, robot.mjcf.name
+
+    def fail(what, field):
+        raise RobotConfigMismatch(f"{what} not found in {src}", path=cfg.path, field=field)
+
+    if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, cfg.root_body) < 0:
+        fail(f"root body `{cfg.root_body}`", "root_body")
+    if not robot.has_free_joint:
+        raise RobotConfigMismatch(f"{src} has no free joint on its root body (a floating base is needed)",
+                                  path=cfg.path, field="root_body")
+    for t in cfg.targets:
+        if frame_type_of(m, t.frame, t.frame_type) is None:
+            fail(f"{t.frame_type or 'site/body/geom'} `{t.frame}`", f"targets.{t.joint}.frame")
+    for f in cfg.feet:
+        if frame_type_of(m, f.frame, f.frame_type) is None:
+            fail(f"{f.frame_type or 'site/body/geom'} `{f.frame}`", f"feet.{f.side}.frame")
+        for g in f.geoms:
+            if collision_geoms(m, g) is None:
+                fail(f"geom or body `{g}`", f"feet.{f.side}.geoms")
+    for i, pair in enumerate(cfg.collision_pairs):
+        for group in pair:
+            for g in group:
+                if collision_geoms(m, g) is None:
+                    fail(f"geom or body `{g}`", f"collision_pairs[{i}]")
+    joints = set(robot.joint_names)
+    for j in cfg.velocity_limits:
+        if j != "default" and j not in joints:
+            fail(f"joint `{j}`", f"velocity_limits.{j}")
+    for j in cfg.actuators:
+        if j not in joints:
+            fail(f"joint `{j}`", f"actuators.joints.{j}")
+    if cfg.posture_keyframe is not None and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, cfg.posture_keyframe) < 0:
+        fail(f"keyframe `{cfg.posture_keyframe}`", "posture_keyframe")
+
+
+__all__ = ["Robot", "load_robot", "KNOWN_ROBOTS", "parse_robot_config", "robot_config_path"]

@@ -1,0 +1,348 @@
+"""IK targets from a canonical human motion: per-limb scaling, ground alignment, orientations.
+
+Scaling. The robot's zero pose (all hinges 0, base at the origin facing +x) gives, for every
+mapped robot frame, where it sits. Each mapped human joint hangs off its nearest mapped
+ancestor:
+
+* limb roots (shoulders, hips, neck) are rigid on the trunk: target = ancestor target +
+  R_trunk(t) @ (robot offset in the zero pose);
+* the other joints follow the human bone: target = ancestor target + k * (human joint -
+  human ancestor), k = robot segment / human segment (median over the clip) when the limb's
+  scale is ``auto``, else the configured number;
+* the root (pelvis) moves by the leg ratio (robot leg / human leg), so steps keep their length
+  relative to the robot's legs.
+
+Ground alignment: all targets are shifted vertically so the robot's sole frames sit at z = 0 in
+the frames where the human feet are in contact (median), no fixed offset.
+
+Orientations from joint triplets (R is the rotation from the human's neutral stance, applied
+to the robot frame's zero-pose orientation): pelvis from the hips and spine, trunk from the
+hips and neck, torso from the shoulders and spine-to-neck, head from neck -> head with the
+shoulder line, hands from elbow -> wrist, feet from ankle -> toe (heading and pitch, relative
+to the pitch the foot has when planted; no roll).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from humotion.errors import InputError
+from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
+from humotion.retarget.contacts import detect_foot_contacts, reconstruct_root_travel
+from humotion.retarget.robots import Robot, frame_type_of
+
+J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+LIMB_OF = {
+    "pelvis": "torso", "spine": "torso", "chest": "torso", "neck": "torso", "head": "head",
+    "l_shoulder": "arms", "l_elbow": "arms", "l_wrist": "arms", "l_hand": "arms",
+    "r_shoulder": "arms", "r_elbow": "arms", "r_wrist": "arms", "r_hand": "arms",
+    "l_hip": "legs", "l_knee": "legs", "l_ankle": "legs", "l_toe": "legs",
+    "r_hip": "legs", "r_knee": "legs", "r_ankle": "legs", "r_toe": "legs",
+}
+LIMB_ROOTS = ("l_shoulder", "r_shoulder", "l_hip", "r_hip", "neck")
+
+
+@dataclass
+class Frame:
+    """A robot frame an IK task drives.
+
+    Attributes:
+        name, kind: MJCF name and "site" / "body" / "geom".
+        joint: the canonical human joint it follows ("" for a foot's sole frame).
+        position_weight, orientation_weight: task costs.
+        pose: (T, 7) target poses, quaternion wxyz then position xyz (mink's wxyz_xyz), world frame.
+    """
+
+    name: str
+    kind: str
+    joint: str
+    position_weight: float
+    orientation_weight: float
+    pose: np.ndarray
+
+
+@dataclass
+class Targets:
+    """Everything the IK needs from the human side.
+
+    Attributes:
+        frames: the driven robot frames (feet last, left then right).
+        contacts: (T, 2) bool human foot contact (left, right).
+        scale_info: the ratios used (for the metrics JSON).
+        human: (T, 21, 3) the human positions used (gaps filled, travel reconstructed).
+    """
+
+    frames: list[Frame]
+    contacts: np.ndarray
+    scale_info: dict
+    human: np.ndarray
+
+    @property
+    def feet(self) -> list[Frame]:
+        return [f for f in self.frames if f.joint == ""]
+
+
+# -- robot zero pose ---------------------------------------------------------------------------
+
+def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """World position (3,) and rotation (3, 3) of every configured frame with all hinges at 0
+    and the base at the origin, identity orientation."""
+    m = robot.model
+    d = mujoco.MjData(m)
+    q = m.qpos0.copy()
+    q[:3] = 0.0
+    q[3:7] = (1, 0, 0, 0)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(m, d)
+    out = {}
+    cfg = robot.config
+    names = [(t.frame, t.frame_type) for t in cfg.targets] + [(f.frame, f.frame_type) for f in cfg.feet]
+    for name, kind in names:
+        kind = frame_type_of(m, name, kind)
+        out[name] = frame_pose(m, d, name, kind)
+    return out
+
+
+def frame_pose(m, d, name: str, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    if kind == "site":
+        o = d.site(name)
+        return o.xpos.copy(), o.xmat.reshape(3, 3).copy()
+    if kind == "body":
+        o = d.body(name)
+        return o.xpos.copy(), o.xmat.reshape(3, 3).copy()
+    o = d.geom(name)
+    return o.xpos.copy(), o.xmat.reshape(3, 3).copy()
+
+
+# -- human side --------------------------------------------------------------------------------
+
+def fill_gaps(positions: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation in time of joints missing in some frames.
+
+    Args:
+        positions: (T, 21, 3); mask: (T, 21) bool.
+    Returns:
+        positions (T, 21, 3) float64 with gaps filled, present (21,) bool: joints given in at
+        least one frame.
+    """
+    p = positions.astype(np.float64).copy()
+    present = mask.any(axis=0)
+    t = np.arange(len(p))
+    for j in np.where(present & ~mask.all(axis=0))[0]:
+        ok = mask[:, j]
+        for k in range(3):
+            p[:, j, k] = np.interp(t, t[ok], p[ok, j, k])
+    return p, present
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, 1e-9)
+
+
+def frame_from_axes(y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) right-handed rotations with the given lateral (y) and up (z) hints; z wins."""
+    z = _unit(z)
+    x = _unit(np.cross(y, z))
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _first_present(p, present, names):
+    for n in names:
+        if present[J[n]]:
+            return p[:, J[n]]
+    return None
+
+
+def _lateral(p, present, pairs):
+    for a, b in pairs:
+        if present[J[a]] and present[J[b]]:
+            return p[:, J[a]] - p[:, J[b]]
+    return np.tile([0.0, 1.0, 0.0], (len(p), 1))
+
+
+def orientation_rule(kind: str, p: np.ndarray, present: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotation of a body part from the neutral stance (identity when standing facing +x)."""
+    hips = (("l_hip", "r_hip"), ("l_shoulder", "r_shoulder"))
+    shoulders = (("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"))
+    pelvis = p[:, J["pelvis"]]
+    if kind in ("pelvis", "trunk"):
+        top = ("spine", "chest", "neck") if kind == "pelvis" else ("neck", "chest", "spine")
+        up = _first_present(p, present, top)
+        up = np.tile([0.0, 0, 1], (len(p), 1)) if up is None else up - pelvis
+        return frame_from_axes(_lateral(p, present, hips), up)
+    if kind == "torso":
+        base = _first_present(p, present, ("spine", "pelvis"))
+        top = _first_present(p, present, ("neck", "chest", "head"))
+        up = np.tile([0.0, 0, 1], (len(p), 1)) if top is None else top - base
+        return frame_from_axes(_lateral(p, present, shoulders), up)
+    if kind == "head":
+        if present[J["head"]] and present[J["neck"]]:
+            up = p[:, J["head"]] - p[:, J["neck"]]
+        else:
+            return orientation_rule("torso", p, present)
+        return frame_from_axes(_lateral(p, present, shoulders), up)
+    raise InputError(f"orientation rule `{kind}` needs a side; use hand_rotation / foot_rotation", field=kind)
+
+
+def align_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) minimal rotations taking unit vector a (3,) onto each row of b (T, 3)."""
+    a = a / np.linalg.norm(a)
+    b = _unit(b)
+    v = np.cross(a, b)
+    c = b @ a
+    s = np.linalg.norm(v, axis=-1)
+    axis = v / np.maximum(s, 1e-12)[:, None]
+    angle = np.arctan2(s, c)
+    return Rotation.from_rotvec(axis * angle[:, None]).as_matrix()
+
+
+def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, heading: np.ndarray, contact: np.ndarray):
+    """(T, 3, 3) foot rotation: yaw from the ankle -> toe heading, pitch relative to the planted
+    pitch, no roll. heading: (T, 3) fallback forward direction (pelvis) when there is no toe."""
+    if toe is None:
+        d = heading
+        pitch = np.zeros(len(d))
+    else:
+        d = toe - ankle
+        pitch = -np.arctan2(d[:, 2], np.linalg.norm(d[:, :2], axis=1))
+        ref = np.median(pitch[contact]) if contact.any() else np.median(pitch)
+        pitch = pitch - ref
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    return Rotation.from_euler("ZY", np.stack([yaw, pitch], axis=1)).as_matrix()
+
+
+def _median_length(p, a, b):
+    return float(np.median(np.linalg.norm(p[:, J[a]] - p[:, J[b]], axis=1)))
+
+
+def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    quat = Rotation.from_matrix(rot).as_quat()  # xyzw
+    wxyz = np.concatenate([quat[:, 3:], quat[:, :3]], axis=1)
+    wxyz *= np.where(wxyz[:, :1] < 0, -1.0, 1.0)
+    return np.concatenate([wxyz, pos], axis=1)
+
+
+def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot) -> Targets:
+    """Scaled, ground-aligned IK targets for ``robot``.
+
+    Args:
+        positions: (T, 21, 3) canonical joint locations (metres, z-up); mask (T, 21) bool.
+        fps: frames per second.
+        robot: the robot.
+    Returns:
+        Targets (poses (T, 7) per driven frame, human contacts (T, 2)).
+    """
+    cfg = robot.config
+    p, present = fill_gaps(positions, mask)
+    if not present[J["pelvis"]]:
+        raise InputError("the motion has no pelvis (the root): cannot retarget", field="pelvis")
+    foot_joints = [J[n] for f in cfg.feet for n in (f.ankle, f.toe) if present[J[n]]]
+    p = reconstruct_root_travel(p, foot_joints, fps)
+    T = len(p)
+
+    contacts = np.zeros((T, 2), bool)
+    for i, f in enumerate(cfg.feet):
+        if present[J[f.ankle]]:
+            toe = p[:, J[f.toe]] if present[J[f.toe]] else None
+            contacts[:, i] = detect_foot_contacts(p[:, J[f.ankle]], toe, fps, cfg.contact_height, cfg.contact_speed)
+
+    zero = zero_pose_frames(robot)
+    mapped = {t.joint: t for t in cfg.targets if present[J[t.joint]]}
+    parents = CANONICAL.parents
+
+    def mapped_ancestor(j: str) -> str:
+        k = parents[J[j]]
+        while k >= 0 and CANONICAL_JOINTS[k] not in mapped:
+            k = parents[k]
+        return CANONICAL_JOINTS[max(k, 0)]
+
+    rules: dict[str, np.ndarray] = {}
+
+    def rule(kind: str) -> np.ndarray:
+        if kind not in rules:
+            rules[kind] = orientation_rule(kind, p, present)
+        return rules[kind]
+
+    # Root: moves by the leg ratio.
+    scale_info = {}
+    robot_leg = human_leg = 0.0
+    for side in ("l", "r"):
+        chain = [f"{side}_hip", f"{side}_knee", f"{side}_ankle"]
+        if all(c in mapped for c in chain):
+            for a, b in zip(chain[:-1], chain[1:]):
+                robot_leg += np.linalg.norm(zero[mapped[b].frame][0] - zero[mapped[a].frame][0])
+                human_leg += _median_length(p, a, b)
+    legs_scale = cfg.scale.get("legs", "auto")
+    if legs_scale != "auto":
+        root_scale = float(legs_scale)
+    elif human_leg > 0:
+        root_scale = robot_leg / human_leg
+    else:
+        root_scale = zero[mapped["pelvis"].frame][0][2] / max(np.median(p[:, J["pelvis"], 2]), 1e-3)
+    scale_info["root"] = root_scale
+
+    pos: dict[str, np.ndarray] = {"pelvis": p[:, J["pelvis"]] * root_scale}
+    for j in CANONICAL_JOINTS[1:]:
+        if j not in mapped:
+            continue
+        a = mapped_ancestor(j)
+        fa, fj = mapped[a].frame, mapped[j].frame
+        offset0 = zero[fj][0] - zero[fa][0]
+        if j in LIMB_ROOTS:
+            kind = mapped[a].orientation or ("trunk" if a == "pelvis" else "torso")
+            pos[j] = pos[a] + rule(kind) @ offset0
+            continue
+        limb_scale = cfg.scale.get(LIMB_OF[j], "auto")
+        if limb_scale == "auto":
+            human = _median_length(p, j, a)
+            k = np.linalg.norm(offset0) / human if human > 1e-6 else 0.0
+        else:
+            k = float(limb_scale)
+        scale_info[j] = float(k)
+        pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
+
+    heading = rule("trunk")[:, :, 0]
+    frames: list[Frame] = []
+    for j, t in mapped.items():
+        if t.position_weight == 0 and t.orientation_weight == 0:
+            continue
+        kind = frame_type_of(robot.model, t.frame, t.frame_type)
+        r0 = zero[t.frame][1]
+        if t.orientation == "hand":
+            elbow = mapped_ancestor(j)
+            forearm0 = zero[t.frame][0] - zero[mapped[elbow].frame][0]
+            rot = align_rotation(forearm0, p[:, J[j]] - p[:, J[elbow]]) @ r0
+        elif t.orientation is not None:
+            rot = rule(t.orientation) @ r0
+        else:
+            rot = np.tile(r0, (T, 1, 1))
+        frames.append(Frame(t.frame, kind, j, t.position_weight, t.orientation_weight if t.orientation else 0.0,
+                            _pose_array(pos[j], rot)))
+
+    for i, f in enumerate(cfg.feet):
+        kind = frame_type_of(robot.model, f.frame, f.frame_type)
+        weight = f.position_weight if f.ankle in pos else 0.0
+        ankle = pos.get(f.ankle, pos["pelvis"])
+        toe = p[:, J[f.toe]] if present[J[f.toe]] else None
+        r_foot = foot_rotation(p[:, J[f.ankle]], toe, heading, contacts[:, i])
+        ankle_frame = cfg.target(f.ankle).frame
+        sole = ankle + r_foot @ (zero[f.frame][0] - zero[ankle_frame][0])
+        frames.append(Frame(f.frame, kind, "", weight, f.orientation_weight if weight else 0.0,
+                            _pose_array(sole, r_foot @ zero[f.frame][1])))
+
+    # Ground alignment: soles on z = 0 where the human feet are planted.
+    soles = np.stack([fr.pose[:, 6] for fr in frames[-2:]], axis=1)  # (T, 2)
+    if contacts.any():
+        shift = -float(np.median(soles[contacts]))
+    else:
+        shift = -float(soles.min())
+    for fr in frames:
+        fr.pose[:, 6] += shift
+    scale_info["ground_shift"] = shift
+    return Targets(frames=frames, contacts=contacts, scale_info=scale_info, human=p)
