@@ -21,6 +21,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_HARDWARE = 0, 1, 2, 3
 # Stage modules that contribute subcommands; a stage not yet present is skipped.
 STAGE_CLIS = (
     "humotion.pipeline.commands",
+    "humotion.pipeline.teach",
     "humotion.motion.cli",
     "humotion.model.cli",
     "humotion.retarget.cli",

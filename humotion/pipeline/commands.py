@@ -1,11 +1,41 @@
-"""Pipeline commands: ``humotion demo`` (and, as the stages land, ``plan``)."""
+"""Pipeline commands: ``humotion plan`` and ``humotion demo``."""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
+
+from humotion.pipeline.summary import print_table
+
+KEYFRAMES_DIR = Path(__file__).resolve().parents[1] / "assets" / "keyframes"
 
 
 def register(sub) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="keyframes in, a validated robot plan out",
+        description="Synthesize candidate motions through the keyframes with the model, retarget each onto the "
+        "robot, check each in physics, keep the best that passes (or repair it), and write plan.npz, plan.json "
+        "and report.html.\n\n"
+        "exit codes: 0 the plan passed, 1 it failed validation (still written, with reasons), 2 bad input.\n\n"
+        "examples:\n"
+        "  humotion plan humotion/assets/keyframes/wave.yaml --robot humo20 --out wave\n"
+        "  humotion plan keys.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("keyframes", help="keyframe YAML file (see the README's keyframe reference), or the name of a "
+                   f"bundled one: {', '.join(sorted(f.stem for f in KEYFRAMES_DIR.glob('*.yaml')))}")
+    p.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or an MJCF path (default: humo20)")
+    p.add_argument("--config", default=None, help="robot retarget config YAML, for an MJCF without a bundled one")
+    p.add_argument("--action", default=None, help="action label for the model, e.g. bow, wave-right-hand (default: the file's)")
+    p.add_argument("--samples", type=int, default=8, help="candidate motions to synthesize (default: 8)")
+    p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan (default: 0)")
+    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("--no-render", action="store_true", help="skip the MP4 and plots (faster)")
+    p.add_argument("--no-repair", action="store_true", help="do not try to repair a failing plan")
+    p.set_defaults(func=run_plan)
+
     p = sub.add_parser(
         "demo",
         help="run the whole pipeline on bundled files only",
@@ -14,11 +44,40 @@ def register(sub) -> None:
         "example: humotion demo --out humotion-demo",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--out", default="humotion-demo", help="output folder (created)")
+    p.add_argument("--out", default="humotion-demo", help="output folder (created; default: humotion-demo)")
+    p.add_argument("--keyframes", default="wave", help="bundled keyframes name or a keyframe file (default: wave)")
+    p.add_argument("--samples", type=int, default=4, help="candidate motions (default: 4)")
     p.set_defaults(func=run_demo)
+
+
+def resolve_keyframes(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    if p.exists() or p.suffix in (".yaml", ".yml"):
+        return p
+    bundled = KEYFRAMES_DIR / f"{name_or_path}.yaml"
+    return bundled if bundled.exists() else p
+
+
+def _robot(args):
+    from humotion.retarget.robots import load_robot
+
+    return load_robot(args.robot, config=args.config)
+
+
+def run_plan(args) -> int:
+    from humotion.pipeline.planner import plan
+
+    if args.samples < 1:
+        from humotion.errors import InputError
+
+        raise InputError("--samples must be at least 1", field="--samples")
+    result = plan(resolve_keyframes(args.keyframes), _robot(args), action=args.action, samples=args.samples,
+                  seed=args.seed, out=args.out, render=not args.no_render, repair=not args.no_repair)
+    print_table(result.summary(), Path(args.out))
+    return 0 if result.passed else 1
 
 
 def run_demo(args) -> int:
     from humotion.pipeline.demo import demo
 
-    return demo(args.out)
+    return demo(args.out, keyframes=resolve_keyframes(args.keyframes), samples=args.samples)

@@ -75,23 +75,21 @@ class Keyframes:
     path: str = ""
     meta: dict = field(default_factory=dict)
 
-    @property
-    def num_frames(self) -> int:
-        return int(round(self.duration * self.fps)) + 1
+    def num_frames(self, fps: float | None = None) -> int:
+        return int(round(self.duration * (fps or self.fps))) + 1
 
-    def frame_of(self, key: Key) -> int:
-        return min(int(round(key.time * self.fps)), self.num_frames - 1)
-
-    def to_partial_motion(self) -> Motion:
-        """The keys as a masked canonical Motion: (T, 21, 3) positions, mask True where given."""
-        T = self.num_frames
+    def to_partial_motion(self, fps: float | None = None) -> Motion:
+        """The keys as a masked canonical Motion at ``fps`` (default: the file's):
+        positions (T, 21, 3), mask True where a key gives the joint."""
+        fps = fps or self.fps
+        T = self.num_frames(fps)
         pos = np.zeros((T, len(CANONICAL_JOINTS), 3), np.float32)
         mask = np.zeros((T, len(CANONICAL_JOINTS)), bool)
         for key in self.keys:
-            t = self.frame_of(key)
+            t = min(int(round(key.time * fps)), T - 1)
             pos[t, key.given] = key.positions[key.given]
             mask[t, key.given] = True
-        return Motion(pos, self.fps, CANONICAL, action=self.action, mask=mask, source=self.path or "keyframes",
+        return Motion(pos, fps, CANONICAL, action=self.action, mask=mask, source=self.path or "keyframes",
                       meta={"keyframes": self.path})
 
 

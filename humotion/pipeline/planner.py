@@ -1,0 +1,197 @@
+"""``plan()``: keyframes in, a validated robot plan out.
+
+Steps: read the keyframe file -> synthesize N candidate human motions with the model (the
+keyframes are kept exactly) -> retarget each onto the robot -> check each in physics -> pick
+the best that passes; when none passes, repair the best one (CoM-over-support IK and
+slowing torque-limited segments) and check again. A plan that still fails is written with
+``passed: false`` and the reasons, never passed.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from humotion import __version__
+from humotion.errors import ModelError
+from humotion.motion.interpolate import interpolate_missing
+from humotion.motion.motion import Motion
+from humotion.motion.preprocess import resample
+from humotion.pipeline.keyframes import Keyframes, load_keyframes
+from humotion.pipeline.plan_file import Plan
+
+
+@dataclass
+class Candidate:
+    """One synthesized motion carried through retargeting and the check."""
+
+    index: int
+    human: Motion
+    robot_motion: object
+    metrics: dict
+    validation: object
+
+    def score(self) -> tuple:
+        v = self.validation
+        return (bool(v.passed), v.fell_at_s is None, float(v.min_margin_m), -float(v.max_torque_ratio))
+
+    def row(self) -> dict:
+        v = self.validation
+        return {
+            "candidate": self.index,
+            "passed": bool(v.passed),
+            "min_margin_m": round(float(v.min_margin_m), 4),
+            "max_torque_ratio": round(float(v.max_torque_ratio), 3),
+            "fell_at_s": v.fell_at_s,
+            "hand_error_mm": self.metrics.get("mean_hand_error_mm"),
+            "reasons": "; ".join(v.reasons[:2]),
+        }
+
+
+def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None) -> tuple[list[Motion], str]:
+    """N full human motions through the keyframes, at the keyframe file's rate, and the name
+    of what made them.
+
+    Uses the model (``model``, or the bundled checkpoint), placing the keys on the model's
+    frame rate; without a checkpoint it falls back to keyframe interpolation (one candidate)
+    and warns.
+    """
+    from humotion.model import load_model
+
+    if model is None:
+        try:
+            model = load_model()
+        except ModelError as e:
+            warnings.warn(f"{e}; falling back to keyframe interpolation", stacklevel=2)
+            return [interpolate_missing(kf.to_partial_motion())], "interpolation"
+    samples = model.sample(kf.to_partial_motion(model.fps), n=n, action=action, seed=seed)
+    if abs(model.fps - kf.fps) > 1e-9:
+        samples = [resample(s, kf.fps) for s in samples]
+    return samples, "model"
+
+
+def plan(
+    keyframes,
+    robot="humo20",
+    *,
+    action: str | None = None,
+    samples: int = 8,
+    seed: int = 0,
+    out=None,
+    render: bool = True,
+    repair: bool = True,
+    model=None,
+    progress: bool = True,
+) -> Plan:
+    """Plan a robot motion from a keyframe file.
+
+    Args:
+        keyframes: path of a keyframe YAML file, or a loaded :class:`Keyframes`.
+        robot: robot name (``humo20``, ``op3``, ``g1``) or an MJCF path, or a loaded Robot.
+        action: action label for the model (overrides the file's).
+        samples: number of candidate motions to synthesize.
+        seed: random seed (same seed, same plan).
+        out: output folder for plan.npz, plan.json, report.html (None: write nothing).
+        render: render the MP4 and plots for the report.
+        repair: try to repair when no candidate passes.
+        model: a loaded MotionModel (default: the bundled checkpoint).
+    Returns:
+        The Plan; ``plan.passed`` says whether it is safe to play.
+    """
+    from humotion.retarget import retarget
+    from humotion.retarget.robots import load_robot
+    from humotion.sim.check import check
+
+    timings = {}
+    t0 = time.perf_counter()
+    kf = keyframes if isinstance(keyframes, Keyframes) else load_keyframes(keyframes)
+    action = action or kf.action
+    rob = load_robot(robot) if isinstance(robot, (str, Path)) else robot
+    partial = kf.to_partial_motion()
+    timings["load_s"] = time.perf_counter() - t0
+
+    t = time.perf_counter()
+    humans, synth = synthesize(kf, samples, action, seed, model=model)
+    timings["synthesize_s"] = time.perf_counter() - t
+
+    candidates: list[Candidate] = []
+    t = time.perf_counter()
+    bar = tqdm(humans, desc="retarget + check", unit="candidate", disable=not progress, leave=False)
+    for i, human in enumerate(bar):
+        human.action = action
+        if human.num_frames == partial.num_frames:
+            human.mask = partial.mask.copy()  # remember which entries the keyframes fixed
+        result = retarget(human, rob)
+        validation = check(result.robot_motion, rob)
+        candidates.append(Candidate(i, human, result.robot_motion, _metrics_dict(result.metrics), validation))
+    timings["retarget_check_s"] = time.perf_counter() - t
+
+    best = max(candidates, key=Candidate.score)
+    chosen_rm, chosen_v, repaired, repair_info = best.robot_motion, best.validation, False, None
+    if not best.validation.passed and repair:
+        from humotion.sim.repair import repair as repair_motion
+
+        t = time.perf_counter()
+        fixed = repair_motion(best.robot_motion, rob)
+        timings["repair_s"] = time.perf_counter() - t
+        repair_info = fixed.summary() if hasattr(fixed, "summary") else None
+        if fixed.validation.passed or fixed.validation.min_margin_m > best.validation.min_margin_m:
+            chosen_rm, chosen_v, repaired = fixed.robot_motion, fixed.validation, True
+    timings["total_s"] = time.perf_counter() - t0
+
+    meta = {
+        "humotion_version": __version__,
+        "keyframes": kf.path,
+        "robot": getattr(rob, "name", str(robot)),
+        "action": action,
+        "samples": samples,
+        "seed": seed,
+        "synthesizer": synth,
+        "chosen_candidate": best.index,
+        "repaired": repaired,
+        "repair": repair_info,
+        "timings_s": {k: round(v, 3) for k, v in timings.items()},
+    }
+    result = Plan(
+        human=best.human,
+        robot_motion=chosen_rm,
+        validation=chosen_v.to_dict(),
+        retarget_metrics=best.metrics,
+        candidates=[c.row() for c in candidates],
+        meta=meta,
+    )
+    if out is not None:
+        write_plan(result, out, rob, validation=chosen_v, render=render)
+    return result
+
+
+def _metrics_dict(metrics) -> dict:
+    if hasattr(metrics, "to_dict"):
+        return metrics.to_dict()
+    return dict(metrics)
+
+
+def write_plan(plan: Plan, out, robot, *, validation=None, render: bool = True) -> Path:
+    """plan.npz, plan.json, report.html (+ MP4 and PNGs when ``render``) into ``out``."""
+    from humotion.pipeline.report import write_report
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan.save(out / "plan.npz")
+    video, plots = None, []
+    if render:
+        from humotion.sim.plots import save_plots
+        from humotion.sim.render import render_motion
+
+        if validation is not None:
+            plots = [Path(p).name for p in save_plots(validation, out)]
+        render_motion(plan.robot_motion, robot, out / "plan.mp4", human=plan.human)
+        video = "plan.mp4"
+    plan.save_summary(out / "plan.json")
+    write_report(out, plan.summary(), video=video, plots=plots)
+    return out
