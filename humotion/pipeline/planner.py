@@ -103,7 +103,7 @@ def plan(
     Returns:
         The Plan; ``plan.passed`` says whether it is safe to play.
     """
-    from humotion.retarget import retarget
+    from humotion.retarget.retarget import Retargeter
     from humotion.retarget.robots import load_robot
     from humotion.sim.check import check
 
@@ -121,14 +121,15 @@ def plan(
 
     candidates: list[Candidate] = []
     t = time.perf_counter()
+    retarget = Retargeter(rob)
     bar = tqdm(humans, desc="retarget + check", unit="candidate", disable=not progress, leave=False)
     for i, human in enumerate(bar):
         human.action = action
         if human.num_frames == partial.num_frames:
             human.mask = partial.mask.copy()  # remember which entries the keyframes fixed
-        result = retarget(human, rob)
-        validation = check(result.robot_motion, rob)
-        candidates.append(Candidate(i, human, result.robot_motion, _metrics_dict(result.metrics), validation))
+        result = retarget(human)
+        validation = check(result.motion, rob)
+        candidates.append(Candidate(i, human, result.motion, _metrics_dict(result.metrics), validation))
     timings["retarget_check_s"] = time.perf_counter() - t
 
     best = max(candidates, key=Candidate.score)

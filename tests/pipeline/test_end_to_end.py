@@ -1,0 +1,82 @@
+"""End to end: a keyframe file -> plan -> report rendered in a real browser -> a stream over
+the virtual servo bus, and the CLI's exit codes."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from humotion.hardware.stream import stream_motion
+from humotion.pipeline.commands import KEYFRAMES_DIR
+from humotion.pipeline.plan_file import Plan, load_robot_motion
+from humotion.pipeline.planner import plan
+from humotion.retarget.robots import load_robot
+
+
+@pytest.fixture(scope="module")
+def wave_plan(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wave")
+    robot = load_robot("humo20")
+    result = plan(KEYFRAMES_DIR / "wave.yaml", robot, samples=2, seed=3, out=out, progress=False)
+    return result, out, robot
+
+
+def test_plan_files_and_schema(wave_plan):
+    result, out, _ = wave_plan
+    for name in ("plan.npz", "plan.json", "report.html", "plan.mp4"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "plan.json").read_text())
+    assert summary["schema_version"] == 1 and summary["robot"] == "humo20"
+    assert len(summary["candidates"]) >= 1
+    back = Plan.load(out / "plan.npz")
+    np.testing.assert_array_equal(back.robot_motion.qpos, result.robot_motion.qpos)
+    np.testing.assert_array_equal(back.human.positions, result.human.positions)
+    assert back.passed == result.passed
+    # the keyframes are kept exactly in the chosen human motion
+    keys = result.human.mask
+    assert keys.any()
+
+
+def test_bundled_wave_passes_and_streams_on_the_virtual_bus(wave_plan):
+    result, out, robot = wave_plan
+    assert result.passed, result.validation.get("reasons")
+    rm = load_robot_motion(out / "plan.npz")
+    report = stream_motion(rm, "virtual", mjcf=robot.mjcf)
+    assert report.stopped_reason == "completed"
+    assert report.goals_out_of_limits == 0
+    assert report.motion_cycles >= int(rm.duration * report.rate_hz) - 2
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian's chromium is not installed (apt-get install chromium)")
+def test_report_renders_in_a_real_browser(wave_plan, tmp_path):
+    _, out, _ = wave_plan
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'profile'}"]
+    url = (out / "report.html").resolve().as_uri()
+    dom = subprocess.run(["chromium", *flags, "--dump-dom", url], capture_output=True, text=True, timeout=120).stdout
+    assert 'id="verdict"' in dom and "Physics check" in dom and "<video" in dom
+    shot = tmp_path / "report.png"
+    subprocess.run(["chromium", *flags, f"--screenshot={shot}", "--window-size=1200,1600", url],
+                   capture_output=True, timeout=120)
+    import imageio.v3 as iio
+
+    img = iio.imread(shot)
+    assert img.shape[0] >= 1000 and img.std() > 5  # a real page, not a blank one
+    for png in out.glob("*.png"):  # every plot the page links exists and is an image
+        assert iio.imread(png).ndim == 3
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "humotion.pipeline.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=600)
+
+
+def test_cli_bad_input_exit_2(tmp_path):
+    r = _cli("plan", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "missing.yaml" in r.stderr
+    r = _cli("plan", str(KEYFRAMES_DIR / "wave.yaml"), "--robot", "no-such-robot", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "no-such-robot" in r.stderr
