@@ -1,0 +1,215 @@
+"""The verdict: is a robot motion safe to play on the robot?
+
+:func:`check` runs the per-frame kinematic and inverse-dynamics checks (balance margins of the
+CoM and the ZMP, joint torques and speeds, floor penetration, self-collision) and the dynamic
+check (physics playback on the servos), and returns a :class:`Validation` whose ``reasons``
+say, with times and joint names, why a motion fails.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from humotion.fileio import write_json
+from humotion.sim.balance import Balance, analyse_balance
+from humotion.sim.derivatives import velocities
+from humotion.sim.dynamics import Feasibility, analyse_feasibility
+from humotion.sim.playback import Playback, simulate
+from humotion.sim.scene import SimRobot, build_sim_robot
+from humotion.sim.settings import Settings, default_settings
+
+
+@dataclass
+class Validation:
+    """Outcome of :func:`check` on a plan of T frames.
+
+    Attributes:
+        passed: True only when every check passed (balance, feasibility, no fall in physics).
+        reasons: why not, one line each (empty when passed).
+        min_margin_m: smallest signed CoM margin to the support polygon over the plan, metres.
+        min_zmp_margin_m: smallest signed ZMP margin, metres.
+        max_torque_ratio: largest |inverse-dynamics torque| / force limit over joints and frames.
+        max_speed_ratio: largest |joint speed| / speed limit.
+        fell_at_s: time the robot fell in physics, or None.
+        first_failure_s: earliest time any check failed, or None.
+        tracking: physics-vs-plan error: per-joint RMS/max (rad), per-body RMS/max (m).
+        margins: per-frame "com_m" and "zmp_m" margins (T,), and "times_s".
+        torque_ratio_per_joint: joint -> largest torque ratio.
+        details: other figures (penetrations, real-time factor, fps, duration).
+        balance, feasibility, playback: the full per-frame results (not written to JSON).
+    """
+
+    passed: bool
+    reasons: list[str]
+    min_margin_m: float
+    min_zmp_margin_m: float
+    max_torque_ratio: float
+    max_speed_ratio: float
+    fell_at_s: float | None
+    first_failure_s: float | None
+    tracking: dict
+    margins: dict
+    torque_ratio_per_joint: dict
+    details: dict
+    balance: Balance = field(repr=False, default=None)
+    feasibility: Feasibility = field(repr=False, default=None)
+    playback: Playback | None = field(repr=False, default=None)
+
+    @property
+    def dynamic_passed(self) -> bool:
+        """True when the robot did not fall in physics."""
+        return self.fell_at_s is None and self.playback is not None
+
+    @property
+    def balance_failed(self) -> bool:
+        """True when a CoM/ZMP margin check failed or the robot fell."""
+        return any(r.startswith(("CoM", "ZMP", "fell", "no foot")) for r in self.reasons)
+
+    def to_dict(self) -> dict:
+        keys = ("passed", "reasons", "min_margin_m", "min_zmp_margin_m", "max_torque_ratio",
+                "max_speed_ratio", "fell_at_s", "first_failure_s", "tracking", "margins",
+                "torque_ratio_per_joint", "details")
+        return {k: _finite(getattr(self, k)) for k in keys}
+
+    def save(self, path) -> Path:
+        """Write the verdict as JSON (atomically)."""
+        return write_json(path, self.to_dict())
+
+
+def _finite(x):
+    """JSON-safe copy: -inf margins (nothing under the feet) become None."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.ndarray):
+        return _finite(x.tolist())
+    return x
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) index ranges where ``mask`` is True."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def judge(sim: SimRobot, fps: float, balance: Balance, feas: Feasibility, playback: Playback | None,
+          settings: Settings) -> tuple[list[str], float | None]:
+    """Reasons the plan fails, and the earliest failure time."""
+    reasons, times = [], []
+    t_of = lambda i: float(i) / fps  # noqa: E731
+    no_support = np.array([len(s.polygon) == 0 for s in balance.supports])
+    if no_support.any():
+        i = int(np.argmax(no_support))
+        reasons.append(f"no foot on the floor from t={t_of(i):.2f}s ({int(no_support.sum())} frames)")
+        times.append(t_of(i))
+    bad = (balance.com_margin < settings.com_margin_m) & ~no_support
+    if bad.any():
+        i = int(np.argmin(np.where(no_support, np.inf, balance.com_margin)))
+        first = int(np.argmax(bad))
+        reasons.append(f"CoM outside the support polygon from t={t_of(first):.2f}s, "
+                       f"by up to {-balance.com_margin[i]:.3f} m at t={t_of(i):.2f}s")
+        times.append(t_of(first))
+    runs = [(a, b) for a, b in _runs((balance.zmp_margin < settings.zmp_margin_m) & ~no_support)
+            if (b - a) / fps > settings.zmp_outside_max_s]
+    if runs:
+        a, b = max(runs, key=lambda r: r[1] - r[0])
+        reasons.append(f"ZMP outside the support polygon for {(b - a) / fps:.2f}s from t={t_of(a):.2f}s "
+                       f"(by up to {-balance.zmp_margin[a:b].min():.3f} m)")
+        times.append(t_of(runs[0][0]))
+    for what, ratio, value, unit, limit in (
+        ("torque", feas.torque_ratio, feas.torque, "N m", settings.torque_ratio_max),
+        ("speed", feas.speed_ratio, feas.speed, "rad/s", settings.speed_ratio_max),
+    ):
+        over = ratio > limit
+        if over.any():
+            t, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            reasons.append(f"{sim.joint_names[j]} {what} {abs(value[t, j]):.2f} {unit} is "
+                           f"{ratio[t, j]:.2f}x its limit at t={t_of(t):.2f}s "
+                           f"({int(over.any(axis=1).sum())} frames over)")
+            times.append(t_of(int(np.argmax(over.any(axis=1)))))
+    over = feas.floor_penetration > settings.floor_penetration_m
+    if over.any():
+        i = int(np.argmax(feas.floor_penetration))
+        reasons.append(f"floor penetration {feas.floor_penetration[i]:.3f} m at t={t_of(i):.2f}s")
+        times.append(t_of(int(np.argmax(over))))
+    over = feas.self_penetration > settings.self_penetration_m
+    if over.any():
+        i = int(np.argmax(feas.self_penetration))
+        a, b = feas.self_pairs.get(i, ("?", "?"))
+        reasons.append(f"self-collision {a} / {b} ({feas.self_penetration[i]:.3f} m deep) at t={t_of(i):.2f}s")
+        times.append(t_of(int(np.argmax(over))))
+    if feas.non_foot_floor.any():
+        i = int(np.argmax(feas.non_foot_floor))
+        reasons.append(f"the plan puts a non-foot body on the floor at t={t_of(i):.2f}s")
+        times.append(t_of(i))
+    if playback is not None and playback.fell_at_s is not None:
+        reasons.append(f"fell in physics at t={playback.fell_at_s:.2f}s: {playback.fall_reason}")
+        times.append(playback.fell_at_s)
+    return reasons, (min(times) if times else None)
+
+
+def _tracking(sim: SimRobot, pb: Playback | None) -> dict:
+    if pb is None or len(pb.times) == 0:
+        return {}
+    bodies = [sim.body_name(b) for b in range(1, sim.model.nbody)]
+    jr, kr = pb.joint_rms(), pb.keypoint_rms()
+    return {
+        "joint_rms_rad": dict(zip(sim.joint_names, jr.tolist())),
+        "joint_max_rad": dict(zip(sim.joint_names, np.abs(pb.joint_error).max(0).tolist())),
+        "keypoint_rms_m": dict(zip(bodies, kr.tolist())),
+        "keypoint_max_m": dict(zip(bodies, pb.keypoint_error.max(0).tolist())),
+        "mean_joint_rms_rad": float(jr.mean()),
+        "mean_keypoint_rms_m": float(kr.mean()),
+    }
+
+
+def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
+               dynamic: bool = True) -> Validation:
+    """:func:`check` on model qpos (T, nq) at ``fps``."""
+    settings = settings or default_settings()
+    qvel = velocities(sim.model, qpos, fps)
+    balance = analyse_balance(sim, qpos, fps, settings, qvel=qvel)
+    feas = analyse_feasibility(sim, qpos, fps, settings, qvel=qvel)
+    pb = simulate(sim, qpos, fps, settings) if dynamic else None
+    reasons, first = judge(sim, fps, balance, feas, pb, settings)
+    T = len(qpos)
+    finite_com = balance.com_margin[np.isfinite(balance.com_margin)]
+    finite_zmp = balance.zmp_margin[np.isfinite(balance.zmp_margin)]
+    details = {
+        "robot": sim.name, "frames": T, "fps": fps, "duration_s": T / fps,
+        "max_floor_penetration_m": float(feas.floor_penetration.max(initial=0.0)),
+        "max_self_penetration_m": float(feas.self_penetration.max(initial=0.0)),
+        "dynamic_checked": dynamic,
+    }
+    if pb is not None:
+        details.update(realtime_factor=pb.realtime_factor, simulated_s=pb.sim_s,
+                       start_offset_m=pb.start_offset_m, fall_reason=pb.fall_reason)
+    return Validation(
+        passed=not reasons,
+        reasons=reasons,
+        min_margin_m=float(finite_com.min()) if len(finite_com) == T else -np.inf,
+        min_zmp_margin_m=float(finite_zmp.min()) if len(finite_zmp) == T else -np.inf,
+        max_torque_ratio=float(feas.torque_ratio.max(initial=0.0)),
+        max_speed_ratio=float(feas.speed_ratio.max(initial=0.0)),
+        fell_at_s=None if pb is None else pb.fell_at_s,
+        first_failure_s=first,
+        tracking=_tracking(sim, pb),
+        margins={"times_s": np.arange(T) / fps, "com_m": balance.com_margin, "zmp_m": balance.zmp_margin},
+        torque_ratio_per_joint=dict(zip(sim.joint_names, feas.torque_ratio.max(0).tolist())),
+        details=details,
+        balance=balance, feasibility=feas, playback=pb,
+    )
+
+
+def check(robot_motion, robot, settings: Settings | None = None, dynamic: bool = True) -> Validation:
+    """Validate ``robot_motion`` (a RobotMotion) on ``robot`` (Robot, name, MJCF path, MjModel
+    or SimRobot): balance, torques, speeds, collisions, and a fall test in physics."""
+    sim = build_sim_robot(robot, settings)
+    return check_qpos(sim, sim.model_qpos(robot_motion), robot_motion.fps, settings, dynamic)

@@ -1,0 +1,123 @@
+"""Feasibility of a plan frame by frame: joint torques, joint speeds, floor penetration and
+self-collision.
+
+Torques come from inverse dynamics (:func:`mujoco.mj_inverse`, constraints off) on
+finite-difference velocities and accelerations. The floating base cannot push itself, so the
+six root components are supplied by point forces at the foot points on the floor (the
+least-norm forces whose Jacobian transpose balances the root wrench); what remains on each
+joint is what its servo must deliver, compared with the actuator's force limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from humotion.sim.derivatives import accelerations, velocities
+from humotion.sim.scene import SimRobot
+from humotion.sim.settings import Settings, default_settings
+from humotion.sim.support import FootPoints
+
+
+@dataclass
+class Feasibility:
+    """Per-frame feasibility of a plan of T frames and J joints.
+
+    Attributes:
+        torque: (T, J) N m joint torques needed (inverse dynamics, feet carrying the base).
+        torque_ratio: (T, J) |torque| / force limit.
+        speed: (T, J) rad/s joint speeds.
+        speed_ratio: (T, J) |speed| / servo speed limit.
+        floor_penetration: (T,) deepest penetration of any robot geom into the floor, metres (>= 0).
+        self_penetration: (T,) deepest penetration between two robot geoms, metres (>= 0).
+        self_pairs: frame -> names of the deepest colliding pair, for frames with one.
+        non_foot_floor: (T,) True where a geom other than a foot touches the floor.
+    """
+
+    torque: np.ndarray
+    torque_ratio: np.ndarray
+    speed: np.ndarray
+    speed_ratio: np.ndarray
+    floor_penetration: np.ndarray
+    self_penetration: np.ndarray
+    self_pairs: dict[int, tuple[str, str]]
+    non_foot_floor: np.ndarray
+
+
+def inverse_torques(sim: SimRobot, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray,
+                    contact_height: float) -> np.ndarray:
+    """(T, J) joint torques for the plan, with the floating base carried by the feet."""
+    m = sim.model
+    d = mujoco.MjData(m)
+    saved = m.opt.disableflags
+    m.opt.disableflags = saved | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    feet = FootPoints(sim)
+    floor_z = float(m.geom_pos[sim.floor_geom, 2])
+    jac = np.zeros((3, m.nv))
+    T, J = len(qpos), len(sim.joint_names)
+    out = np.zeros((T, J))
+    try:
+        for t in range(T):
+            d.qpos[:], d.qvel[:], d.qacc[:] = qpos[t], qvel[t], qacc[t]
+            mujoco.mj_inverse(m, d)
+            tau = d.qfrc_inverse.copy()
+            if sim.has_free_joint:
+                pts = feet.world(d)
+                on = np.flatnonzero(pts[:, 2] - floor_z <= contact_height)
+                if len(on) == 0:  # nothing to push on: the base wrench stays unbalanced
+                    on = np.array([int(np.argmin(pts[:, 2]))])
+                jacs = []
+                for p in on:
+                    body = int(m.geom_bodyid[feet.geoms[p]])
+                    mujoco.mj_jac(m, d, jac, None, pts[p], body)
+                    jacs.append(jac.copy())
+                Jc = np.concatenate(jacs, 0)  # (3K, nv)
+                f, *_ = np.linalg.lstsq(Jc[:, :6].T, tau[:6], rcond=None)
+                tau = tau - Jc.T @ f
+            out[t] = tau[sim.dof_adr]
+    finally:
+        m.opt.disableflags = saved
+    return out
+
+
+def collisions(sim: SimRobot, qpos: np.ndarray):
+    """Per frame: deepest floor penetration, deepest self-penetration (+ pair), non-foot floor touch."""
+    m = sim.model
+    d = mujoco.MjData(m)
+    feet = set(sim.all_foot_geoms.tolist())
+    T = len(qpos)
+    floor, selfp, touch, pairs = np.zeros(T), np.zeros(T), np.zeros(T, bool), {}
+    for t in range(T):
+        d.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        for c in d.contact[: d.ncon]:
+            depth = max(-c.dist, 0.0)
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if sim.floor_geom in (g1, g2):
+                other = g2 if g1 == sim.floor_geom else g1
+                floor[t] = max(floor[t], depth)
+                if other not in feet:
+                    touch[t] = True
+            elif depth > selfp[t]:
+                selfp[t] = depth
+                pairs[t] = (sim.geom_name(g1), sim.geom_name(g2))
+    return floor, selfp, pairs, touch
+
+
+def analyse_feasibility(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
+                        qvel: np.ndarray | None = None) -> Feasibility:
+    """Torques, speeds and collisions of the plan ``qpos`` (T, nq) at ``fps``."""
+    settings = settings or default_settings()
+    qvel = velocities(sim.model, qpos, fps) if qvel is None else qvel
+    qacc = accelerations(qvel, fps)
+    torque = inverse_torques(sim, qpos, qvel, qacc, settings.contact_height_m)
+    speed = qvel[:, sim.dof_adr]
+    floor, selfp, pairs, touch = collisions(sim, qpos)
+    return Feasibility(
+        torque=torque, torque_ratio=np.abs(torque) / sim.force_limits,
+        speed=speed, speed_ratio=np.abs(speed) / sim.velocity_limits,
+        floor_penetration=floor, self_penetration=selfp, self_pairs=pairs, non_foot_floor=touch,
+    )

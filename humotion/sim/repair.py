@@ -1,0 +1,181 @@
+"""Repair a plan that fails the physics check, then check it again.
+
+Two moves, repeated for a few rounds while the plan still fails:
+
+1. **Rebalance** (balance failures: CoM or ZMP outside the support polygon, a fall): re-solve
+   the IK frame by frame with mink (:class:`~humotion.sim.ik.BalanceIK`): a CoM task pulling the
+   CoM projection ``support_shrink_m`` inside the support polygon (shifted further where the ZMP
+   is outside), frame tasks pinning the stance feet where the plan puts them, a posture task
+   toward the original frame, joint limits.
+2. **Slow down** (torque or speed over the limit, ZMP outside, a fall): stretch the offending
+   segments in time (:mod:`humotion.sim.retime`).
+
+The outcome says what changed and by how much; a plan still failing after the last round is
+reported as unrepairable (``repaired`` False), never as passed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from humotion.sim.check import Validation, check_qpos
+from humotion.sim.derivatives import smooth
+from humotion.sim.ik import BalanceIK
+from humotion.sim.retime import segment_factors, stretch
+from humotion.sim.scene import SIDES, SimRobot, build_sim_robot
+from humotion.sim.settings import Settings, default_settings
+from humotion.sim.support import shrink_target
+
+
+@dataclass
+class Repair:
+    """Outcome of :func:`repair`.
+
+    Attributes:
+        repaired: True when the final plan passes the check.
+        motion: the final plan (a RobotMotion; the input itself when nothing was done).
+        before, after: the validations of the input and of the final plan.
+        changes: what was changed and by how much (rounds, frames re-solved, joint change,
+            CoM shift, duration before/after, stretched segments).
+    """
+
+    repaired: bool
+    motion: object
+    before: Validation
+    after: Validation
+    changes: dict = field(default_factory=dict)
+
+    def summary(self) -> str:
+        c = self.changes
+        if not c.get("rounds"):
+            return "passed as planned; nothing changed" if self.repaired else "not repaired"
+        head = "repaired" if self.repaired else "UNREPAIRABLE: still fails after repair"
+        parts = [f"{head} in {c['rounds']} round(s)"]
+        if c.get("frames_resolved"):
+            parts.append(f"re-solved {c['frames_resolved']} frames (joint change max {c['max_joint_change_rad']:.3f} rad, "
+                         f"CoM shift max {c['max_com_shift_m'] * 1000:.1f} mm)")
+        if c.get("duration_after_s", 0) > c.get("duration_before_s", 0) + 1e-9:
+            parts.append(f"slowed {len(c['stretched_segments'])} segment(s): "
+                         f"{c['duration_before_s']:.2f}s -> {c['duration_after_s']:.2f}s")
+        parts.append(f"CoM margin {self.before.min_margin_m * 1000:.1f} -> {self.after.min_margin_m * 1000:.1f} mm, "
+                     f"torque ratio {self.before.max_torque_ratio:.2f} -> {self.after.max_torque_ratio:.2f}")
+        if not self.repaired:
+            parts.append("remaining: " + "; ".join(self.after.reasons))
+        return "; ".join(parts)
+
+    def to_dict(self) -> dict:
+        return {"repaired": self.repaired, "summary": self.summary(), "changes": self.changes,
+                "before": self.before.to_dict(), "after": self.after.to_dict()}
+
+
+def _has(reasons, *prefixes) -> bool:
+    return any(r.startswith(prefixes) for r in reasons)
+
+
+def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validation, inset: float,
+              ik: BalanceIK) -> tuple[np.ndarray, dict]:
+    """(T, nq) plan with the CoM pulled ``inset`` inside the support polygon on every frame
+    (and further where the ZMP is outside), stance feet pinned, posture kept near the plan."""
+    b = validation.balance
+    T = len(qpos)
+    shift = np.zeros((T, 2))
+    for t, s in enumerate(b.supports):
+        if len(s.polygon) == 0:
+            continue
+        need_com = shrink_target(b.com[t, :2], s.polygon, inset) - b.com[t, :2]
+        need_zmp = shrink_target(b.zmp[t], s.polygon, 0.5 * inset) - b.zmp[t]
+        shift[t] = need_com if np.linalg.norm(need_com) >= np.linalg.norm(need_zmp) else need_zmp
+    # A smooth shift: a jump in the CoM target would itself move the ZMP.
+    shift = smooth(shift, fps, 0.3)
+    todo = np.linalg.norm(shift, axis=1) > 1e-4
+    out = qpos.copy()
+    q = qpos[0].copy()
+    solved = 0
+    for t in range(T):
+        if not todo[t]:
+            q = qpos[t].copy()
+            continue
+        stance = b.supports[t].feet or SIDES
+        feet = {side: ik.foot_pose(qpos[t], side) for side in stance}
+        q = ik.solve(q, qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet)
+        out[t] = q
+        solved += 1
+    joint_change = np.abs(out[:, sim.qpos_adr] - qpos[:, sim.qpos_adr])
+    com_new = np.array([ik.com(q)[:2] for q in out[todo]]) if solved else np.zeros((0, 2))
+    com_shift = np.linalg.norm(com_new - b.com[todo, :2], axis=1) if solved else np.zeros(0)
+    return out, {"frames": solved, "max_joint_change_rad": float(joint_change.max(initial=0.0)),
+                 "mean_joint_change_rad": float(joint_change.mean()) if joint_change.size else 0.0,
+                 "max_com_shift_m": float(com_shift.max(initial=0.0))}
+
+
+def _offending_frames(v: Validation, fps: float, settings: Settings) -> np.ndarray:
+    f = v.feasibility
+    mask = (f.torque_ratio > settings.torque_ratio_max).any(1) | (f.speed_ratio > settings.speed_ratio_max).any(1)
+    mask |= v.balance.zmp_margin < settings.zmp_margin_m
+    if v.fell_at_s is not None:  # the second before a fall
+        i = int(round(v.fell_at_s * fps))
+        mask[max(0, i - int(fps)): i + 1] = True
+    return mask
+
+
+def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
+                before: Validation | None = None) -> tuple[np.ndarray, Validation, Validation, dict]:
+    """:func:`repair` on model qpos (T, nq); returns (qpos, before, after, changes)."""
+    settings = settings or default_settings()
+    rs = settings.repair
+    before = before or check_qpos(sim, qpos, fps, settings)
+    changes = {"rounds": 0, "frames_resolved": 0, "max_joint_change_rad": 0.0, "max_com_shift_m": 0.0,
+               "duration_before_s": len(qpos) / fps, "duration_after_s": len(qpos) / fps,
+               "stretched_segments": []}
+    if before.passed:
+        return qpos, before, before, changes
+    ik = BalanceIK(sim, rs)
+    original = np.asarray(qpos, float)
+    T = len(original)
+    factors = np.ones(max(T - 1, 0))
+    v, current = before, original
+    balance_issue = _has(before.reasons, "CoM", "ZMP", "fell")
+    for rnd in range(rs.max_rounds):
+        changes["rounds"] = rnd + 1
+        # Every round starts from the original plan (stance feet where it puts them), with a
+        # wider inset than the last, and then slows what still fails.
+        base = original
+        if balance_issue:
+            base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.5 ** rnd, ik)
+            changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
+                           mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
+        current = stretch(sim.model, base, fps, factors) if (factors > 1).any() else base
+        v = check_qpos(sim, current, fps, settings)
+        if v.passed:
+            break
+        if (factors > 1).any():  # offending frames on the stretched timeline: check the base instead
+            v_base = check_qpos(sim, base, fps, settings)
+        else:
+            v_base = v
+        mask = _offending_frames(v_base, fps, settings)
+        if not mask.any():
+            continue
+        factors = np.maximum(factors, segment_factors(T, fps, mask, rs.stretch_factor ** (rnd + 1), rs.stretch_pad_s))
+        hit = np.flatnonzero(mask)
+        changes["stretched_segments"].append(
+            {"from_s": float(hit[0] / fps), "to_s": float(hit[-1] / fps), "factor": rs.stretch_factor ** (rnd + 1)})
+        current = stretch(sim.model, base, fps, factors)
+        v = check_qpos(sim, current, fps, settings)
+        if v.passed:
+            break
+    changes["duration_after_s"] = len(current) / fps
+    return current, before, v, changes
+
+
+def repair(robot_motion, robot, settings: Settings | None = None, before: Validation | None = None) -> Repair:
+    """Repair ``robot_motion`` on ``robot`` where it fails the check; see the module doc."""
+    sim = build_sim_robot(robot, settings)
+    q0 = sim.model_qpos(robot_motion)
+    q, before, after, changes = repair_qpos(sim, q0, robot_motion.fps, settings, before)
+    if changes["rounds"] == 0:
+        return Repair(True, robot_motion, before, after, changes)
+    meta = dict(robot_motion.meta, repaired=after.passed, repair_changes=changes)
+    motion = sim.robot_motion(q, robot_motion.fps, meta=meta)
+    return Repair(after.passed, motion, before, after, changes)
