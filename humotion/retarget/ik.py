@@ -27,9 +27,48 @@ FLOOR_GEOM = "humotion_ik_floor"
 def ik_model(robot: Robot) -> mujoco.MjModel:
     """The robot with a floor plane added (for the floor limit); same qpos layout."""
     spec = robot.spec()
+    _add_sole_corners(spec, robot)
     spec.worldbody.add_geom(name=FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                             contype=1, conaffinity=1)
     return spec.compile()
+
+
+def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
+    """Tiny spheres at the lower corners of each foot geom (IK model only), so the floor limit
+    sees every corner of a tilting sole, not only the currently lowest point."""
+    model = robot.model
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    bodies = {b.name: b for b in spec.bodies}
+    for foot in robot.config.feet:
+        for name in foot.geoms:
+            for g in collision_geoms(model, name):
+                body = bodies[model.body(model.geom_bodyid[g]).name]
+                for k, local in enumerate(_lower_corners(model, g)):
+                    body.add_geom(name=f"humotion_sole_{g}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                                  size=[1e-4, 0, 0], pos=local, contype=2, conaffinity=2, mass=0, group=5)
+
+
+def _lower_corners(model: mujoco.MjModel, g: int) -> list[np.ndarray]:
+    """Corner points of geom ``g`` below its centre, in its body's frame (box, capsule, else AABB)."""
+    size = model.geom_size[g]
+    if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+        hx, hy, hz = size
+    elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        hx, hy, hz = 0.0, 0.0, size[1] + size[0]
+    else:
+        hx, hy, hz = model.geom_aabb[g, 3:]
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, model.geom_quat[g])
+    R = R.reshape(3, 3)
+    pts = []
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            for sz in (-1, 1):
+                local = R @ np.array([sx * hx, sy * hy, sz * hz])
+                pts.append(model.geom_pos[g] + local)
+    pts = sorted(pts, key=lambda p: p[2])[:4]
+    return pts
 
 
 @dataclass
@@ -50,7 +89,71 @@ class IkOptions:
     iterations: int = 1
     first_frame_iterations: int = 60
     pinned_feet: bool = True
-    self_collision_margin: float = 0.002
+    hard_pins: bool = True
+    touchdown_height: float = 0.004
+    self_collision_margin: float = 0.005
+    floor_margin: float = 0.001
+    base_linear_speed: float = 2.0
+    base_angular_speed: float = 2.0
+
+
+class FootPinTask(mink.Task):
+    """Keep a frame's horizontal position and heading (x, y, yaw) at a target, world frame.
+
+    Used as an equality constraint (``constraints=``) for a planted foot: the sole may still
+    settle vertically and level out (soft FrameTask), but it cannot slide or twist.
+    """
+
+    k = 3
+
+    def __init__(self, model: mujoco.MjModel, frame_name: str, frame_type: str):
+        super().__init__(cost=np.ones(3), gain=1.0)
+        self.model = model
+        self.kind = frame_type
+        obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}
+        self.id = mujoco.mj_name2id(model, obj[frame_type], frame_name)
+        self.target = np.zeros(3)  # x, y, yaw
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+
+    def _pose(self, data):
+        if self.kind == "site":
+            return data.site_xpos[self.id], data.site_xmat[self.id]
+        if self.kind == "body":
+            return data.xpos[self.id], data.xmat[self.id]
+        return data.geom_xpos[self.id], data.geom_xmat[self.id]
+
+    def current(self, data) -> np.ndarray:
+        pos, mat = self._pose(data)
+        return np.array([pos[0], pos[1], np.arctan2(mat[3], mat[0])])
+
+    def compute_error(self, configuration) -> np.ndarray:
+        e = self.current(configuration.data) - self.target
+        e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
+        return e
+
+    def compute_jacobian(self, configuration) -> np.ndarray:
+        d = configuration.data
+        if self.kind == "site":
+            mujoco.mj_jacSite(self.model, d, self._jacp, self._jacr, self.id)
+        elif self.kind == "body":
+            mujoco.mj_jacBody(self.model, d, self._jacp, self._jacr, self.id)
+        else:
+            mujoco.mj_jacGeom(self.model, d, self._jacp, self._jacr, self.id)
+        return np.vstack([self._jacp[:2], self._jacr[2:3]])
+
+
+class CollisionLimit(mink.CollisionAvoidanceLimit):
+    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve.
+
+    mink 1.3 bounds the QP variable (a displacement, ``v * dt``) by ``gain * (d - d_min) / dt``,
+    which at 30 fps lets geoms close 25x the gap in one step. Evaluating the limit with
+    ``dt = 1`` bounds the displacement by ``gain * (d - d_min)``: the gap can never be crossed.
+    """
+
+    def compute_qp_inequalities(self, configuration, dt):
+        del dt
+        return super().compute_qp_inequalities(configuration, 1.0)
 
 
 def self_collision_pairs(robot: Robot, model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]:
@@ -85,18 +188,31 @@ class IkSolver:
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model)]
         if o.collision_limit and robot.config.collision_pairs:
-            self.base_limits.append(mink.CollisionAvoidanceLimit(
+            self.base_limits.append(CollisionLimit(
                 self.model, self_collision_pairs(robot, self.model),
-                minimum_distance_from_collisions=o.self_collision_margin, collision_detection_distance=0.02))
+                minimum_distance_from_collisions=o.self_collision_margin, collision_detection_distance=0.05))
         if o.floor_limit:
-            self.base_limits.append(mink.CollisionAvoidanceLimit(
+            self.base_limits.append(CollisionLimit(
                 self.model, [(robot_collision_geoms(self.model), [FLOOR_GEOM])],
-                minimum_distance_from_collisions=0.0, collision_detection_distance=0.01))
+                minimum_distance_from_collisions=o.floor_margin, collision_detection_distance=0.05))
+        self._floor = self.model.geom(FLOOR_GEOM).id
+        self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
+        self._fromto = np.empty(6)
+        self._foot_geoms = {}
+        for f in robot.config.feet:
+            self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
 
     def limits(self, dt: float, with_velocity: bool) -> list:
         if not (with_velocity and self.options.velocity_limit and self.velocity_limits):
             return self.base_limits
-        return self.base_limits + [mink.VelocityLimit(self.model, self.velocity_limits)]
+        if not hasattr(self, "_velocity_limits"):
+            o = self.options
+            self._velocity_limits = [
+                mink.VelocityLimit(self.model, self.velocity_limits),
+                mink.FreeJointVelocityLimit(self.model, max_linear_velocity=o.base_linear_speed,
+                                            max_angular_velocity=o.base_angular_speed),
+            ]
+        return self.base_limits + self._velocity_limits
 
     def make_tasks(self, targets: Targets) -> list[mink.FrameTask]:
         tasks = []
@@ -136,7 +252,7 @@ class IkSolver:
         foot_tasks = tasks[-n_feet:]
         foot_frames = targets.frames[-n_feet:]
         swing_cost = [t.cost.copy() for t in foot_tasks]
-        pinned_cost = [c * np.array([1, 1, 4, 2, 2, 1]) * 3.0 for c in swing_cost]
+        pinned_cost = [c * np.array([1, 1, 4, 2, 2, 1]) * 20.0 for c in swing_cost]
         poses = [fr.pose for fr in targets.frames]
         damping = self.robot.config.ik_damping
         conf = self.configuration
@@ -145,7 +261,8 @@ class IkSolver:
         qpos = np.empty((T, self.model.nq))
         pinned = np.zeros((T, 2), bool)
         pin_pose = [None, None]
-        limits_first = self.limits(dt, with_velocity=False)
+        pins = [FootPinTask(self.model, fr.name, fr.kind) for fr in foot_frames]
+        pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
         limits_run = self.limits(dt, with_velocity=True)
         for t in range(T):
             for task, pose in zip(tasks, poses):
@@ -154,7 +271,13 @@ class IkSolver:
                 for s in range(n_feet):
                     if targets.contacts[t, s]:
                         if pin_pose[s] is None:
-                            pin_pose[s] = self._flat_on_floor(foot_frames[s], t, conf)
+                            pose = self._flat_on_floor(foot_frames[s], t, conf)
+                            if t > 0 and self._sole_height(foot_frames[s], conf) > o.touchdown_height:
+                                # Still in the air (the robot lags the human): drop straight down.
+                                foot_tasks[s].transform_target_to_world = pose
+                                foot_tasks[s].cost[:] = pinned_cost[s]
+                                continue
+                            pin_pose[s] = pose
                         foot_tasks[s].transform_target_to_world = pin_pose[s]
                         foot_tasks[s].cost[:] = pinned_cost[s]
                         pinned[t, s] = True
@@ -162,12 +285,52 @@ class IkSolver:
                         pin_pose[s] = None
                         foot_tasks[s].cost[:] = swing_cost[s]
             n_iter = o.first_frame_iterations if t == 0 else o.iterations
-            limits = limits_first if t == 0 else limits_run
+            active = [pins[s] for s in range(n_feet) if pinned[t, s]] if o.hard_pins else []
+            for s in range(n_feet):
+                if pinned[t, s] and o.hard_pins:
+                    pins[s].target = self._pin_target(pin_pose[s])
+                    foot_tasks[s].cost[:] = pinned_soft[s]
             for _ in range(n_iter):
-                v = mink.solve_ik(conf, all_tasks, dt, SOLVER, damping=damping, limits=limits)
+                try:
+                    v = mink.solve_ik(conf, all_tasks, dt, SOLVER, damping=damping, limits=limits_run,
+                                      constraints=active or None)
+                except mink.NoSolutionFound:
+                    # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
+                    for s in range(n_feet):
+                        if pinned[t, s]:
+                            foot_tasks[s].cost[:] = pinned_cost[s]
+                    v = mink.solve_ik(conf, all_tasks, dt, SOLVER, damping=damping, limits=limits_run)
                 conf.integrate_inplace(v, dt)
+            if o.floor_limit:
+                self._lift_above_floor(conf)
             qpos[t] = conf.q
         return qpos, pinned
+
+    def _sole_height(self, frame, conf) -> float:
+        """Height (m) of the lowest foot geom above the floor."""
+        d = conf.data
+        return float(min(mujoco.mj_geomDistance(self.model, d, g, self._floor, 0.2, self._fromto)
+                         for g in self._foot_geoms[frame.name]))
+
+    @staticmethod
+    def _pin_target(pose: SE3) -> np.ndarray:
+        R = pose.rotation().as_matrix()
+        p = pose.translation()
+        return np.array([p[0], p[1], np.arctan2(R[1, 0], R[0, 0])])
+
+    def _lift_above_floor(self, conf: mink.Configuration) -> None:
+        """Raise the base by the depth of any geom below the floor (the linearised floor limit
+        can let a tilting box corner dip by a millimetre or two)."""
+        m, d = self.model, conf.data
+        g = self._floor_geoms
+        low = g[d.geom_xpos[g, 2] - m.geom_rbound[g] < 0.0]
+        depth = 0.0
+        for gid in low:
+            depth = min(depth, mujoco.mj_geomDistance(m, d, int(gid), self._floor, 0.01, self._fromto))
+        if depth < 0.0:
+            q = conf.q.copy()
+            q[2] -= depth
+            conf.update(q)
 
     def _flat_on_floor(self, frame, t: int, conf: mink.Configuration) -> SE3:
         """Target for a planted foot: where the robot sole is now (xy), on the floor, level,
@@ -188,7 +351,7 @@ class IkSolver:
         # Level rotation: the target rotation with its tilt removed, turned to the current heading.
         level = _remove_tilt(target_R)
         level = _rot_z(yaw_now - yaw_t) @ level
-        pos = np.array([xpos[0], xpos[1], 0.0])
+        pos = np.array([xpos[0], xpos[1], self.options.floor_margin])
         return SE3.from_rotation_and_translation(mink.SO3.from_matrix(level), pos)
 
 
