@@ -1,0 +1,434 @@
+"""Links to a chain of servos: the real one through ``dynamixel_sdk``, and a dry run.
+
+A :class:`Link` speaks in servo IDs and position ticks; :mod:`humotion.hardware.stream`
+does the radians, the limits and the timing. Both links share one small interface:
+
+    open() / close()            the port (a dry run opens none)
+    identify()                  ping every mapped servo, check its model, before anything moves
+    configure()                 torque off, operating mode, return delay, profile, read limits
+    torque_on() / torque_off()
+    write_goals({id: ticks})    one SYNC_WRITE of Goal Position
+    read_present() -> {id: ticks}  one SYNC_READ of Present Position; the status error byte
+                                of every reply is checked, and an alert bit is followed by a
+                                read of Hardware Error Status, so a servo fault surfaces in
+                                the cycle it happens.
+
+Every communication fault raises :class:`~humotion.errors.HardwareError` with a message naming
+the servo, its joint and what went wrong.
+"""
+
+from __future__ import annotations
+
+import select
+import sys
+from dataclasses import replace
+
+import dynamixel_sdk as sdk
+
+from humotion.errors import HardwareError
+from humotion.hardware import protocol as P
+from humotion.hardware.control_table import OPERATING_MODES, XM430_W350
+from humotion.hardware.servo_map import ServoMap
+
+T = XM430_W350  # every supported model shares these addresses
+
+
+class Link:
+    """Base class: the interface :func:`humotion.hardware.stream.stream_motion` drives.
+
+    Attributes:
+        servo_map: the map; :meth:`configure` may narrow its tick limits to the servos' own.
+        bytes_sent, bytes_received: bus traffic so far (without stuffing).
+    """
+
+    name = "link"
+
+    def __init__(self, servo_map: ServoMap):
+        self.servo_map = servo_map
+        self.bytes_sent = 0
+        self.bytes_received = 0
+
+    # -- interface -------------------------------------------------------------------
+    def open(self) -> None: ...
+
+    def close(self) -> None: ...
+
+    def identify(self) -> dict[int, int]:
+        raise NotImplementedError
+
+    def configure(self) -> None:
+        raise NotImplementedError
+
+    def torque_on(self) -> None:
+        raise NotImplementedError
+
+    def torque_off(self) -> None:
+        raise NotImplementedError
+
+    def write_goals(self, goals: dict[int, int]) -> None:
+        raise NotImplementedError
+
+    def read_present(self) -> dict[int, int]:
+        raise NotImplementedError
+
+    def safe_stop(self, on_end: str) -> str:
+        """End the stream: ``"torque_off"`` (broadcast, needs no reply) or ``"hold"``.
+
+        Returns a note of what was done; never raises (it runs on the error path)."""
+        if on_end == "hold":
+            return "holding the last goal"
+        try:
+            self.torque_off(broadcast=True)
+            return "torque off"
+        except Exception as e:  # the bus itself may be what failed
+            return f"torque off failed: {e}"
+
+    # -- shared helpers --------------------------------------------------------------
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def read_present_radians(self) -> dict[str, float]:
+        """{joint: radians} of every mapped servo, e.g. after a teach-in pose by hand."""
+        ticks = self.read_present()
+        return {s.joint: s.to_radians(ticks[s.id]) for s in self.servo_map.servos}
+
+    def cycle_bytes(self) -> int:
+        """Bytes one streaming cycle puts on the wire: SYNC_WRITE of 4-byte goals, SYNC_READ
+        instruction and one 4-byte status reply per servo (without stuffing)."""
+        n = len(self.servo_map.servos)
+        return (14 + 5 * n) + (14 + n) + n * (11 + 4)
+
+    def physical_cycle_time(self) -> float:
+        """Seconds the cycle's bytes take at the baud rate: bytes x 10 bits / baud."""
+        return self.cycle_bytes() * 10.0 / self.servo_map.baudrate
+
+
+class _PortHandler(sdk.PortHandler):
+    """The SDK's PortHandler with a configurable USB latency in the status timeout, and a
+    read that waits (in ``select``, up to ``poll_s``) instead of spinning when nothing has
+    arrived yet.
+
+    The SDK waits ``bytes x byte_time + 2 x 16 ms + 2 ms``; 16 ms is the FTDI default latency
+    timer. With the adapter set to 1 ms, a lost reply is caught in a few ms instead of 34.
+    The SDK's own read returns at once and its receive loop spins on it, holding a CPU and,
+    in one process with the virtual bus, the GIL; a short blocking wait frees both.
+    """
+
+    def __init__(self, port_name: str, latency_timer_ms: float, poll_s: float = 0.0005):
+        super().__init__(port_name)
+        self.latency_timer_ms = latency_timer_ms
+        self.poll_s = poll_s
+
+    def readPort(self, length):  # noqa: N802 (SDK name)
+        data = self.ser.read(length)
+        if not data and length:
+            select.select([self.ser.fileno()], [], [], self.poll_s)
+            data = self.ser.read(length)
+        return data
+
+    def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK name)
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = self.tx_time_per_byte * packet_length + self.latency_timer_ms * 2.0 + 2.0
+
+
+class PacketHandler2(sdk.Protocol2PacketHandler):
+    """The SDK's Protocol 2.0 packet handler with its byte stuffing made effective.
+
+    In dynamixel-sdk 4.1.0, ``addStuffing`` builds a new list when it has to insert a byte
+    and returns it, but ``txPacket`` ignores the return value, so a packet whose parameters
+    contain ``FF FF FD`` goes out unstuffed. Here the stuffed bytes are written back into the
+    caller's list, so ``txPacket`` sends them (with the length and CRC of the stuffed packet).
+    """
+
+    def addStuffing(self, packet):  # noqa: N802 (SDK name)
+        stuffed = super().addStuffing(list(packet))
+        packet[:] = stuffed
+        return packet
+
+
+class ServoLink(Link):
+    """The real link: ``dynamixel_sdk`` Protocol 2.0 on a serial port (or a virtual bus pty).
+
+    Args:
+        servo_map: which servos, with their limits.
+        port: device, e.g. ``/dev/ttyUSB0``.
+        baudrate: bit/s (default: the map's).
+        latency_timer_ms: USB latency for the status timeout (default: the map's).
+    """
+
+    name = "servo"
+
+    def __init__(self, servo_map: ServoMap, port: str, *, baudrate: int | None = None,
+                 latency_timer_ms: float | None = None):
+        super().__init__(servo_map)
+        self.port_name = port
+        self.baudrate = baudrate or servo_map.baudrate
+        self.latency_timer_ms = servo_map.latency_timer_ms if latency_timer_ms is None else latency_timer_ms
+        self.port: _PortHandler | None = None
+        self.ph = PacketHandler2()
+        self._sync_write = None
+        self._sync_read = None
+
+    # -- port ------------------------------------------------------------------------
+    def open(self) -> None:
+        if self.port is not None:
+            return
+        port = _PortHandler(self.port_name, self.latency_timer_ms)
+        try:
+            ok = port.openPort() and port.setBaudRate(self.baudrate)
+        except Exception as e:  # serial.SerialException, OSError
+            raise HardwareError(f"cannot open {self.port_name}: {e}") from None
+        if not ok:
+            raise HardwareError(f"cannot open {self.port_name} at {self.baudrate} bit/s")
+        self.port = port
+        ids = self.servo_map.ids
+        self._sync_write = sdk.GroupSyncWrite(port, self.ph, T["goal_position"].address, 4)
+        for i in ids:
+            self._sync_write.addParam(i, [0, 0, 0, 0])
+        self._sync_read = sdk.GroupSyncRead(port, self.ph, T["present_position"].address, 4)
+        for i in ids:
+            self._sync_read.addParam(i)
+
+    def close(self) -> None:
+        if self.port is not None:
+            try:
+                self.port.closePort()
+            finally:
+                self.port = None
+
+    def _require_open(self) -> _PortHandler:
+        if self.port is None:
+            raise HardwareError("the link is not open")
+        return self.port
+
+    # -- faults ------------------------------------------------------------------------
+    def _comm_fault(self, servo_id: int, result: int, what: str) -> HardwareError:
+        label = self.servo_map.label(servo_id)
+        if result == sdk.COMM_RX_TIMEOUT:
+            return HardwareError(
+                f"{label}: no status packet {what} (timeout after "
+                f"{self.latency_timer_ms * 2 + 2:.0f} ms + transfer time) on {self.port_name}")
+        if result == sdk.COMM_RX_CORRUPT:
+            return HardwareError(f"{label}: corrupt status packet {what} (CRC mismatch or truncated) on {self.port_name}")
+        return HardwareError(f"{label}: communication failed {what}: {self.ph.getTxRxResult(result)}")
+
+    def _check_status(self, servo_id: int, error: int, what: str) -> None:
+        if error & P.ERR_ALERT:
+            raise self._hardware_fault(servo_id)
+        if error:
+            raise HardwareError(f"{self.servo_map.label(servo_id)} refused {what}: {P.describe_error(error)}")
+
+    def _hardware_fault(self, servo_id: int) -> HardwareError:
+        """Read Hardware Error Status of a servo whose status had the alert bit."""
+        value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, T["hardware_error_status"].address)
+        detail = P.describe_hardware_error(value) if result == sdk.COMM_SUCCESS else "status unreadable"
+        return HardwareError(f"{self.servo_map.label(servo_id)} reports a hardware error: {detail}")
+
+    def _write(self, servo_id: int, name: str, value: int) -> None:
+        reg = T[name]
+        fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[reg.size]
+        result, error = fn(self._require_open(), servo_id, reg.address, int(value) & ((1 << 8 * reg.size) - 1))
+        self.bytes_sent += 12 + reg.size
+        self.bytes_received += 11
+        if result != sdk.COMM_SUCCESS:
+            raise self._comm_fault(servo_id, result, f"after writing {name}")
+        self._check_status(servo_id, error, f"writing {name}={value}")
+
+    def _read(self, servo_id: int, name: str) -> int:
+        reg = T[name]
+        fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}[reg.size]
+        value, result, error = fn(self._require_open(), servo_id, reg.address)
+        self.bytes_sent += 14
+        self.bytes_received += 11 + reg.size
+        if result != sdk.COMM_SUCCESS:
+            raise self._comm_fault(servo_id, result, f"reading {name}")
+        self._check_status(servo_id, error, f"reading {name}")
+        if reg.signed and value >= 1 << (8 * reg.size - 1):
+            value -= 1 << (8 * reg.size)
+        return value
+
+    # -- interface -----------------------------------------------------------------------
+    def identify(self) -> dict[int, int]:
+        """Ping every mapped servo and check its model number. Returns {id: model_number}."""
+        port = self._require_open()
+        found = {}
+        for s in self.servo_map.servos:
+            model_number, result, error = self.ph.ping(port, s.id)
+            self.bytes_sent += 10
+            self.bytes_received += 14
+            if result != sdk.COMM_SUCCESS:
+                raise HardwareError(
+                    f"{self.servo_map.label(s.id)} did not answer a ping on {self.port_name} at "
+                    f"{self.baudrate} bit/s ({self.ph.getTxRxResult(result)}); check wiring, ID and baud rate")
+            if model_number != s.model.model_number:
+                raise HardwareError(
+                    f"{self.servo_map.label(s.id)} is model number {model_number}, the servo map says "
+                    f"{s.model.name} ({s.model.model_number})")
+            found[s.id] = model_number
+        return found
+
+    def check_hardware_errors(self) -> None:
+        """One BULK_READ of every servo's Hardware Error Status; raises on any set bit."""
+        port = self._require_open()
+        bulk = sdk.GroupBulkRead(port, self.ph)
+        addr = T["hardware_error_status"].address
+        for i in self.servo_map.ids:
+            bulk.addParam(i, addr, 1)
+        bulk.txPacket()
+        for i in self.servo_map.ids:
+            data, result, error = self.ph.readRx(port, i, 1)
+            if result != sdk.COMM_SUCCESS:
+                raise self._comm_fault(i, result, "to the hardware-error bulk read")
+            if data and data[0]:
+                raise HardwareError(
+                    f"{self.servo_map.label(i)} reports a hardware error: {P.describe_hardware_error(data[0])}; "
+                    "power-cycle or reboot it before streaming")
+        self.bytes_sent += 10 + 5 * len(self.servo_map.ids)
+        self.bytes_received += 12 * len(self.servo_map.ids)
+
+    def configure(self) -> None:
+        """Torque off; Operating Mode, Return Delay Time, profile; read each servo's
+        Min/Max Position Limit and narrow the map's tick limits to them; then one BULK_READ
+        of Hardware Error Status (after the return delay is set, so it fits the timeout)."""
+        servos = []
+        for s in self.servo_map.servos:
+            self._write(s.id, "torque_enable", 0)
+            if self._read(s.id, "operating_mode") != OPERATING_MODES[s.operating_mode]:
+                self._write(s.id, "operating_mode", OPERATING_MODES[s.operating_mode])
+            delay = round(s.return_delay_us / 2)
+            if self._read(s.id, "return_delay_time") != delay:
+                self._write(s.id, "return_delay_time", delay)
+            self._write(s.id, "profile_acceleration", s.profile_acceleration)
+            self._write(s.id, "profile_velocity", s.profile_velocity)
+            lo = max(s.min_ticks, self._read(s.id, "min_position_limit"))
+            hi = min(s.max_ticks, self._read(s.id, "max_position_limit"))
+            if lo >= hi:
+                raise HardwareError(f"{self.servo_map.label(s.id)}: its position limits leave no range "
+                                    f"inside the servo map's [{s.min_ticks}, {s.max_ticks}]")
+            servos.append(replace(s, min_ticks=lo, max_ticks=hi))
+        self.servo_map = replace(self.servo_map, servos=tuple(servos))
+        self.check_hardware_errors()
+
+    def torque_on(self) -> None:
+        for s in self.servo_map.servos:
+            self._write(s.id, "torque_enable", 1)
+
+    def torque_off(self, broadcast: bool = False) -> None:
+        """Torque off every servo: one by one with confirmation, or one broadcast WRITE that
+        needs no reply (used on the error path, where a servo may be gone)."""
+        port = self._require_open()
+        if broadcast:
+            result = self.ph.write1ByteTxOnly(port, P.BROADCAST_ID, T["torque_enable"].address, 0)
+            self.bytes_sent += 13
+            if result != sdk.COMM_SUCCESS:
+                raise HardwareError(f"broadcast torque off failed: {self.ph.getTxRxResult(result)}")
+            return
+        for s in self.servo_map.servos:
+            self._write(s.id, "torque_enable", 0)
+
+    def write_goals(self, goals: dict[int, int]) -> None:
+        for i, ticks in goals.items():
+            v = int(ticks) & 0xFFFFFFFF
+            self._sync_write.changeParam(i, [v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, v >> 24])
+        result = self._sync_write.txPacket()
+        self.bytes_sent += 14 + 5 * len(goals)
+        if result != sdk.COMM_SUCCESS:
+            raise HardwareError(f"SYNC_WRITE of goal positions failed: {self.ph.getTxRxResult(result)}")
+
+    def read_present(self) -> dict[int, int]:
+        port = self._require_open()
+        result = self._sync_read.txPacket()
+        ids = self.servo_map.ids
+        self.bytes_sent += 14 + len(ids)
+        if result != sdk.COMM_SUCCESS:
+            raise HardwareError(f"SYNC_READ of present positions failed: {self.ph.getTxRxResult(result)}")
+        out, alerted = {}, []
+        for i in ids:
+            data, result, error = self.ph.readRx(port, i, 4)
+            if result != sdk.COMM_SUCCESS:
+                raise self._comm_fault(i, result, "to the present-position sync read")
+            self.bytes_received += 15
+            if error & P.ERR_ALERT:
+                alerted.append(i)  # finish the read first: the other replies are on the wire
+            else:
+                self._check_status(i, error, "the present-position sync read")
+            out[i] = int.from_bytes(bytes(data[:4]), "little", signed=True)
+        if alerted:
+            raise self._hardware_fault(alerted[0])
+        return out
+
+
+class DryRunLink(Link):
+    """Opens no port: builds the exact Protocol 2.0 packets a :class:`ServoLink` would send,
+    prints them (setup in full, streaming cycles summarised) and keeps them in ``sent``.
+
+    Present positions read back are the last goals (an ideal servo), starting at 0 rad.
+    """
+
+    name = "dry-run"
+
+    def __init__(self, servo_map: ServoMap, *, out=None, verbose: bool = False, show_cycles: int = 3):
+        super().__init__(servo_map)
+        self.out = sys.stdout if out is None else out
+        self.verbose = verbose
+        self.show_cycles = show_cycles
+        self.sent: list[bytes] = []
+        self._present = {s.id: s.to_ticks(0.0) for s in servo_map.servos}
+        self._goal_packets = 0
+
+    def _emit(self, packet: bytes, what: str, always: bool = True) -> None:
+        self.sent.append(packet)
+        self.bytes_sent += len(packet)
+        if always or self.verbose:
+            print(f"dry-run: {what:<40s} {packet.hex(' ').upper()}", file=self.out)
+
+    def identify(self) -> dict[int, int]:
+        for s in self.servo_map.servos:
+            self._emit(P.build_instruction(s.id, P.PING), f"PING {self.servo_map.label(s.id)}")
+        return {s.id: s.model.model_number for s in self.servo_map.servos}
+
+    def configure(self) -> None:
+        for s in self.servo_map.servos:
+            for name, value in (("torque_enable", 0), ("operating_mode", OPERATING_MODES[s.operating_mode]),
+                                ("return_delay_time", round(s.return_delay_us / 2)),
+                                ("profile_acceleration", s.profile_acceleration),
+                                ("profile_velocity", s.profile_velocity)):
+                reg = T[name]
+                self._emit(P.build_write(s.id, reg.address, reg.size, value), f"WRITE {name}={value} id {s.id}",
+                           always=self.verbose)
+        print(f"dry-run: (configured {len(self.servo_map.servos)} servos: torque off, position mode, "
+              "return delay, profile)", file=self.out)
+        params = b"".join(bytes((i,)) + P.le(T["hardware_error_status"].address, 2) + P.le(1, 2)
+                          for i in self.servo_map.ids)
+        self._emit(P.build_instruction(P.BROADCAST_ID, P.BULK_READ, params), "BULK_READ hardware error status")
+
+    def torque_on(self) -> None:
+        for s in self.servo_map.servos:
+            self._emit(P.build_write(s.id, T["torque_enable"].address, 1, 1), f"WRITE torque_enable=1 id {s.id}",
+                       always=self.verbose)
+        print(f"dry-run: (torque on for {len(self.servo_map.servos)} servos)", file=self.out)
+
+    def torque_off(self, broadcast: bool = False) -> None:
+        ids = [P.BROADCAST_ID] if broadcast else list(self.servo_map.ids)
+        for i in ids:
+            self._emit(P.build_write(i, T["torque_enable"].address, 1, 0), f"WRITE torque_enable=0 id {i}")
+
+    def write_goals(self, goals: dict[int, int]) -> None:
+        packet = P.build_sync_write(T["goal_position"].address, 4, goals)
+        self._goal_packets += 1
+        show = self._goal_packets <= self.show_cycles
+        if self._goal_packets == self.show_cycles + 1 and not self.verbose:
+            print("dry-run: ... (one SYNC_WRITE + SYNC_READ per cycle; --verbose prints all)", file=self.out)
+        self._emit(packet, f"SYNC_WRITE goal_position #{self._goal_packets}", always=show)
+        self._present.update(goals)
+
+    def read_present(self) -> dict[int, int]:
+        packet = P.build_sync_read(T["present_position"].address, 4, self.servo_map.ids)
+        self.sent.append(packet)
+        self.bytes_sent += len(packet)
+        return dict(self._present)
+

@@ -1,0 +1,307 @@
+"""The servo map: which Dynamixel drives which robot joint, and within which limits.
+
+A small YAML file (schema: ``servo_map.schema.yaml`` next to this module), validated on
+load; a bad field raises :class:`~humotion.errors.ConfigError` naming the file, the line and
+the field. Example::
+
+    robot: humo20
+    baudrate: 2000000
+    defaults: {model: XM430-W350, max_speed: 4.0}
+    joints:
+      r_sho_pitch: {id: 1, direction: 1, zero_offset_ticks: 0, lower: -2.6, upper: 2.6}
+
+Limits are radians. The effective limits of a joint are the intersection of its radian
+limits, the servo's Min/Max Position Limit ticks, and, when a MJCF is given
+(:meth:`ServoMap.clamped_to_mjcf`), the MJCF joint range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+
+from humotion.errors import ConfigError
+from humotion.hardware import units
+from humotion.hardware.control_table import MODELS, ServoModel
+
+SCHEMA_PATH = Path(__file__).with_name("servo_map.schema.yaml")
+ASSETS = Path(__file__).resolve().parents[1] / "assets" / "robots"
+
+
+@dataclass(frozen=True)
+class JointServo:
+    """One joint's servo.
+
+    Attributes:
+        joint: robot joint name (as in the MJCF / RobotMotion.joint_names).
+        id: Dynamixel ID.
+        model: servo model (control table, ticks per turn).
+        direction: +1 or -1.
+        zero_offset_ticks: calibration offset added at 0 rad.
+        lower, upper: joint limits, radians.
+        min_ticks, max_ticks: servo position limits, ticks.
+        max_speed: cap on the commanded joint speed, rad/s.
+        profile_velocity, profile_acceleration, return_delay_us: servo settings written at start.
+    """
+
+    joint: str
+    id: int
+    model: ServoModel
+    direction: int
+    zero_offset_ticks: int
+    lower: float
+    upper: float
+    min_ticks: int = 0
+    max_ticks: int = 4095
+    max_speed: float = 4.0
+    operating_mode: str = "position"
+    profile_velocity: int = 0
+    profile_acceleration: int = 0
+    return_delay_us: int = 0
+
+    @property
+    def bounds(self) -> tuple[int, int]:
+        """(lo, hi) ticks a goal may take (see :func:`humotion.hardware.units.tick_bounds`)."""
+        return units.tick_bounds(self)
+
+    @property
+    def limits(self) -> tuple[float, float]:
+        """(lower, upper) effective radian limits."""
+        return units.radian_bounds(self)
+
+    def to_ticks(self, radians: float) -> int:
+        return units.radians_to_ticks(self, radians)
+
+    def to_radians(self, ticks: int) -> float:
+        return units.ticks_to_radians(self, ticks)
+
+
+@dataclass(frozen=True)
+class ServoMap:
+    """All servos of one robot, in map order.
+
+    Attributes:
+        robot: robot name.
+        servos: one :class:`JointServo` per joint.
+        baudrate: bus speed, bit/s.
+        control_rate_hz: default streaming rate.
+        latency_timer_ms: USB adapter latency used for the status timeout.
+        approach_speed: rad/s cap while moving to the first frame.
+        on_end: ``"torque_off"`` or ``"hold"``.
+        path: the file it came from, if any.
+    """
+
+    robot: str
+    servos: tuple[JointServo, ...]
+    baudrate: int = 2_000_000
+    control_rate_hz: float = 125.0
+    latency_timer_ms: float = 16.0
+    approach_speed: float = 0.4
+    on_end: str = "torque_off"
+    path: str | None = None
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        return tuple(s.joint for s in self.servos)
+
+    @property
+    def ids(self) -> tuple[int, ...]:
+        return tuple(s.id for s in self.servos)
+
+    def __getitem__(self, joint: str) -> JointServo:
+        for s in self.servos:
+            if s.joint == joint:
+                return s
+        raise KeyError(joint)
+
+    def by_id(self, servo_id: int) -> JointServo:
+        for s in self.servos:
+            if s.id == servo_id:
+                return s
+        raise KeyError(servo_id)
+
+    def label(self, servo_id: int) -> str:
+        """``'servo 7 (r_hip_yaw)'`` for messages."""
+        try:
+            return f"servo {servo_id} ({self.by_id(servo_id).joint})"
+        except KeyError:
+            return f"servo {servo_id}"
+
+    def clamped_to_mjcf(self, mjcf) -> "ServoMap":
+        """A copy whose joint limits are also inside the MJCF joint ranges (limited hinges).
+
+        Raises ConfigError if a mapped joint is not in the MJCF, or the intersection is empty.
+        """
+        ranges = mjcf_joint_ranges(str(mjcf))
+        servos = []
+        for s in self.servos:
+            if s.joint not in ranges:
+                raise ConfigError(f"joint is not in the MJCF {mjcf}", path=self.path, field=s.joint)
+            rng = ranges[s.joint]
+            if rng is None:
+                servos.append(s)
+                continue
+            lo, hi = max(s.lower, rng[0]), min(s.upper, rng[1])
+            if not lo < hi:
+                raise ConfigError(
+                    f"limits [{s.lower}, {s.upper}] do not overlap the MJCF range [{rng[0]}, {rng[1]}]",
+                    path=self.path, field=s.joint,
+                )
+            servos.append(replace(s, lower=lo, upper=hi))
+        return replace(self, servos=tuple(servos))
+
+
+@lru_cache(maxsize=8)
+def mjcf_joint_ranges(mjcf: str) -> dict[str, tuple[float, float] | None]:
+    """{hinge joint name: (lo, hi) radians, or None if unlimited} of a MJCF file."""
+    import mujoco
+
+    try:
+        model = mujoco.MjModel.from_xml_path(mjcf)
+    except (ValueError, FileNotFoundError) as e:
+        raise ConfigError(f"cannot load MJCF ({e})", path=mjcf) from None
+    out = {}
+    for j in range(model.njnt):
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        limited = bool(model.jnt_limited[j])
+        out[name] = tuple(float(x) for x in model.jnt_range[j]) if limited else None
+    return out
+
+
+# -- loading and validation ----------------------------------------------------------------
+
+@lru_cache(maxsize=1)
+def _schema() -> dict:
+    with open(SCHEMA_PATH) as f:
+        return yaml.safe_load(f)
+
+
+def default_servo_map_path(robot: str = "humo20") -> Path:
+    return ASSETS / robot / "servo_map.yaml"
+
+
+def load_servo_map(path=None, *, mjcf=None) -> ServoMap:
+    """Load and validate a servo map YAML (default: the bundled humo20 map).
+
+    With ``mjcf``, the joint limits are also clamped to that MJCF's joint ranges.
+    """
+    path = Path(path) if path is not None else default_servo_map_path()
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError("no such servo map", path=path) from None
+    smap = parse_servo_map(text, path=path)
+    return smap.clamped_to_mjcf(mjcf) if mjcf is not None else smap
+
+
+def parse_servo_map(text: str, *, path=None) -> ServoMap:
+    """Validate servo-map YAML ``text``; errors name ``path``, the line and the field."""
+    try:
+        root = yaml.compose(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        raise ConfigError(f"not valid YAML ({getattr(e, 'problem', e)})", path=path,
+                          line=None if mark is None else mark.line + 1) from None
+    if root is None or not isinstance(root, yaml.MappingNode):
+        raise ConfigError("a servo map must be a YAML mapping", path=path)
+    lines = {}
+    data = _to_python(root, (), lines)
+    schema = _schema()
+
+    def fail(msg, key):
+        raise ConfigError(msg, path=path, line=lines.get(key), field=".".join(key) if key else None)
+
+    top = _check_fields(data, schema["top"], (), fail, lines)
+    defaults = top["defaults"]
+    if not isinstance(defaults, dict):
+        fail("must be a mapping of joint fields", ("defaults",))
+    for k in defaults:
+        if k not in schema["joint"] or schema["joint"][k].get("required"):
+            fail("not a field that can have a default", ("defaults", k))
+    _check_fields(defaults, {k: schema["joint"][k] for k in defaults}, ("defaults",), fail, lines)
+    joints = top["joints"]
+    if not isinstance(joints, dict) or not joints:
+        fail("must map joint names to servo fields", ("joints",))
+    servos, seen_ids = [], {}
+    for name, fields in joints.items():
+        key = ("joints", str(name))
+        if not isinstance(fields, dict):
+            fail("must be a mapping of servo fields", key)
+        merged = {**defaults, **fields}
+        for k in defaults:
+            lines.setdefault(key + (k,), lines.get(("defaults", k)))
+        v = _check_fields(merged, schema["joint"], key, fail, lines)
+        if v["id"] in seen_ids:
+            fail(f"ID {v['id']} is already used by joint {seen_ids[v['id']]}", key + ("id",))
+        seen_ids[v["id"]] = name
+        if not v["lower"] < v["upper"]:
+            fail(f"lower {v['lower']} must be below upper {v['upper']}", key + ("lower",))
+        if not v["min_ticks"] < v["max_ticks"]:
+            fail(f"min_ticks {v['min_ticks']} must be below max_ticks {v['max_ticks']}", key + ("min_ticks",))
+        servo = JointServo(joint=str(name), model=MODELS[v.pop("model")], **v)
+        lo, hi = servo.bounds
+        if lo >= hi:
+            fail("limits and zero offset leave no reachable ticks inside min_ticks..max_ticks", key)
+        servos.append(servo)
+    return ServoMap(
+        robot=top["robot"], servos=tuple(servos), baudrate=top["baudrate"],
+        control_rate_hz=top["control_rate_hz"], latency_timer_ms=top["latency_timer_ms"],
+        approach_speed=top["approach_speed"], on_end=top["on_end"],
+        path=None if path is None else str(path),
+    )
+
+
+def _to_python(node, key: tuple, lines: dict):
+    """Plain Python data from a composed YAML node, recording each key's 1-based line."""
+    lines[key] = node.start_mark.line + 1
+    if isinstance(node, yaml.MappingNode):
+        out = {}
+        for k_node, v_node in node.value:
+            k = str(yaml.safe_load(yaml.serialize(k_node)))
+            lines[key + (k,)] = k_node.start_mark.line + 1
+            out[k] = _to_python(v_node, key + (k,), lines)
+            lines[key + (k,)] = k_node.start_mark.line + 1
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_to_python(v, key + (str(i),), lines) for i, v in enumerate(node.value)]
+    return yaml.safe_load(yaml.serialize(node))
+
+
+_TYPES = {"str": str, "int": int, "float": float, "map": dict}
+
+
+def _check_fields(data: dict, spec: dict, key: tuple, fail, lines) -> dict:
+    for k in data:
+        if k not in spec:
+            fail(f"unknown field (expected one of: {', '.join(spec)})", key + (k,))
+    out = {}
+    for name, rule in spec.items():
+        k = key + (name,)
+        if name not in data:
+            if rule.get("required"):
+                lines.setdefault(k, lines.get(key) if key else None)  # point at the mapping that lacks it
+                fail("required field is missing", k)
+            out[name] = rule.get("default")
+            continue
+        value = data[name]
+        want = rule["type"]
+        if want == "float" and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, bool) or not isinstance(value, _TYPES[want]):
+            fail(f"must be {want}, got {value!r}", k)
+        if want == "float" and not math.isfinite(value):
+            fail(f"must be finite, got {value!r}", k)
+        if "choices" in rule and value not in rule["choices"]:
+            fail(f"must be one of {rule['choices']}, got {value!r}", k)
+        if "min" in rule and value < rule["min"]:
+            fail(f"must be >= {rule['min']}, got {value!r}", k)
+        if "max" in rule and value > rule["max"]:
+            fail(f"must be <= {rule['max']}, got {value!r}", k)
+        out[name] = value
+    return out

@@ -1,0 +1,387 @@
+"""Stream a :class:`~humotion.motion.robot_motion.RobotMotion` to the servos at a fixed rate.
+
+:func:`stream_motion` is the one call the pipeline makes::
+
+    report = stream_motion(robot_motion, "virtual")            # or "dry-run", "/dev/ttyUSB0", a Link
+
+Sequence: ping and identify every mapped servo (nothing moves before), configure them
+(torque off, position mode, return delay, profile), read where they are, torque on, move
+slowly to the first frame (``approach_speed``) and settle, stream the motion sampled at the
+control rate (default 125 Hz, the OP3's 8 ms cycle) by linear interpolation of its frames,
+settle on the last frame, then torque off or hold (``on_end``). Each cycle is one SYNC_WRITE of
+goal positions and one SYNC_READ of present positions; cycle ``k`` starts at
+``t0 + k * period`` on the monotonic clock (no drift; a cycle later than a whole period is
+skipped, not caught up in a burst).
+
+Safety: every goal passes :class:`~humotion.hardware.safety.GoalLimiter` (limits, per-cycle
+speed cap). On a communication fault (timeout, CRC error, missing servo, hardware error) the
+loop sends no further goal: the very next bus action is the safe stop (broadcast torque off,
+or hold), and :class:`~humotion.errors.HardwareError` is raised with the report attached as
+``err.report``. Ctrl-C does the same and re-raises KeyboardInterrupt (with ``.report``).
+
+Tracking error is ``|present - goal|`` with the goal sent in the same cycle, so it includes
+one cycle of lag plus the servo's own response.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from humotion.errors import HardwareError, InputError
+from humotion.fileio import atomic_write, write_json
+from humotion.hardware.link import DryRunLink, Link, ServoLink
+from humotion.hardware.safety import GoalLimiter
+from humotion.hardware.servo_map import ServoMap, load_servo_map
+from humotion.hardware.timing import Clock, MonotonicClock, SimulatedClock, period_stats
+
+APPROACH, SETTLE, MOTION = 0, 1, 2
+PHASE_NAMES = {APPROACH: "approach", SETTLE: "settle", MOTION: "motion"}
+# A present position this far outside the limits refuses to start (pose the robot first).
+START_TOLERANCE_RAD = 0.1
+
+
+@dataclass
+class StreamReport:
+    """What a stream did. Times in ms unless named _s, angles in radians.
+
+    ``stopped_reason`` is ``"completed"``, ``"interrupted"`` or ``"fault"`` (then ``fault``
+    holds the message and ``fault_cycle`` the cycle it happened in).
+    """
+
+    target: str
+    robot: str
+    rate_hz: float
+    cycles: int = 0
+    motion_cycles: int = 0
+    approach_cycles: int = 0
+    achieved_rate_hz: float = 0.0
+    period_jitter_p99_ms: float = 0.0
+    period_jitter_max_ms: float = 0.0
+    lateness_p99_ms: float = 0.0
+    drift_ms: float = 0.0
+    overruns: int = 0
+    max_tracking_error_rad: float = 0.0
+    rms_tracking_error_rad: float = 0.0
+    max_tracking_error_joint: str = ""
+    goals_out_of_limits: int = 0
+    goals_clamped: int = 0
+    goals_speed_capped: int = 0
+    bus_time_mean_ms: float = 0.0
+    bus_time_p99_ms: float = 0.0
+    bus_physical_min_ms: float = 0.0
+    bytes_sent: int = 0
+    bytes_received: int = 0
+    duration_s: float = 0.0
+    stopped_reason: str = "not started"
+    fault: str | None = None
+    fault_cycle: int | None = None
+    end_action: str = ""
+    unmapped_joints: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.stopped_reason == "completed" and self.goals_out_of_limits == 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def save(self, path) -> Path:
+        return write_json(path, self.to_dict())
+
+
+@dataclass
+class CycleLog:
+    """Per-cycle record: start and deadline (s), phase, goal and present (N, J) radians,
+    bus time (s) of the SYNC_WRITE + SYNC_READ."""
+
+    joints: tuple[str, ...]
+    starts: list = field(default_factory=list)
+    deadlines: list = field(default_factory=list)
+    phases: list = field(default_factory=list)
+    goals: list = field(default_factory=list)
+    present: list = field(default_factory=list)
+    bus_times: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        j = len(self.joints)
+        return {
+            "t": np.asarray(self.starts, np.float64) - (self.starts[0] if self.starts else 0.0),
+            "deadline": np.asarray(self.deadlines, np.float64) - (self.starts[0] if self.starts else 0.0),
+            "phase": np.asarray(self.phases, np.int8),
+            "goal": np.asarray(self.goals, np.float64).reshape(-1, j),
+            "present": np.asarray(self.present, np.float64).reshape(-1, j),
+            "bus_time": np.asarray(self.bus_times, np.float64),
+            "joint_names": np.array(self.joints, dtype=str),
+        }
+
+    def save(self, path) -> Path:
+        """``.npz`` (arrays above) or ``.csv`` (one row per cycle), written atomically."""
+        path = Path(path)
+        a = self.arrays()
+        if path.suffix == ".npz":
+            atomic_write(path, lambda f: np.savez(f, **a))
+            return path
+        header = ["t_s", "phase", "bus_ms"] + [f"goal_{n}" for n in self.joints] + [f"present_{n}" for n in self.joints]
+        rows = [",".join(header)]
+        for k in range(len(a["t"])):
+            vals = [f"{a['t'][k]:.6f}", PHASE_NAMES[int(a["phase"][k])], f"{a['bus_time'][k] * 1e3:.3f}"]
+            vals += [f"{v:.5f}" for v in a["goal"][k]] + [f"{v:.5f}" for v in a["present"][k]]
+            rows.append(",".join(vals))
+        atomic_write(path, lambda f: f.write("\n".join(rows) + "\n"), mode="w")
+        return path
+
+
+def sample_targets(robot_motion, servo_map: ServoMap, rate_hz: float) -> tuple[np.ndarray, list[str]]:
+    """(N, J) joint angles (radians, servo-map order) at the control rate, by linear
+    interpolation of the motion's frames; N = floor(duration_between_first_and_last_frame *
+    rate) + 1, ending exactly on the last frame. Also the motion's joints the map lacks.
+
+    Raises InputError naming a mapped joint the motion does not have."""
+    names = list(robot_motion.joint_names)
+    cols = []
+    for s in servo_map.servos:
+        if s.joint not in names:
+            raise InputError(f"the motion has no joint {s.joint!r} that the servo map drives "
+                             f"(motion joints: {', '.join(names)})", field=s.joint)
+        cols.append(names.index(s.joint))
+    angles = robot_motion.joint_angles[:, cols]
+    frames = angles.shape[0]
+    if frames == 0:
+        raise InputError("the motion has no frames", field="qpos")
+    span = (frames - 1) / robot_motion.fps
+    n = int(math.floor(span * rate_hz + 1e-9)) + 1
+    t = np.arange(n) / rate_hz
+    if n > 1 and t[-1] < span:
+        t = np.append(t, span)
+    src = np.arange(frames) / robot_motion.fps
+    targets = np.stack([np.interp(t, src, angles[:, j]) for j in range(angles.shape[1])], axis=1)
+    unmapped = [n_ for n_ in names if n_ not in servo_map.joints]
+    return targets, unmapped
+
+
+def ramp(start: np.ndarray, end: np.ndarray, speed: float, rate_hz: float) -> np.ndarray:
+    """(N, J) straight-line targets from ``start`` to ``end`` (J,) at ``speed`` rad/s for the
+    joint that moves most; the last row is ``end``."""
+    dist = float(np.max(np.abs(end - start))) if len(start) else 0.0
+    n = max(1, int(math.ceil(dist / speed * rate_hz)))
+    s = np.arange(1, n + 1)[:, None] / n
+    return start[None, :] + s * (end - start)[None, :]
+
+
+def open_link(target, servo_map: ServoMap, *, baudrate: int | None = None, verbose: bool = False):
+    """(link, cleanup) for a target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` (a
+    :class:`~humotion.hardware.virtual_bus.VirtualServoBus` in a background thread) or a port
+    path. ``cleanup()`` closes what this call opened."""
+    if isinstance(target, Link):
+        return target, (lambda: None)
+    if target == "dry-run":
+        return DryRunLink(servo_map, verbose=verbose), (lambda: None)
+    if target == "virtual":
+        from humotion.hardware.virtual_bus import VirtualServoBus
+
+        bus = VirtualServoBus(servo_map.ids, baudrate=baudrate or servo_map.baudrate, record=False,
+                              positions={s.id: s.to_ticks(0.0) for s in servo_map.servos})
+        bus.start()
+        link = ServoLink(servo_map, bus.port, baudrate=baudrate)
+
+        def cleanup():
+            link.close()
+            bus.stop()
+
+        return link, cleanup
+    link = ServoLink(servo_map, str(target), baudrate=baudrate)
+    return link, link.close
+
+
+def stream_motion(
+    robot_motion,
+    link_or_target="dry-run",
+    *,
+    servo_map: ServoMap | None = None,
+    rate_hz: float | None = None,
+    on_end: str | None = None,
+    max_speed: float | None = None,
+    mjcf=None,
+    settle_s: float = 0.25,
+    baudrate: int | None = None,
+    clock: Clock | None = None,
+    log_path=None,
+    raise_on_fault: bool = True,
+    verbose: bool = False,
+) -> StreamReport:
+    """Stream ``robot_motion`` to ``link_or_target``; returns a :class:`StreamReport`.
+
+    Args:
+        robot_motion: a RobotMotion (its ``joint_names`` must cover the servo map).
+        link_or_target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` or a serial port path.
+        servo_map: default the bundled humo20 map (clamped to ``mjcf`` if given).
+        rate_hz: control rate (default: the map's, 125 Hz).
+        on_end: ``"torque_off"`` or ``"hold"`` (default: the map's) at the end, on Ctrl-C, on a fault.
+        max_speed: global cap on commanded joint speed, rad/s, on top of the map's per-joint ones.
+        mjcf: MJCF whose joint ranges also clamp the goals.
+        settle_s: hold time on the first and last frames.
+        clock: default MonotonicClock (SimulatedClock for a dry run: instant).
+        log_path: write the per-cycle log (.csv or .npz).
+        raise_on_fault: raise HardwareError (with ``.report``) after the safe stop.
+    """
+    if servo_map is None:
+        servo_map = load_servo_map(mjcf=mjcf)
+    elif mjcf is not None:
+        servo_map = servo_map.clamped_to_mjcf(mjcf)
+    rate = float(rate_hz or servo_map.control_rate_hz)
+    if not (math.isfinite(rate) and 1.0 <= rate <= 1000.0):
+        raise InputError(f"control rate must be 1..1000 Hz, got {rate_hz}", field="rate")
+    on_end = on_end or servo_map.on_end
+    if on_end not in ("torque_off", "hold"):
+        raise InputError(f"on_end must be torque_off or hold, got {on_end!r}", field="on_end")
+    motion_targets, unmapped = sample_targets(robot_motion, servo_map, rate)
+
+    link, cleanup = open_link(link_or_target, servo_map, baudrate=baudrate, verbose=verbose)
+    if clock is None:
+        clock = SimulatedClock() if isinstance(link, DryRunLink) else MonotonicClock()
+    target_name = link_or_target if isinstance(link_or_target, str) else link.name
+    report = StreamReport(target=str(target_name), robot=servo_map.robot, rate_hz=rate, unmapped_joints=unmapped)
+    log = CycleLog(servo_map.joints)
+    limiter = None
+    error: BaseException | None = None
+    cycle = [0]
+    try:
+        link.open()
+        link.identify()
+        link.configure()  # may narrow tick limits to the servos' own
+        limiter = GoalLimiter(link.servo_map, 1.0 / rate, max_speed=max_speed)
+        present = _present_radians(link)
+        _check_start_pose(link.servo_map, present, limiter)
+        limiter.reset(present)
+        link.torque_on()
+        targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
+        report.approach_cycles = int(np.count_nonzero(phases == APPROACH))
+        _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, log, report, cycle)
+        report.stopped_reason = "completed"
+    except HardwareError as e:
+        report.stopped_reason, report.fault, report.fault_cycle = "fault", str(e), cycle[0]
+        error = e
+    except KeyboardInterrupt as e:
+        report.stopped_reason = "interrupted"
+        error = e
+    except BaseException as e:
+        report.stopped_reason, report.fault = "fault", f"{type(e).__name__}: {e}"
+        error = e
+    finally:
+        report.end_action = link.safe_stop(on_end)
+        cleanup()
+    _fill_report(report, log, limiter, link, rate)
+    if log_path is not None:
+        log.save(log_path)
+    if error is not None and (raise_on_fault or not isinstance(error, HardwareError)):
+        error.report = report
+        raise error
+    return report
+
+
+def _present_radians(link: Link) -> np.ndarray:
+    rad = link.read_present_radians()
+    return np.array([rad[s.joint] for s in link.servo_map.servos], dtype=np.float64)
+
+
+def _check_start_pose(servo_map: ServoMap, present: np.ndarray, limiter: GoalLimiter) -> None:
+    outside = [(s, q) for s, q, lo, hi in zip(servo_map.servos, present, limiter.lower, limiter.upper)
+               if q < lo - START_TOLERANCE_RAD or q > hi + START_TOLERANCE_RAD]
+    if outside:
+        what = "; ".join(f"{s.joint} (servo {s.id}) at {q:.2f} rad, limits [{s.limits[0]:.2f}, {s.limits[1]:.2f}]"
+                         for s, q in outside)
+        raise HardwareError(f"refusing to start: joints outside their limits: {what}; pose the robot inside first")
+
+
+def _schedule(start, motion_targets, servo_map: ServoMap, rate: float, settle_s: float):
+    """Concatenate approach (slow ramp to the first frame), settle, motion, settle:
+    (N, J) targets, (N,) speed caps (rad/s), (N,) phases."""
+    first = np.clip(motion_targets[0], *_limits(servo_map))
+    approach = ramp(start, first, servo_map.approach_speed, rate)
+    settle = max(1, int(round(settle_s * rate)))
+    parts = [
+        (approach, servo_map.approach_speed, APPROACH),
+        (np.repeat(motion_targets[:1], settle, axis=0), servo_map.approach_speed, SETTLE),
+        (motion_targets, np.inf, MOTION),
+        (np.repeat(motion_targets[-1:], settle, axis=0), np.inf, SETTLE),
+    ]
+    targets = np.concatenate([p[0] for p in parts])
+    speeds = np.concatenate([np.full(len(p[0]), p[1]) for p in parts])
+    phases = np.concatenate([np.full(len(p[0]), p[2], dtype=np.int8) for p in parts])
+    return targets, speeds, phases
+
+
+def _limits(servo_map: ServoMap):
+    lim = np.array([s.limits for s in servo_map.servos])
+    return lim[:, 0], lim[:, 1]
+
+
+def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, report, cycle) -> None:
+    servos = link.servo_map.servos
+    n = len(targets)
+    t0 = clock.now() + period
+    k = 0
+    while k < n:
+        deadline = t0 + k * period
+        clock.sleep_until(deadline)
+        start = clock.now()
+        cycle[0] = k
+        goal = limiter.step(targets[k], speeds[k])
+        ticks = limiter.to_ticks(goal)
+        link.write_goals(ticks)
+        present_ticks = link.read_present()
+        bus = clock.now() - start
+        present = [s.to_radians(present_ticks[s.id]) for s in servos]
+        log.starts.append(start)
+        log.deadlines.append(deadline)
+        log.phases.append(int(phases[k]))
+        log.goals.append(goal)
+        log.present.append(present)
+        log.bus_times.append(bus)
+        k += 1
+        now = clock.now()
+        if k < n and now >= t0 + (k + 1) * period:  # missed a whole slot: skip to the current one
+            nk = min(n - 1, int((now - t0) / period))
+            report.overruns += nk - k
+            k = nk
+
+
+def _fill_report(report: StreamReport, log: CycleLog, limiter, link: Link, rate: float) -> None:
+    report.cycles = len(log.starts)
+    report.bytes_sent, report.bytes_received = link.bytes_sent, link.bytes_received
+    report.bus_physical_min_ms = link.physical_cycle_time() * 1e3
+    if limiter is not None:
+        report.goals_out_of_limits = limiter.out_of_limits
+        report.goals_clamped = limiter.clamped
+        report.goals_speed_capped = limiter.speed_capped
+    if not log.starts:
+        return
+    a = log.arrays()
+    for key, value in period_stats(log.starts, log.deadlines, 1.0 / rate).items():
+        setattr(report, key, value)
+    report.duration_s = float(a["t"][-1])
+    bus = a["bus_time"] * 1e3
+    report.bus_time_mean_ms = float(bus.mean())
+    report.bus_time_p99_ms = float(np.percentile(bus, 99))
+    motion = a["phase"] == MOTION
+    report.motion_cycles = int(motion.sum())
+    err = np.abs(a["present"] - a["goal"])[motion]
+    if err.size:
+        report.max_tracking_error_rad = float(err.max())
+        report.rms_tracking_error_rad = float(np.sqrt(np.mean(err ** 2)))
+        report.max_tracking_error_joint = log.joints[int(np.argmax(err.max(axis=0)))]
+
+
+def load_stream_input(path):
+    """The RobotMotion to stream from ``path``: a RobotMotion ``.npz`` (RobotMotion.save).
+
+    A pipeline plan ``.npz`` is accepted once it carries the RobotMotion arrays (qpos,
+    fps, joint_names) under the same keys."""
+    from humotion.motion.robot_motion import RobotMotion
+
+    return RobotMotion.load(path)
+

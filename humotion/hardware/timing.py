@@ -1,0 +1,78 @@
+"""Clocks for the control loop: absolute deadlines on ``time.monotonic``, so errors never add up.
+
+Cycle ``k`` starts at ``t0 + k * period``; a late cycle does not push later ones back (no
+drift). :class:`MonotonicClock` sleeps to a little before a deadline, then spins the rest,
+which keeps the period jitter well under a millisecond on a normal Linux kernel.
+:class:`SimulatedClock` jumps straight to each deadline (the dry run: instant, deterministic).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+class Clock:
+    """Base: ``now()`` in seconds, ``sleep_until(t)``."""
+
+    def now(self) -> float:
+        raise NotImplementedError
+
+    def sleep_until(self, deadline: float) -> None:
+        raise NotImplementedError
+
+
+class MonotonicClock(Clock):
+    """``time.monotonic`` with a sleep-then-spin wait (``spin_s`` of busy wait at the end)."""
+
+    def __init__(self, spin_s: float = 0.0012):
+        self.spin_s = spin_s
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def sleep_until(self, deadline: float) -> None:
+        remaining = deadline - time.monotonic()
+        if remaining > self.spin_s:
+            time.sleep(remaining - self.spin_s)
+        while time.monotonic() < deadline:
+            pass
+
+
+class SimulatedClock(Clock):
+    """A clock that only moves when waited on: ``sleep_until`` sets the time."""
+
+    def __init__(self, start: float = 0.0):
+        self.t = start
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep_until(self, deadline: float) -> None:
+        self.t = max(self.t, deadline)
+
+
+def period_stats(starts, deadlines, period: float) -> dict:
+    """Statistics of cycle start times ``starts`` (N,) s against their ``deadlines`` (N,) s.
+
+    Returns achieved_rate_hz (cycles per second over the run), period_jitter_p99_ms and
+    period_jitter_max_ms (|actual period - nominal period|), lateness_p99_ms (start minus
+    deadline) and drift_ms: the last cycle's lateness, i.e. how far the loop has slipped
+    from the ideal schedule by the end (0 for a drift-free loop, whatever the run length).
+    """
+    starts = np.asarray(starts, dtype=np.float64)
+    deadlines = np.asarray(deadlines, dtype=np.float64)
+    out = {"achieved_rate_hz": 0.0, "period_jitter_p99_ms": 0.0, "period_jitter_max_ms": 0.0,
+           "lateness_p99_ms": 0.0, "drift_ms": 0.0}
+    if len(starts) == 0:
+        return out
+    late = (starts - deadlines) * 1e3
+    out["lateness_p99_ms"] = float(np.percentile(late, 99))
+    out["drift_ms"] = float(late[-1])
+    if len(starts) >= 2:
+        jitter = np.abs(np.diff(starts) - period) * 1e3
+        out["achieved_rate_hz"] = float((len(starts) - 1) / (starts[-1] - starts[0]))
+        out["period_jitter_p99_ms"] = float(np.percentile(jitter, 99))
+        out["period_jitter_max_ms"] = float(jitter.max())
+    return out

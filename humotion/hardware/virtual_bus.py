@@ -1,0 +1,571 @@
+"""A virtual chain of Dynamixel servos on a pseudo-terminal, speaking Protocol 2.0 byte for byte.
+
+The official ``dynamixel_sdk`` opens the pty's slave side like a USB serial adapter; this
+emulator reads the master side, parses instruction packets (header, CRC-16, byte stuffing),
+executes PING, READ, WRITE, SYNC_READ, SYNC_WRITE, BULK_READ, BULK_WRITE and REBOOT
+against an XM430-W350 control table per servo, and answers with status packets (error bits,
+alert bit when Hardware Error Status is set). Each servo moves toward its Goal Position with
+a first-order response (time constant ``model.time_constant_s``) limited by its Profile
+Velocity (or Velocity Limit when that is 0), only while its torque is on.
+
+Wire timing: replies are not sent before the bus could have carried them, i.e. after the
+instruction's and the replies' bytes x 10 bits / baud plus each servo's Return Delay Time,
+so the bus time a client measures is at least the physical one.
+
+Fault injection (each counts the servo's replies: ``after`` replies pass, then ``count`` are
+hit): :meth:`drop_reply`, :meth:`corrupt_reply`, :meth:`delay_reply`, :meth:`remove_servo`
+(the servo stops answering for good) and :meth:`set_hardware_error` (Hardware Error Status
+bits set, torque off, alert bit in every later status). Every instruction packet received is
+recorded in :attr:`VirtualServoBus.packets`.
+
+Use::
+
+    with VirtualServoBus(ids=range(1, 21)) as bus:      # serves in a background thread
+        port = bus.port                                # e.g. /dev/pts/5, for PortHandler
+        ...
+
+or from a shell: ``python -m humotion.hardware.virtual_bus --ids 1-20`` prints the port.
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import math
+import os
+import select
+import sys
+import threading
+import time
+import tty
+from dataclasses import dataclass
+
+from humotion.hardware import protocol as P
+from humotion.hardware.control_table import XM430_W350, ServoModel
+
+
+class VirtualServo:
+    """One emulated servo: a control table in memory and a first-order, speed-limited motor.
+
+    Positions are ticks. ``clock`` is ``time.monotonic`` unless given.
+    """
+
+    def __init__(self, servo_id: int, model: ServoModel = XM430_W350, *, position: int = 2048, clock=time.monotonic):
+        self.model = model
+        self.clock = clock
+        self.memory = bytearray(model.memory_size)
+        self._owner = [None] * model.memory_size
+        for reg in model.registers:
+            self._put(reg.name, reg.default)
+            for a in range(reg.address, reg.address + reg.size):
+                self._owner[a] = reg
+        self._put("id", servo_id)
+        self._pos = float(position)
+        self._vel = 0.0  # ticks/s
+        self._t = clock()
+        self._sync_present()
+        self._put("goal_position", position)
+        self.rejected_goals = 0  # goals outside Min/Max Position Limit (Data Limit Error)
+
+    # -- registers ---------------------------------------------------------------------
+    @property
+    def id(self) -> int:
+        return self.get("id")
+
+    def get(self, name: str) -> int:
+        reg = self.model[name]
+        return P.from_le(self.memory[reg.address: reg.address + reg.size], signed=reg.signed)
+
+    def _put(self, name: str, value: int) -> None:
+        reg = self.model[name]
+        self.memory[reg.address: reg.address + reg.size] = P.le(int(value), reg.size)
+
+    @property
+    def torque_on(self) -> bool:
+        return self.get("torque_enable") == 1
+
+    @property
+    def hardware_error(self) -> int:
+        return self.get("hardware_error_status")
+
+    def status_error(self, error: int = 0) -> int:
+        """Status-packet error byte: ``error`` plus the alert bit while a hardware error is set."""
+        return error | (P.ERR_ALERT if self.hardware_error else 0)
+
+    def read(self, address: int, length: int) -> tuple[bytes, int]:
+        """(data, error) for a READ; data is zero-padded where the table has nothing."""
+        self.advance()
+        if address < 0 or length < 0 or address + length > len(self.memory):
+            return bytes(length), P.ERR_ACCESS
+        return bytes(self.memory[address: address + length]), 0
+
+    def write(self, address: int, data: bytes) -> int:
+        """Apply a WRITE; returns the Protocol 2.0 error number (0 = done)."""
+        self.advance()
+        end = address + len(data)
+        if address < 0 or end > len(self.memory) or not data:
+            return P.ERR_ACCESS
+        regs = []
+        for a in range(address, end):
+            reg = self._owner[a]
+            if reg is None or not reg.writable:
+                return P.ERR_ACCESS
+            if reg.eeprom and self.torque_on:
+                return P.ERR_ACCESS
+            if not regs or regs[-1] is not reg:
+                regs.append(reg)
+        new = bytearray(self.memory)
+        new[address:end] = data
+        for reg in regs:
+            value = P.from_le(new[reg.address: reg.address + reg.size], signed=reg.signed)
+            if reg.name == "goal_position":
+                if self.get("operating_mode") == 4:  # extended position: +-256 turns
+                    lo, hi = -1_048_575, 1_048_575
+                else:
+                    lo, hi = self.get("min_position_limit"), self.get("max_position_limit")
+                if not lo <= value <= hi:
+                    self.rejected_goals += 1
+                    return P.ERR_DATA_LIMIT
+            elif reg.name == "torque_enable":
+                if value not in (0, 1):
+                    return P.ERR_DATA_RANGE
+                if value == 1 and self.hardware_error:
+                    return P.ERR_RESULT_FAIL
+                if value == 1 and not self.torque_on:
+                    # The goal starts where the horn is, so enabling torque never jumps.
+                    goal = self.model["goal_position"]
+                    new[goal.address: goal.address + 4] = P.le(round(self._pos), 4)
+            elif reg.name == "operating_mode" and value not in (0, 1, 3, 4, 16):
+                return P.ERR_DATA_RANGE
+        self.memory[:] = new
+        return 0
+
+    # -- motion ------------------------------------------------------------------------
+    def speed_limit_ticks(self) -> float:
+        """Ticks/s: Profile Velocity if set, else Velocity Limit (0.229 rpm units)."""
+        units = self.get("profile_velocity") or self.get("velocity_limit")
+        return units * self.model.velocity_unit_rad_s / self.model.rad_per_tick
+
+    def advance(self, now: float | None = None) -> None:
+        """Integrate the motor up to ``now``: speed-limited first-order tracking of the goal."""
+        now = self.clock() if now is None else now
+        dt = now - self._t
+        self._t = now
+        if dt <= 0:
+            return
+        elapsed, start = dt, self._pos
+        if self.torque_on:
+            goal = float(self.get("goal_position"))
+            tau = self.model.time_constant_s
+            v = max(self.speed_limit_ticks(), 1e-9)
+            err = goal - self._pos
+            if abs(err) > v * tau:  # saturated: constant speed until the linear zone
+                t_sat = (abs(err) - v * tau) / v
+                step = min(dt, t_sat)
+                self._pos += math.copysign(v * step, err)
+                dt -= step
+                err = goal - self._pos
+            if dt > 0:
+                self._pos = goal - err * math.exp(-dt / tau)
+        self._vel = (self._pos - start) / elapsed
+        self._sync_present()
+
+    def _sync_present(self) -> None:
+        self._put("present_position", round(self._pos))
+        self._put("present_velocity", round(self._vel * self.model.rad_per_tick / self.model.velocity_unit_rad_s))
+        self._put("moving", int(self.torque_on and abs(self.get("goal_position") - self._pos) > self.get("moving_threshold")))
+
+    def set_present_position(self, ticks: int) -> None:
+        """Move the horn to ``ticks`` as a hand would (with torque off it stays there)."""
+        self.advance()
+        self._pos = float(ticks)
+        self._sync_present()
+
+    def set_hardware_error(self, bits: int) -> None:
+        """Set Hardware Error Status ``bits``; like the real servo, torque goes off."""
+        self.advance()
+        self._put("hardware_error_status", bits)
+        if bits:
+            self._put("torque_enable", 0)
+
+    def reboot(self) -> None:
+        self.advance()
+        self._put("hardware_error_status", 0)
+        self._put("torque_enable", 0)
+
+
+@dataclass
+class Fault:
+    """An injected fault on ``servo_id``'s replies: ``kind`` in drop, corrupt, delay,
+    missing, hardware_error; ``after`` replies pass untouched, then ``count`` are hit."""
+
+    kind: str
+    servo_id: int
+    after: int = 0
+    count: int = 1
+    seconds: float = 0.0
+    bits: int = 0
+    hits: int = 0
+
+
+class VirtualServoBus:
+    """A chain of :class:`VirtualServo` behind a pty.
+
+    Args:
+        ids: servo IDs on the chain.
+        baudrate: bit/s used for the wire timing.
+        wire_timing: delay replies by their physical bus time (see module docstring).
+        record: keep every received instruction packet in :attr:`packets`.
+        positions: optional {id: ticks} start positions (default 2048).
+    """
+
+    def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, wire_timing: bool = True,
+                 record: bool = True, positions: dict[int, int] | None = None, model: ServoModel = XM430_W350):
+        positions = positions or {}
+        self.servos: dict[int, VirtualServo] = {
+            int(i): VirtualServo(int(i), model, position=positions.get(int(i), model.center_tick)) for i in ids
+        }
+        self.baudrate = baudrate
+        self.wire_timing = wire_timing
+        self.record = record
+        self.packets: list[P.Packet] = []
+        self.faults: list[Fault] = []
+        self.reader = P.PacketReader()
+        self.bytes_in = 0
+        self.bytes_out = 0
+        self._lock = threading.RLock()
+        self._out: list[tuple[float, int, bytes]] = []  # heap of (due, seq, bytes)
+        self._seq = 0
+        self._bus_free_at = 0.0
+        self._master = self._slave = None
+        self._thread = None
+        self._stop = threading.Event()
+        self._wake_r = self._wake_w = None
+        self.port: str | None = None
+        self.error: BaseException | None = None
+
+    # -- lifecycle ---------------------------------------------------------------------
+    def start(self) -> str:
+        """Open the pty and serve it in a daemon thread; returns the port path."""
+        self._open_pty()
+        self._thread = threading.Thread(target=self._serve, name="virtual-servo-bus", daemon=True)
+        self._thread.start()
+        return self.port
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._wake_w is not None:
+            try:
+                os.write(self._wake_w, b"x")
+            except OSError:
+                pass
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        for fd in (self._master, self._slave, self._wake_r, self._wake_w):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self._master = self._slave = self._wake_r = self._wake_w = None
+
+    def __enter__(self) -> "VirtualServoBus":
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def _open_pty(self) -> None:
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)  # no echo, no line editing, before any client opens it
+        tty.setraw(self._master)
+        os.set_blocking(self._master, False)
+        self._wake_r, self._wake_w = os.pipe()
+        self.port = os.ttyname(self._slave)
+
+    def serve_forever(self) -> None:
+        """Serve in the calling thread until :meth:`stop` (or a signal)."""
+        if self._master is None:
+            self._open_pty()
+        self._serve()
+
+    def _serve(self) -> None:
+        try:
+            poller = select.poll()
+            poller.register(self._master, select.POLLIN)
+            poller.register(self._wake_r, select.POLLIN)
+            while not self._stop.is_set():
+                timeout_ms = self._flush_due()
+                for fd, _ in poller.poll(timeout_ms):
+                    if fd == self._wake_r:
+                        os.read(self._wake_r, 64)
+                        continue
+                    try:
+                        data = os.read(self._master, 65536)
+                    except (BlockingIOError, InterruptedError):
+                        continue
+                    except OSError:  # EIO: no client has the slave open right now
+                        time.sleep(0.001)
+                        continue
+                    if data:
+                        self._receive(data)
+        except BaseException as e:  # surfaced to tests through .error
+            self.error = e
+
+    def _flush_due(self) -> int:
+        """Write every reply whose time has come; ms until the next one (-1 none, poll forever
+        but woken by data)."""
+        with self._lock:
+            while self._out:
+                due, _, data = self._out[0]
+                now = time.monotonic()
+                if due > now:
+                    return max(0, min(50, math.ceil((due - now) * 1000)))
+                heapq.heappop(self._out)
+                self._write(data)
+        return 50
+
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view:
+            try:
+                n = os.write(self._master, view)
+                view = view[n:]
+                self.bytes_out += n
+            except BlockingIOError:
+                select.select([], [self._master], [], 0.01)
+
+    # -- instruction handling ----------------------------------------------------------
+    def _receive(self, data: bytes) -> None:
+        now = time.monotonic()
+        self.bytes_in += len(data)
+        with self._lock:
+            for packet in self.reader.feed(data):
+                packet.time = now
+                if self.record:
+                    self.packets.append(packet)
+                self._execute(packet, now)
+
+    def _byte_time(self) -> float:
+        return 10.0 / self.baudrate if self.wire_timing else 0.0
+
+    def _execute(self, packet: P.Packet, now: float) -> None:
+        start = max(now, self._bus_free_at) + len(packet.raw) * self._byte_time()
+        t = start
+        for sid, build in self._replies(packet):
+            servo = self.servos.get(sid)
+            if servo is None or self._is_missing(sid):
+                continue
+            if not self._wants_reply(servo, packet):
+                build()  # still execute
+                continue
+            reply = build()
+            if self.wire_timing:
+                t += servo.get("return_delay_time") * 2e-6 + len(reply) * self._byte_time()
+            self._send(sid, reply, t)
+        self._bus_free_at = t
+
+    def _wants_reply(self, servo: VirtualServo, packet: P.Packet) -> bool:
+        level = servo.get("status_return_level")
+        if packet.instruction == P.PING:
+            return True
+        if packet.instruction in (P.READ, P.SYNC_READ, P.BULK_READ):
+            return level >= 1
+        return level >= 2 and packet.servo_id != P.BROADCAST_ID
+
+    def _replies(self, packet: P.Packet):
+        """(servo_id, build) pairs: ``build()`` executes the instruction for that servo and
+        returns its status packet bytes."""
+        inst, p, target = packet.instruction, packet.params, packet.servo_id
+        targets = list(self.servos) if target == P.BROADCAST_ID else [target]
+
+        if inst == P.PING:
+            return [(sid, lambda sid=sid: self._ping(sid)) for sid in sorted(targets)]
+        if inst == P.READ and len(p) == 4 and target != P.BROADCAST_ID:
+            addr, length = P.from_le(p[0:2]), P.from_le(p[2:4])
+            return [(target, lambda: self._read_status(target, addr, length))]
+        if inst == P.WRITE and len(p) >= 3:
+            addr, data = P.from_le(p[0:2]), p[2:]
+            return [(sid, lambda sid=sid: self._write_status(sid, addr, data)) for sid in targets]
+        if inst == P.SYNC_READ and len(p) >= 5 and target == P.BROADCAST_ID:
+            addr, length = P.from_le(p[0:2]), P.from_le(p[2:4])
+            return [(sid, lambda sid=sid: self._read_status(sid, addr, length)) for sid in p[4:]]
+        if inst == P.SYNC_WRITE and len(p) >= 4 and target == P.BROADCAST_ID:
+            addr, length = P.from_le(p[0:2]), P.from_le(p[2:4])
+            body = p[4:]
+            if length == 0 or len(body) % (length + 1):
+                return []
+            for k in range(0, len(body), length + 1):
+                servo = self.servos.get(body[k])
+                if servo is not None and not self._is_missing(body[k]):
+                    servo.write(addr, body[k + 1: k + 1 + length])
+            return []
+        if inst == P.BULK_READ and len(p) % 5 == 0 and target == P.BROADCAST_ID:
+            out = []
+            for k in range(0, len(p), 5):
+                sid, addr, length = p[k], P.from_le(p[k + 1:k + 3]), P.from_le(p[k + 3:k + 5])
+                out.append((sid, lambda sid=sid, addr=addr, length=length: self._read_status(sid, addr, length)))
+            return out
+        if inst == P.BULK_WRITE and target == P.BROADCAST_ID:
+            k = 0
+            while k + 5 <= len(p):
+                sid, addr, length = p[k], P.from_le(p[k + 1:k + 3]), P.from_le(p[k + 3:k + 5])
+                servo = self.servos.get(sid)
+                if servo is not None and not self._is_missing(sid):
+                    servo.write(addr, p[k + 5:k + 5 + length])
+                k += 5 + length
+            return []
+        if inst == P.REBOOT:
+            def reboot(sid):
+                self.servos[sid].reboot()
+                return P.build_status(sid, self.servos[sid].status_error())
+            return [(sid, lambda sid=sid: reboot(sid)) for sid in targets]
+        # Unknown or malformed instruction: an addressed servo says so.
+        if target == P.BROADCAST_ID:
+            return []
+        return [(target, lambda: P.build_status(target, self.servos[target].status_error(P.ERR_INSTRUCTION)))]
+
+    def _ping(self, sid: int) -> bytes:
+        s = self.servos[sid]
+        return P.build_status(sid, s.status_error(), P.le(s.get("model_number"), 2) + P.le(s.get("firmware_version"), 1))
+
+    def _read_status(self, sid: int, addr: int, length: int) -> bytes:
+        s = self.servos[sid]
+        data, err = s.read(addr, length)
+        return P.build_status(sid, s.status_error(err), data)
+
+    def _write_status(self, sid: int, addr: int, data: bytes) -> bytes:
+        s = self.servos[sid]
+        err = s.write(addr, data)
+        return P.build_status(sid, s.status_error(err))
+
+    # -- faults ------------------------------------------------------------------------
+    def _is_missing(self, sid: int) -> bool:
+        return any(f.kind == "missing" and f.servo_id == sid and f.after < 0 for f in self.faults)
+
+    def _send(self, sid: int, reply: bytes, due: float) -> None:
+        for f in self.faults:
+            if f.servo_id != sid or f.count <= 0 or f.after < 0:
+                continue
+            if f.after > 0:
+                f.after -= 1
+                continue
+            f.count -= 1
+            f.hits += 1
+            if f.kind == "drop":
+                return
+            if f.kind == "corrupt":
+                reply = reply[:-1] + bytes((reply[-1] ^ 0x5A,))
+            elif f.kind == "delay":
+                due += f.seconds
+            elif f.kind == "missing":
+                f.after = -1  # from now on the servo is gone
+                return
+            elif f.kind == "hardware_error":
+                self.servos[sid].set_hardware_error(f.bits)
+                # this reply already carries the alert bit
+                body = P.parse_packets(reply)[0]
+                reply = P.build_status(sid, body.error | P.ERR_ALERT, body.params)
+        heapq.heappush(self._out, (due, self._seq, reply))
+        self._seq += 1
+
+    def _add(self, fault: Fault) -> Fault:
+        if fault.servo_id not in self.servos:
+            raise KeyError(f"no servo {fault.servo_id} on the virtual bus")
+        with self._lock:
+            self.faults.append(fault)
+        return fault
+
+    def drop_reply(self, servo_id: int, *, after: int = 0, count: int = 1) -> Fault:
+        """Swallow ``count`` status packets of ``servo_id`` after ``after`` good ones."""
+        return self._add(Fault("drop", servo_id, after, count))
+
+    def corrupt_reply(self, servo_id: int, *, after: int = 0, count: int = 1) -> Fault:
+        """Flip bits of the CRC of ``count`` status packets (the SDK sees a CRC mismatch)."""
+        return self._add(Fault("corrupt", servo_id, after, count))
+
+    def delay_reply(self, servo_id: int, seconds: float, *, after: int = 0, count: int = 1) -> Fault:
+        return self._add(Fault("delay", servo_id, after, count, seconds=seconds))
+
+    def remove_servo(self, servo_id: int, *, after: int = 0) -> Fault:
+        """The servo stops answering for good (unplugged) after ``after`` more replies;
+        ``after=0`` means at once."""
+        fault = Fault("missing", servo_id, after, 1)
+        if after == 0:
+            fault.after, fault.count, fault.hits = -1, 0, 1
+        return self._add(fault)
+
+    def set_hardware_error(self, servo_id: int, bits: int = P.HW_OVERLOAD, *, after: int = 0) -> Fault:
+        """Set Hardware Error Status ``bits`` on ``servo_id`` after ``after`` more replies
+        (``after=0``: now)."""
+        if after == 0:
+            with self._lock:
+                self.servos[servo_id].set_hardware_error(bits)
+            return Fault("hardware_error", servo_id, 0, 0, bits=bits, hits=1)
+        return self._add(Fault("hardware_error", servo_id, after, 1, bits=bits))
+
+    def set_present_position(self, servo_id: int, ticks: int) -> None:
+        """Move ``servo_id``'s horn to ``ticks``, as a hand would while its torque is off."""
+        with self._lock:
+            self.servos[servo_id].set_present_position(ticks)
+
+    def clear_faults(self) -> None:
+        with self._lock:
+            self.faults.clear()
+
+    # -- inspection --------------------------------------------------------------------
+    def instructions(self, name: str | None = None) -> list[P.Packet]:
+        """Recorded instruction packets, optionally only those named ``name`` (e.g. 'SYNC_WRITE')."""
+        with self._lock:
+            return [p for p in self.packets if name is None or p.name == name]
+
+    def goal_writes(self) -> list[dict[int, int]]:
+        """Every Goal Position the bus received, in order: one {id: ticks} per packet
+        (SYNC_WRITE, WRITE or BULK_WRITE touching address 116)."""
+        addr = XM430_W350["goal_position"].address
+        out = []
+        for p in self.instructions():
+            if p.instruction == P.SYNC_WRITE and P.from_le(p.params[0:2]) == addr:
+                n = P.from_le(p.params[2:4])
+                body = p.params[4:]
+                out.append({body[k]: P.from_le(body[k + 1:k + 5], signed=True)
+                            for k in range(0, len(body), n + 1)})
+            elif p.instruction == P.WRITE and P.from_le(p.params[0:2]) == addr:
+                out.append({p.servo_id: P.from_le(p.params[2:6], signed=True)})
+        return out
+
+
+def _parse_ids(text: str) -> list[int]:
+    ids = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            ids.extend(range(int(a), int(b) + 1))
+        elif part:
+            ids.append(int(part))
+    return ids
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m humotion.hardware.virtual_bus",
+                                     description="Serve a virtual Dynamixel chain on a pty; prints the port.")
+    parser.add_argument("--ids", default="1-20", help="servo IDs, e.g. 1-20 or 1,2,5")
+    parser.add_argument("--baud", type=int, default=2_000_000)
+    parser.add_argument("--no-wire-timing", action="store_true")
+    args = parser.parse_args(argv)
+    bus = VirtualServoBus(_parse_ids(args.ids), baudrate=args.baud, wire_timing=not args.no_wire_timing, record=False)
+    bus._open_pty()
+    print(bus.port, flush=True)
+    try:
+        bus.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        bus.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

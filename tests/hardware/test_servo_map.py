@@ -1,0 +1,103 @@
+"""Servo map YAML: the bundled humo20 map, validation errors naming file, line and field."""
+
+from pathlib import Path
+
+import pytest
+
+from humotion.errors import ConfigError
+from humotion.hardware.servo_map import default_servo_map_path, load_servo_map, parse_servo_map
+
+OP3_IDS = {
+    "r_sho_pitch": 1, "l_sho_pitch": 2, "r_sho_roll": 3, "l_sho_roll": 4, "r_el": 5, "l_el": 6,
+    "r_hip_yaw": 7, "l_hip_yaw": 8, "r_hip_roll": 9, "l_hip_roll": 10, "r_hip_pitch": 11, "l_hip_pitch": 12,
+    "r_knee": 13, "l_knee": 14, "r_ank_pitch": 15, "l_ank_pitch": 16, "r_ank_roll": 17, "l_ank_roll": 18,
+    "head_pan": 19, "head_tilt": 20,
+}
+HUMO20_XML = default_servo_map_path().with_name("humo20.xml")
+
+GOOD = """\
+robot: test
+defaults: {max_speed: 2.0}
+joints:
+  a: {id: 1, lower: -1.0, upper: 1.0}
+  b: {id: 2, lower: -0.5, upper: 0.5, direction: -1}
+"""
+
+
+def test_bundled_map_follows_the_op3_id_table(servo_map):
+    assert {s.joint: s.id for s in servo_map.servos} == OP3_IDS
+    assert servo_map.baudrate == 2_000_000 and servo_map.control_rate_hz == 125
+    for s in servo_map.servos:
+        lo, hi = s.limits
+        assert -3.0 < lo < 0.1 and -0.1 < hi < 3.0  # conservative, and 0 rad is reachable
+        assert s.model.name == "XM430-W350"
+
+
+def test_defaults_apply_and_joint_fields_override():
+    m = parse_servo_map(GOOD)
+    assert m["a"].max_speed == 2.0 and m["b"].direction == -1 and m["a"].direction == 1
+    assert m.joints == ("a", "b") and m.label(2) == "servo 2 (b)"
+
+
+@pytest.mark.parametrize(
+    "text, line, field, words",
+    [
+        (GOOD.replace("id: 2,", "id: 1,"), 5, "joints.b.id", "already used by joint a"),
+        (GOOD.replace("lower: -0.5", "lower: 0.7"), 5, "joints.b.lower", "must be below upper"),
+        (GOOD.replace("direction: -1", "direction: 2"), 5, "joints.b.direction", "one of [1, -1]"),
+        (GOOD.replace("direction: -1", "dirction: -1"), 5, "joints.b.dirction", "unknown field"),
+        (GOOD.replace("{max_speed: 2.0}", "{max_speed: fast}"), 2, "defaults.max_speed", "must be float"),
+        (GOOD.replace("id: 1, ", ""), 4, "joints.a.id", "required field is missing"),
+        (GOOD.replace("robot: test\n", ""), None, "robot", "required field is missing"),
+        (GOOD + "baudrate: 12345\n", 6, "baudrate", "must be one of"),
+        (GOOD.replace("upper: 1.0", "upper: 4.0"), 4, "joints.a.upper", "must be <= 3.1416"),
+    ],
+)
+def test_bad_fields_name_file_line_and_field(text, line, field, words):
+    with pytest.raises(ConfigError) as e:
+        parse_servo_map(text, path="map.yaml")
+    assert e.value.path == "map.yaml" and e.value.field == field and e.value.line == line
+    assert words in str(e.value) and str(e.value).startswith("map.yaml")
+
+
+def test_not_yaml_and_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        parse_servo_map("joints: [", path="x.yaml")
+    with pytest.raises(ConfigError, match="no such servo map"):
+        load_servo_map(tmp_path / "nope.yaml")
+
+
+def test_offset_that_leaves_no_ticks_is_rejected():
+    text = GOOD.replace("{id: 1, lower: -1.0, upper: 1.0}", "{id: 1, lower: 0.5, upper: 1.0, max_ticks: 2100}")
+    with pytest.raises(ConfigError, match="no reachable ticks"):
+        parse_servo_map(text)
+
+
+@pytest.mark.skipif(not HUMO20_XML.exists(), reason="humo20.xml (robot MJCF) not in the repo yet")
+def test_limits_clamp_to_the_mjcf_ranges(servo_map):
+    import mujoco
+
+    clamped = load_servo_map(mjcf=HUMO20_XML)
+    model = mujoco.MjModel.from_xml_path(str(HUMO20_XML))
+    for s, c in zip(servo_map.servos, clamped.servos):
+        lo, hi = model.joint(s.joint).range
+        assert c.lower >= max(s.lower, lo) - 1e-12 and c.upper <= min(s.upper, hi) + 1e-12
+        assert c.limits[0] >= lo - 1e-9 and c.limits[1] <= hi + 1e-9
+
+
+def test_mjcf_without_a_mapped_joint_is_a_config_error(tmp_path):
+    xml = tmp_path / "one.xml"
+    xml.write_text('<mujoco><compiler angle="radian"/><worldbody><body><joint name="a" range="-0.2 0.2"/><geom size="0.1"/>'
+                   "</body></worldbody></mujoco>")
+    m = parse_servo_map(GOOD, path="map.yaml")
+    with pytest.raises(ConfigError, match="not in the MJCF") as e:
+        m.clamped_to_mjcf(xml)
+    assert e.value.field == "b"
+    m2 = parse_servo_map(GOOD.replace("  b: {id: 2, lower: -0.5, upper: 0.5, direction: -1}\n", ""))
+    assert m2.clamped_to_mjcf(xml)["a"].upper == pytest.approx(0.2)
+
+
+def test_schema_file_sits_next_to_the_loader():
+    from humotion.hardware import servo_map
+
+    assert Path(servo_map.SCHEMA_PATH).exists()

@@ -1,0 +1,208 @@
+"""Every instruction through the official dynamixel_sdk against the virtual bus on a pty."""
+
+import time
+
+import dynamixel_sdk as sdk
+import pytest
+
+from humotion.hardware import protocol as P
+from humotion.hardware.control_table import XM430_W350 as T
+from humotion.hardware.link import PacketHandler2
+from humotion.hardware.virtual_bus import VirtualServo, VirtualServoBus
+
+
+class _Port(sdk.PortHandler):
+    """SDK port with a generous status timeout (busy test machines)."""
+
+    def setPacketTimeout(self, packet_length):  # noqa: N802
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = self.tx_time_per_byte * packet_length + 60.0
+
+
+@pytest.fixture
+def chain():
+    with VirtualServoBus([1, 2, 3]) as bus:
+        port = _Port(bus.port)
+        assert port.openPort() and port.setBaudRate(2_000_000)
+        yield bus, port, sdk.PacketHandler(2.0)
+        port.closePort()
+    assert bus.error is None
+
+
+def test_ping_returns_model_and_firmware(chain):
+    bus, port, ph = chain
+    assert ph.ping(port, 2) == (T.model_number, sdk.COMM_SUCCESS, 0)
+    model, result, _ = ph.ping(port, 9)  # no such servo: silence
+    assert result == sdk.COMM_RX_TIMEOUT
+    found, result = ph.broadcastPing(port)
+    assert result == sdk.COMM_SUCCESS and sorted(found) == [1, 2, 3] and found[1][0] == T.model_number
+    assert [p.name for p in bus.instructions()][:2] == ["PING", "PING"]
+
+
+def test_read_and_write_1_2_4_bytes(chain):
+    bus, port, ph = chain
+    assert ph.read2ByteTxRx(port, 1, 0) == (1020, 0, 0)  # model number
+    assert ph.read1ByteTxRx(port, 3, 7) == (3, 0, 0)  # ID
+    assert ph.write1ByteTxRx(port, 1, 65, 1) == (0, 0)  # LED
+    assert ph.write2ByteTxRx(port, 1, 84, 640) == (0, 0)  # Position P gain
+    assert ph.write4ByteTxRx(port, 1, 112, 77) == (0, 0)  # Profile Velocity
+    assert ph.read1ByteTxRx(port, 1, 65)[0] == 1
+    assert ph.read2ByteTxRx(port, 1, 84)[0] == 640
+    assert ph.read4ByteTxRx(port, 1, 112)[0] == 77
+    write = [p for p in bus.instructions("WRITE") if p.servo_id == 1][-1]
+    assert write.params == bytes([112, 0, 77, 0, 0, 0])
+
+
+def test_status_error_bits(chain):
+    bus, port, ph = chain
+    assert ph.write1ByteTxRx(port, 1, 64, 1) == (0, 0)  # torque on
+    assert ph.write1ByteTxRx(port, 1, 11, 4) == (0, P.ERR_ACCESS)  # EEPROM is locked while torque is on
+    assert ph.write4ByteTxRx(port, 1, 116, 5000) == (0, P.ERR_DATA_LIMIT)  # beyond Max Position Limit
+    assert ph.write1ByteTxRx(port, 1, 70, 0) == (0, P.ERR_ACCESS)  # read-only register
+    assert ph.write1ByteTxRx(port, 1, 64, 7) == (0, P.ERR_DATA_RANGE)
+    assert bus.servos[1].rejected_goals == 1
+    bus.set_hardware_error(2, P.HW_OVERHEATING)
+    _, result, error = ph.read4ByteTxRx(port, 2, 132)
+    assert result == 0 and error & P.ERR_ALERT
+    assert ph.read1ByteTxRx(port, 2, 70)[0] == P.HW_OVERHEATING
+    assert ph.write1ByteTxRx(port, 2, 64, 1)[1] == P.ERR_ALERT | P.ERR_RESULT_FAIL  # cannot re-enable
+    assert ph.reboot(port, 2) == (0, 0)
+    assert ph.read1ByteTxRx(port, 2, 70)[0] == 0
+
+
+def test_sync_write_and_sync_read_move_the_servos(chain):
+    bus, port, ph = chain
+    for i in (1, 2, 3):
+        ph.write1ByteTxRx(port, i, 64, 1)
+    sw = sdk.GroupSyncWrite(port, ph, 116, 4)
+    goals = {1: 2100, 2: 1900, 3: 2048 + 40}
+    for i, g in goals.items():
+        sw.addParam(i, list(g.to_bytes(4, "little")))
+    assert sw.txPacket() == sdk.COMM_SUCCESS
+    time.sleep(0.15)  # 10 time constants: settled
+    sr = sdk.GroupSyncRead(port, ph, 132, 4)
+    for i in goals:
+        sr.addParam(i)
+    assert sr.txRxPacket() == sdk.COMM_SUCCESS
+    for i, g in goals.items():
+        assert abs(sr.getData(i, 132, 4) - g) <= 1
+    assert bus.goal_writes()[-1] == goals
+
+
+def test_bulk_read_reads_different_addresses_per_servo(chain):
+    bus, port, ph = chain
+    br = sdk.GroupBulkRead(port, ph)
+    br.addParam(1, 132, 4)
+    br.addParam(2, 70, 1)
+    br.addParam(3, 0, 2)
+    assert br.txRxPacket() == sdk.COMM_SUCCESS
+    assert br.getData(1, 132, 4) == 2048 and br.getData(2, 70, 1) == 0 and br.getData(3, 0, 2) == 1020
+    (packet,) = bus.instructions("BULK_READ")
+    assert packet.params[:5] == bytes([1, 132, 0, 4, 0])
+
+
+def test_bulk_write_and_stuffed_goal_through_the_sdk(chain):
+    """A goal whose bytes are FF FF FD FF (extended position mode): the link's SDK handler
+    stuffs it, the bus unstuffs it, the status carrying it back is stuffed again and the SDK
+    unstuffs it."""
+    bus, port, _ = chain
+    ph = PacketHandler2()
+    assert ph.write1ByteTxRx(port, 2, 11, 4) == (0, 0)  # extended position mode
+    assert ph.write1ByteTxRx(port, 2, 64, 1) == (0, 0)
+    value = 0xFFFDFFFF  # -131073 ticks
+    assert ph.write4ByteTxRx(port, 2, 116, value) == (0, 0)
+    write = bus.instructions("WRITE")[-1]
+    assert b"\xff\xff\xfd\xfd" in write.raw and write.params == bytes([116, 0, 0xFF, 0xFF, 0xFD, 0xFF])
+    assert bus.servos[2].get("goal_position") == -131073
+    assert ph.read4ByteTxRx(port, 2, 116) == (value, 0, 0)
+    sw = sdk.GroupSyncWrite(port, ph, 116, 4)
+    sw.addParam(2, [0xFF, 0xFF, 0xFD, 0xFF])
+    sw.addParam(3, [0x10, 0x08, 0, 0])
+    ph.write4ByteTxRx(port, 2, 116, 0)
+    assert sw.txPacket() == sdk.COMM_SUCCESS
+    assert ph.read4ByteTxRx(port, 2, 116)[0] == value and bus.servos[3].get("goal_position") == 0x0810
+    bw = sdk.GroupBulkWrite(port, ph)
+    bw.addParam(1, 65, 1, [1])
+    bw.addParam(3, 112, 4, [5, 0, 0, 0])
+    assert bw.txPacket() == sdk.COMM_SUCCESS
+    assert ph.read1ByteTxRx(port, 1, 65)[0] == 1 and ph.read4ByteTxRx(port, 3, 112)[0] == 5
+
+
+@pytest.mark.parametrize("kind, result", [("drop", sdk.COMM_RX_TIMEOUT), ("corrupt", sdk.COMM_RX_CORRUPT),
+                                          ("delay", sdk.COMM_RX_TIMEOUT), ("missing", sdk.COMM_RX_TIMEOUT)])
+def test_injected_faults_as_the_sdk_sees_them(chain, kind, result):
+    bus, port, ph = chain
+    assert ph.read4ByteTxRx(port, 2, 132)[1] == 0
+    if kind == "drop":
+        bus.drop_reply(2, after=1)
+    elif kind == "corrupt":
+        bus.corrupt_reply(2, after=1)
+    elif kind == "delay":
+        bus.delay_reply(2, 0.2, after=1)
+    else:
+        bus.remove_servo(2, after=1)
+    assert ph.read4ByteTxRx(port, 2, 132)[1] == 0  # `after=1`: one good reply first
+    assert ph.read4ByteTxRx(port, 2, 132)[1] == result
+    time.sleep(0.25 if kind == "delay" else 0)
+    assert ph.read4ByteTxRx(port, 2, 132)[1] == (result if kind == "missing" else 0)  # count=1: then normal
+    assert ph.read4ByteTxRx(port, 3, 132)[1] == 0  # the other servos are fine
+
+
+def test_plain_sdk_sends_such_a_goal_unstuffed_and_the_bus_still_parses_it(chain):
+    """dynamixel-sdk 4.1.0 drops its own stuffing (see PacketHandler2); the bus reads the
+    packet by its length, so the goal still lands."""
+    bus, port, ph = chain
+    ph.write1ByteTxRx(port, 2, 11, 4)
+    ph.write1ByteTxRx(port, 2, 64, 1)
+    assert ph.write4ByteTxRx(port, 2, 116, 0xFFFDFFFF) == (0, 0)
+    assert bus.servos[2].get("goal_position") == -131073
+
+
+def test_short_delay_is_tolerated(chain):
+    bus, port, ph = chain
+    bus.delay_reply(1, 0.003)
+    assert ph.read4ByteTxRx(port, 1, 132) == (2048, 0, 0)
+
+
+def test_wire_timing_is_at_least_the_physical_time():
+    with VirtualServoBus([1], baudrate=57600) as bus:
+        port = _Port(bus.port)
+        port.openPort()
+        port.setBaudRate(57600)
+        ph = sdk.PacketHandler(2.0)
+        ph.write1ByteTxRx(port, 1, 9, 0)
+        t = time.perf_counter()
+        for _ in range(5):
+            ph.read4ByteTxRx(port, 1, 132)
+        per_read = (time.perf_counter() - t) / 5
+        port.closePort()
+    assert per_read >= (14 + 15) * 10 / 57600  # READ instruction + 15-byte status
+
+
+def test_servo_motion_is_first_order_and_speed_limited():
+    now = [0.0]
+    s = VirtualServo(1, clock=lambda: now[0])
+    s.write(T["torque_enable"].address, b"\x01")
+    s.write(T["profile_velocity"].address, P.le(50, 4))  # 50 x 0.229 rpm
+    s.write(T["goal_position"].address, P.le(3048, 4))
+    v = s.speed_limit_ticks()
+    now[0] = 0.5
+    s.advance()
+    assert s.get("present_position") == pytest.approx(2048 + v * 0.5, abs=1)  # saturated: constant speed
+    now[0] = 10.0
+    s.advance()
+    assert s.get("present_position") == 3048
+    s.write(T["torque_enable"].address, b"\x00")
+    s.set_present_position(1000)  # moved by hand, torque off: it stays
+    now[0] = 11.0
+    assert s.read(T["present_position"].address, 4)[0] == P.le(1000, 4)
+
+
+def test_unknown_instruction_gets_an_instruction_error(chain):
+    bus, port, ph = chain
+    packet = P.build_instruction(1, 0x77)
+    port.clearPort()
+    port.writePort(packet)
+    port.setPacketTimeout(11)
+    rx, result = ph.rxPacket(port, False)
+    assert result == 0 and rx[8] == P.ERR_INSTRUCTION
