@@ -93,3 +93,6 @@ def plot_all(validation, out_dir) -> list[Path]:
     out = Path(out_dir)
     return [plot_support(validation, out / "support.png"), plot_margins(validation, out / "margin.png"),
             plot_torques(validation, out / "torque.png")]
+
+
+save_plots = plot_all

@@ -47,6 +47,16 @@ class Repair:
     after: Validation
     changes: dict = field(default_factory=dict)
 
+    @property
+    def validation(self) -> Validation:
+        """The final plan's validation (alias of ``after``)."""
+        return self.after
+
+    @property
+    def robot_motion(self):
+        """The final plan (alias of ``motion``)."""
+        return self.motion
+
     def summary(self) -> str:
         c = self.changes
         if not c.get("rounds"):

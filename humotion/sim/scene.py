@@ -260,6 +260,20 @@ def build_sim_robot(robot, settings: Settings | None = None) -> SimRobot:
     """
     if isinstance(robot, SimRobot):
         return robot
+    cached = _CACHE.get(id(robot))
+    if cached is not None and cached[0] is robot and cached[2] is settings:
+        return cached[1]
+    sim = _build(robot, settings)
+    if not isinstance(robot, (str, Path)):  # objects are reused across calls (e.g. one per candidate)
+        _CACHE.clear()
+        _CACHE[id(robot)] = (robot, sim, settings)
+    return sim
+
+
+_CACHE: dict[int, tuple] = {}
+
+
+def _build(robot, settings: Settings | None) -> SimRobot:
     settings = settings or default_settings()
     if isinstance(robot, mujoco.MjModel):
         return _finish(robot, {}, None, "mjmodel", settings)

@@ -1,0 +1,131 @@
+"""``humotion check`` and ``humotion play``.
+
+    humotion check ROBOT_MOTION.npz --robot humo20 --out DIR [--repair] [--no-dynamic]
+        DIR/validation.json + support.png, margin.png, torque.png; exit 1 when it fails
+        (with --repair: also DIR/repaired.npz, repair.json; exit 0 when the repair passes).
+    humotion play FILE.npz [--robot humo20] [--out VIDEO.mp4] [--side-by-side] [--human MOTION]
+        the MuJoCo viewer where a display exists, else (or with --out) an MP4.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from humotion.errors import InputError
+
+
+def _load_motion(path):
+    """A RobotMotion from a robot-motion .npz or a pipeline plan.npz."""
+    path = Path(path)
+    if path.suffix.lower() != ".npz":
+        raise InputError("expected a robot motion .npz (from `humotion retarget` or a plan)", path=path)
+    try:
+        from humotion.pipeline.plan_file import load_robot_motion
+    except ImportError:
+        from humotion.motion.robot_motion import RobotMotion
+
+        return RobotMotion.load(path)
+    return load_robot_motion(path)
+
+
+def _robot(args, motion):
+    robot = args.robot or motion.robot or motion.meta.get("mjcf")
+    if not robot:
+        raise InputError("the motion names no robot; pass --robot NAME_OR_MJCF", field="--robot")
+    return robot
+
+
+def _settings(args):
+    from humotion.sim.settings import load_settings
+
+    return load_settings(args.settings) if getattr(args, "settings", None) else None
+
+
+def run_check(args) -> int:
+    from humotion.fileio import write_json
+    from humotion.sim.check import check
+    from humotion.sim.plots import plot_all
+    from humotion.sim.scene import build_sim_robot
+
+    motion = _load_motion(args.robot_motion)
+    settings = _settings(args)
+    sim = build_sim_robot(_robot(args, motion), settings)
+    v = check(motion, sim, settings, dynamic=not args.no_dynamic)
+    out = Path(args.out)
+    v.save(out / "validation.json")
+    plot_all(v, out)
+    verdict = "PASSED" if v.passed else "FAILED"
+    print(f"{verdict}: min CoM margin {v.min_margin_m * 1000:.1f} mm, max torque {v.max_torque_ratio:.2f}x limit, "
+          f"fell at {'-' if v.fell_at_s is None else f'{v.fell_at_s:.2f}s'}")
+    for r in v.reasons:
+        print(f"  - {r}")
+    ok = v.passed
+    if not v.passed and args.repair:
+        from humotion.sim.repair import repair
+
+        r = repair(motion, sim, settings, before=v)
+        write_json(out / "repair.json", r.to_dict())
+        r.motion.save(out / "repaired.npz")
+        plot_all(r.after, out / "repaired")
+        print(r.summary())
+        ok = r.repaired
+    print(f"wrote {out / 'validation.json'}")
+    return 0 if ok else 1
+
+
+def run_play(args) -> int:
+    from humotion.sim.render import render_motion, view
+
+    motion = _load_motion(args.file)
+    robot = _robot(args, motion)
+    human = None
+    if args.human:
+        from humotion.motion.io import load_motion
+
+        human = load_motion(args.human)
+    if args.out is None and os.environ.get("DISPLAY") and not args.side_by_side:
+        view(motion, robot, loop=args.loop)
+        return 0
+    out = Path(args.out or Path(args.file).with_suffix(".mp4"))
+    render_motion(motion, robot, out, human=human, side_by_side=args.side_by_side,
+                  width=args.width, height=args.height, human_mode="overlay" if args.overlay else "beside",
+                  settings=_settings(args))
+    print(f"wrote {out}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "check", help="physics check of a robot motion: balance, torques, speeds, collisions, a fall test",
+        description="Validate a robot motion in MuJoCo. Writes DIR/validation.json and PNG plots; "
+                    "exit code 1 when it fails.")
+    p.add_argument("robot_motion", help="robot motion .npz")
+    p.add_argument("--robot", help="robot name (humo20) or MJCF path (default: the one the motion names)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--repair", action="store_true", help="try to repair a failing motion (repaired.npz, repair.json)")
+    p.add_argument("--no-dynamic", action="store_true", help="skip the physics playback")
+    p.add_argument("--settings", help="thresholds YAML (default: humotion/sim/defaults.yaml)")
+    p.set_defaults(func=run_check)
+
+    p = subparsers.add_parser(
+        "play", help="play a robot motion: MuJoCo viewer, or an MP4 when headless",
+        description="Open the MuJoCo viewer where a display exists; otherwise (or with --out) render an MP4.")
+    p.add_argument("file", help="robot motion .npz")
+    p.add_argument("--robot", help="robot name or MJCF path (default: the one the motion names)")
+    p.add_argument("--out", help="MP4 to write (default: FILE with .mp4 when headless)")
+    p.add_argument("--side-by-side", action="store_true", help="plan beside its physics playback")
+    p.add_argument("--human", help="human motion file (BVH ...) to draw as a skeleton")
+    p.add_argument("--overlay", action="store_true", help="draw the skeleton on the robot instead of beside it")
+    p.add_argument("--width", type=int, default=320, help="panel width in pixels (multiple of 8)")
+    p.add_argument("--height", type=int, default=240, help="panel height in pixels (multiple of 8)")
+    p.add_argument("--loop", action="store_true", help="viewer: loop until closed")
+    p.add_argument("--settings", help="thresholds YAML for the physics playback")
+    p.set_defaults(func=run_play)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from humotion.pipeline.cli import main
+
+    sys.exit(main(sys.argv[1:]))
