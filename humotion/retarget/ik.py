@@ -92,6 +92,7 @@ class IkOptions:
     hard_pins: bool = True
     touchdown_height: float = 0.004
     self_collision_margin: float = 0.005
+    collision_detection_distance: float = 0.08
     floor_margin: float = 0.001
     base_linear_speed: float = 2.0
     base_angular_speed: float = 2.0
@@ -190,7 +191,8 @@ class IkSolver:
         if o.collision_limit and robot.config.collision_pairs:
             self.base_limits.append(CollisionLimit(
                 self.model, self_collision_pairs(robot, self.model),
-                minimum_distance_from_collisions=o.self_collision_margin, collision_detection_distance=0.05))
+                minimum_distance_from_collisions=o.self_collision_margin,
+                collision_detection_distance=o.collision_detection_distance))
         if o.floor_limit:
             self.base_limits.append(CollisionLimit(
                 self.model, [(robot_collision_geoms(self.model), [FLOOR_GEOM])],

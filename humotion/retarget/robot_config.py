@@ -104,6 +104,7 @@ class RobotConfig:
     posture_weight: float = 0.02
     posture_keyframe: str | None = None
     joint_ranges: dict = field(default_factory=dict)
+    sites: dict = field(default_factory=dict)
     velocity_limits: dict = field(default_factory=dict)
     collision_pairs: tuple = ()
     actuators_default: ActuatorSpec | None = None
@@ -133,7 +134,7 @@ class RobotConfig:
 
 _TOP_KEYS = {
     "robot", "mjcf", "root_body", "targets", "feet", "scale", "posture_weight", "posture_keyframe",
-    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik",
+    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik", "sites",
 }
 
 
@@ -245,6 +246,15 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
             v.fail("must be [lower, upper] in radians with lower < upper", f)
         joint_ranges[joint] = (float(rng[0]), float(rng[1]))
 
+    sites = {}
+    for site, spec in (raw.get("sites") or {}).items():
+        f = f"sites.{site}"
+        v.keys(spec, {"body", "pos"}, f)
+        pos = spec.get("pos")
+        if not (isinstance(pos, list) and len(pos) == 3 and all(_is_number(x) for x in pos)):
+            v.fail("must be [x, y, z] in metres", f + ".pos")
+        sites[site] = (v.string(spec, "body", f), tuple(float(x) for x in pos))
+
     velocity_limits = {}
     for joint, lim in (raw.get("velocity_limits") or {}).items():
         if not (_is_number(lim) and lim > 0):
@@ -280,6 +290,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         posture_weight=v.number(raw, "posture_weight", None, default=0.02, minimum=0.0),
         posture_keyframe=raw.get("posture_keyframe"),
         joint_ranges=joint_ranges,
+        sites=sites,
         velocity_limits=velocity_limits,
         collision_pairs=tuple(pairs),
         actuators_default=default_act,

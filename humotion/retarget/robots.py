@@ -154,6 +154,11 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
                 f"no joint `{name}` in {mjcf.name}", path=cfg.path, field=f"joint_ranges.{name}")
         joints[name].range = [lo, hi]
         joints[name].limited = mujoco.mjtLimited.mjLIMITED_TRUE
+    bodies = {b.name: b for b in spec.bodies}
+    for name, (body, pos) in cfg.sites.items():
+        if body not in bodies:
+            raise RobotConfigMismatch(f"no body `{body}` in {mjcf.name}", path=cfg.path, field=f"sites.{name}.body")
+        bodies[body].add_site(name=name, pos=list(pos), size=[0.008, 0, 0], group=5)
     return spec
 
 

@@ -1,0 +1,65 @@
+# Retarget config for the Unitree G1, 29 DoF (../shared/robots/unitree_g1/g1.xml; no actuators).
+robot: g1
+mjcf: shared:robots/unitree_g1/g1.xml
+root_body: pelvis
+posture_weight: 0.05
+
+targets:
+  pelvis:     {frame: pelvis, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: pelvis}
+  chest:      {frame: torso_link, type: body, position_weight: 0.5, orientation_weight: 0.5, orientation: torso}
+  head:       {frame: head_collision, type: geom, position_weight: 0.2}
+  l_shoulder: {frame: left_shoulder_pitch_link, type: body, position_weight: 0.0}
+  l_elbow:    {frame: left_elbow_link, type: body, position_weight: 1.0}
+  l_wrist:    {frame: left_wrist_roll_link, type: body, position_weight: 3.0, orientation_weight: 0.1, orientation: hand}
+  r_shoulder: {frame: right_shoulder_pitch_link, type: body, position_weight: 0.0}
+  r_elbow:    {frame: right_elbow_link, type: body, position_weight: 1.0}
+  r_wrist:    {frame: right_wrist_roll_link, type: body, position_weight: 3.0, orientation_weight: 0.1, orientation: hand}
+  l_hip:      {frame: left_hip_pitch_link, type: body, position_weight: 0.0}
+  l_knee:     {frame: left_knee_link, type: body, position_weight: 1.0}
+  l_ankle:    {frame: left_ankle_roll_link, type: body, position_weight: 0.0}
+  r_hip:      {frame: right_hip_pitch_link, type: body, position_weight: 0.0}
+  r_knee:     {frame: right_knee_link, type: body, position_weight: 1.0}
+  r_ankle:    {frame: right_ankle_roll_link, type: body, position_weight: 0.0}
+
+feet:
+  left:  {frame: left_foot, type: site, ankle: l_ankle, toe: l_toe, position_weight: 8.0, orientation_weight: 2.0,
+          geoms: [left_foot1_collision, left_foot2_collision, left_foot3_collision, left_foot4_collision,
+                  left_foot5_collision, left_foot6_collision, left_foot7_collision]}
+  right: {frame: right_foot, type: site, ankle: r_ankle, toe: r_toe, position_weight: 8.0, orientation_weight: 2.0,
+          geoms: [right_foot1_collision, right_foot2_collision, right_foot3_collision, right_foot4_collision,
+                  right_foot5_collision, right_foot6_collision, right_foot7_collision]}
+
+scale: {torso: auto, head: auto, arms: auto, legs: auto}
+
+# Motor speed limits (rad/s), conservative figures for the G1's joint motors.
+velocity_limits:
+  default: 20.0
+  left_ankle_pitch_joint: 30.0
+  left_ankle_roll_joint: 30.0
+  right_ankle_pitch_joint: 30.0
+  right_ankle_roll_joint: 30.0
+
+collision_pairs:
+  - [[left_thigh_collision, left_shin_collision, left_linkage_brace_collision, left_foot1_collision, left_foot4_collision, left_foot7_collision],
+     [right_thigh_collision, right_shin_collision, right_linkage_brace_collision, right_foot1_collision, right_foot4_collision, right_foot7_collision]]
+  - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [torso_collision, pelvis_collision, left_thigh_collision, left_hip_collision]]
+  - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
+  - [[left_wrist_collision, left_hand_collision], [right_wrist_collision, right_hand_collision]]
+
+actuators:                     # position servos the physics check adds (the MJCF has none)
+  default: {kp: 40.0, damping: 2.0, force: 88.0}
+  joints:
+    left_hip_pitch_joint: {kp: 100.0, damping: 2.0, force: 139.0}
+    right_hip_pitch_joint: {kp: 100.0, damping: 2.0, force: 139.0}
+    left_knee_joint: {kp: 100.0, damping: 2.0, force: 139.0}
+    right_knee_joint: {kp: 100.0, damping: 2.0, force: 139.0}
+    left_ankle_pitch_joint: {kp: 30.0, damping: 1.0, force: 50.0}
+    right_ankle_pitch_joint: {kp: 30.0, damping: 1.0, force: 50.0}
+    left_ankle_roll_joint: {kp: 30.0, damping: 1.0, force: 50.0}
+    right_ankle_roll_joint: {kp: 30.0, damping: 1.0, force: 50.0}
+    left_wrist_roll_joint: {kp: 15.0, damping: 0.5, force: 25.0}
+    right_wrist_roll_joint: {kp: 15.0, damping: 0.5, force: 25.0}
+    left_wrist_pitch_joint: {kp: 5.0, damping: 0.2, force: 5.0}
+    right_wrist_pitch_joint: {kp: 5.0, damping: 0.2, force: 5.0}
+    left_wrist_yaw_joint: {kp: 5.0, damping: 0.2, force: 5.0}
+    right_wrist_yaw_joint: {kp: 5.0, damping: 0.2, force: 5.0}
