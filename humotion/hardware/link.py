@@ -322,10 +322,14 @@ class ServoLink(Link):
         needs no reply (used on the error path, where a servo may be gone)."""
         port = self._require_open()
         if broadcast:
+            # An interrupted SDK transaction (Ctrl-C, a fault mid-read) leaves the port marked
+            # busy; it is abandoned, so free the port for the stop.
+            port.is_using = False
             result = self.ph.write1ByteTxOnly(port, P.BROADCAST_ID, T["torque_enable"].address, 0)
             self.bytes_sent += 13
             if result != sdk.COMM_SUCCESS:
                 raise HardwareError(f"broadcast torque off failed: {self.ph.getTxRxResult(result)}")
+            port.ser.flush()  # wait until it is on the wire: the port may be closed next
             return
         for s in self.servo_map.servos:
             self._write(s.id, "torque_enable", 0)

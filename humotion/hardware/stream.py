@@ -218,7 +218,8 @@ def stream_motion(
     Args:
         robot_motion: a RobotMotion (its ``joint_names`` must cover the servo map).
         link_or_target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` or a serial port path.
-        servo_map: default the bundled humo20 map (clamped to ``mjcf`` if given).
+        servo_map: default the given link's map, else the bundled humo20 map; clamped to
+            ``mjcf`` if given.
         rate_hz: control rate (default: the map's, 125 Hz).
         on_end: ``"torque_off"`` or ``"hold"`` (default: the map's) at the end, on Ctrl-C, on a fault.
         max_speed: global cap on commanded joint speed, rad/s, on top of the map's per-joint ones.
@@ -229,8 +230,8 @@ def stream_motion(
         raise_on_fault: raise HardwareError (with ``.report``) after the safe stop.
     """
     if servo_map is None:
-        servo_map = load_servo_map(mjcf=mjcf)
-    elif mjcf is not None:
+        servo_map = link_or_target.servo_map if isinstance(link_or_target, Link) else load_servo_map()
+    if mjcf is not None:
         servo_map = servo_map.clamped_to_mjcf(mjcf)
     rate = float(rate_hz or servo_map.control_rate_hz)
     if not (math.isfinite(rate) and 1.0 <= rate <= 1000.0):
@@ -241,6 +242,7 @@ def stream_motion(
     motion_targets, unmapped = sample_targets(robot_motion, servo_map, rate)
 
     link, cleanup = open_link(link_or_target, servo_map, baudrate=baudrate, verbose=verbose)
+    link.servo_map = servo_map  # a given link streams with these (maybe MJCF-clamped) limits
     if clock is None:
         clock = SimulatedClock() if isinstance(link, DryRunLink) else MonotonicClock()
     target_name = link_or_target if isinstance(link_or_target, str) else link.name

@@ -516,6 +516,29 @@ class VirtualServoBus:
             self.faults.clear()
 
     # -- inspection --------------------------------------------------------------------
+    def wait_idle(self, timeout: float = 2.0, quiet: float = 0.03) -> None:
+        """Wait until every byte a client wrote has been handled and no reply is pending
+        (nothing new for ``quiet`` seconds); instructions that expect no reply (SYNC_WRITE,
+        broadcasts) are otherwise still in flight when the client returns."""
+        import fcntl
+        import struct
+        import termios
+
+        end = time.monotonic() + timeout
+        last, since = -1, time.monotonic()
+        while time.monotonic() < end:
+            try:
+                pending = struct.unpack("i", fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0"))[0]
+            except (OSError, TypeError):
+                pending = 0
+            with self._lock:
+                count = self.bytes_in + len(self._out)
+            if pending or count != last:
+                last, since = count, time.monotonic()
+            elif time.monotonic() - since >= quiet:
+                return
+            time.sleep(0.005)
+
     def instructions(self, name: str | None = None) -> list[P.Packet]:
         """Recorded instruction packets, optionally only those named ``name`` (e.g. 'SYNC_WRITE')."""
         with self._lock:

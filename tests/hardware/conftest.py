@@ -3,23 +3,16 @@ SDK link on it, and constructed robot motions (until retargeting provides real o
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
+from hw_helpers import LATENCY_MS
 
 from humotion.hardware.link import ServoLink
 from humotion.hardware.servo_map import load_servo_map
 from humotion.hardware.virtual_bus import VirtualServoBus
-from humotion.motion.robot_motion import RobotMotion
-
-# Status timeout on the virtual bus: 2 x latency + 2 ms. Generous, so a busy test machine
-# never fakes a fault; injected faults are still caught in well under a second.
-LATENCY_MS = 8.0
-
 
 @pytest.fixture(scope="session")
 def servo_map():
     return load_servo_map()
-
 
 @pytest.fixture
 def bus(servo_map):
@@ -27,30 +20,9 @@ def bus(servo_map):
         yield b
     assert b.error is None, f"virtual bus thread failed: {b.error!r}"
 
-
 @pytest.fixture
 def link(bus, servo_map):
     lk = ServoLink(servo_map, bus.port, latency_timer_ms=LATENCY_MS)
     lk.open()
     yield lk
     lk.close()
-
-
-def make_motion(servo_map, seconds=1.0, fps=30.0, *, amplitude=0.3, freq=0.5, free_joint=False, seed=0):
-    """A RobotMotion over the servo map's joints: each joint swings around the middle of its
-    limits (amplitude x half range); ``amplitude`` > 1 drives it beyond the limits."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(int(round(seconds * fps)) + 1) / fps
-    cols = []
-    for s in servo_map.servos:
-        lo, hi = s.limits
-        mid, half = (lo + hi) / 2, (hi - lo) / 2
-        phase = rng.uniform(0, 2 * np.pi)
-        cols.append(mid + amplitude * half * np.sin(2 * np.pi * freq * t + phase))
-    q = np.stack(cols, axis=1)
-    if free_joint:
-        root = np.zeros((len(t), 7))
-        root[:, 2] = 0.28
-        root[:, 3] = 1.0
-        q = np.concatenate([root, q], axis=1)
-    return RobotMotion(qpos=q, fps=fps, joint_names=servo_map.joints, robot="humo20", has_free_joint=free_joint)

@@ -1,0 +1,117 @@
+"""ServoLink on the virtual bus: identify, configure, torque, teach-in reads, fault messages."""
+
+import pytest
+from hw_helpers import LATENCY_MS
+
+from humotion.errors import HardwareError
+from humotion.hardware import protocol as P
+from humotion.hardware.link import DryRunLink, ServoLink
+from humotion.hardware.virtual_bus import VirtualServoBus
+
+
+def test_identify_pings_every_mapped_servo(link, bus, servo_map):
+    assert link.identify() == {i: 1020 for i in servo_map.ids}
+    assert [p.servo_id for p in bus.instructions("PING")] == list(servo_map.ids)
+
+
+def test_missing_servo_at_identify_names_it(servo_map):
+    with VirtualServoBus([i for i in servo_map.ids if i != 7]) as bus:
+        link = ServoLink(servo_map, bus.port, latency_timer_ms=LATENCY_MS)
+        with link:
+            with pytest.raises(HardwareError, match=r"servo 7 \(r_hip_yaw\) did not answer a ping"):
+                link.identify()
+        assert not bus.instructions("WRITE")  # nothing was written, let alone moved
+
+
+def test_cannot_open_a_port_that_does_not_exist(servo_map):
+    with pytest.raises(HardwareError, match="cannot open /dev/no-such-port"):
+        ServoLink(servo_map, "/dev/no-such-port").open()
+
+
+def test_configure_sets_modes_and_narrows_limits_to_the_servos(link, bus, servo_map):
+    bus.servos[13].write(48, P.le(2000, 4))  # r_knee: Max Position Limit 2000 ticks
+    link.identify()
+    link.configure()
+    for s in servo_map.ids:
+        v = bus.servos[s]
+        assert v.get("return_delay_time") == 0 and v.get("operating_mode") == 3 and not v.torque_on
+    assert link.servo_map["r_knee"].max_ticks == 2000
+    assert link.servo_map["r_knee"].bounds[1] == 2000 and servo_map["r_knee"].bounds[1] > 2000
+    assert len(bus.instructions("BULK_READ")) == 1
+
+
+def test_hardware_error_before_start_is_reported_by_the_bulk_read(link, bus):
+    bus.set_hardware_error(9, P.HW_OVERHEATING)
+    link.identify()
+    with pytest.raises(HardwareError, match=r"servo 9 \(r_hip_roll\) reports a hardware error: overheating"):
+        link.configure()
+
+
+def test_torque_goals_and_present_positions(link, bus, servo_map):
+    link.identify()
+    link.configure()
+    link.torque_on()
+    assert all(v.torque_on for v in bus.servos.values())
+    goals = {s.id: s.to_ticks(0.1) for s in servo_map.servos}
+    link.write_goals(goals)
+    present = link.read_present()  # a round trip: the bus has handled the SYNC_WRITE before it
+    assert bus.goal_writes()[-1] == goals
+    assert set(present) == set(servo_map.ids)
+    link.torque_off()
+    assert not any(v.torque_on for v in bus.servos.values())
+
+
+def test_teach_in_torque_off_then_read_poses_moved_by_hand(link, bus, servo_map):
+    link.identify()
+    link.configure()
+    link.torque_on()
+    link.torque_off()
+    knee = servo_map["l_knee"]
+    bus.set_present_position(knee.id, knee.to_ticks(1.2))
+    bus.set_present_position(19, servo_map["head_pan"].to_ticks(-0.5))
+    pose = link.read_present_radians()
+    assert set(pose) == set(servo_map.joints)
+    assert pose["l_knee"] == pytest.approx(1.2, abs=0.002)
+    assert pose["head_pan"] == pytest.approx(-0.5, abs=0.002)
+    assert pose["r_knee"] == pytest.approx(0.0, abs=0.002)
+
+
+@pytest.mark.parametrize("inject, message", [
+    (lambda b: b.drop_reply(5), r"servo 5 \(r_el\): no status packet to the present-position sync read \(timeout"),
+    (lambda b: b.corrupt_reply(5), r"servo 5 \(r_el\): corrupt status packet .*CRC mismatch"),
+    (lambda b: b.delay_reply(5, 0.5), r"servo 5 \(r_el\): no status packet .*timeout"),
+    (lambda b: b.remove_servo(5), r"servo 5 \(r_el\): no status packet"),
+    (lambda b: b.set_hardware_error(5, P.HW_OVERLOAD), r"servo 5 \(r_el\) reports a hardware error: overload \(0x20\)"),
+])
+def test_each_fault_on_a_sync_read_raises_a_clear_message(link, bus, inject, message):
+    link.identify()
+    link.configure()
+    link.read_present()
+    inject(bus)
+    with pytest.raises(HardwareError, match=message):
+        link.read_present()
+
+
+def test_broadcast_torque_off_needs_no_reply(link, bus):
+    link.identify()
+    link.configure()
+    link.torque_on()
+    bus.remove_servo(3)
+    link.torque_off(broadcast=True)
+    link.ph.ping(link.port, 1)  # a round trip: the bus has handled the broadcast before it
+    assert not any(v.torque_on for i, v in bus.servos.items() if i != 3)
+    (off,) = [p for p in bus.instructions("WRITE") if p.servo_id == P.BROADCAST_ID]
+    assert off.params == bytes([64, 0, 0])
+    assert link.safe_stop("hold") == "holding the last goal"
+
+
+def test_dry_run_link_builds_the_same_bytes_the_sdk_sends(link, bus, servo_map):
+    import io
+
+    dry = DryRunLink(servo_map, out=io.StringIO())
+    goals = {s.id: s.to_ticks(-0.2) for s in servo_map.servos}
+    dry.write_goals(goals)
+    link.write_goals(goals)
+    link.read_present()
+    assert dry.sent[-1] == bus.instructions("SYNC_WRITE")[-1].raw
+    assert dry.read_present() == goals
