@@ -127,7 +127,7 @@ def judge(sim: SimRobot, fps: float, balance: Balance, feas: Feasibility, playba
         ("torque", feas.torque_ratio, feas.torque, "N m", settings.torque_ratio_max),
         ("speed", feas.speed_ratio, feas.speed, "rad/s", settings.speed_ratio_max),
     ):
-        over = ratio > limit
+        over = ratio > limit * (1.0 + 1e-3)
         if over.any():
             t, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
             reasons.append(f"{sim.joint_names[j]} {what} {abs(value[t, j]):.2f} {unit} is "

@@ -10,7 +10,8 @@ zmp_smoothing_s: 0.15          # Savitzky-Golay window on the CoM before differe
 
 # Feasibility
 torque_ratio_max: 1.0          # |inverse-dynamics torque| / actuator force limit
-speed_ratio_max: 1.0           # |joint speed| / servo speed limit
+torque_smoothing_s: 0.1        # Savitzky-Golay window on the plan before inverse dynamics (servo bandwidth)
+speed_ratio_max: 1.0           # |joint speed| / servo speed limit (0.1% tolerance for plans clamped at it)
 default_velocity_limit: 6.0    # rad/s, where neither the robot config nor the MJCF gives one
 floor_penetration_m: 0.008     # deeper than this into the floor fails
 self_penetration_m: 0.004      # deeper than this between two robot geoms fails
@@ -34,6 +35,7 @@ repair:
   com_cost: 20.0
   foot_cost: 50.0
   posture_cost: 0.5
-  max_rounds: 4
-  stretch_factor: 1.6          # each round slows offending segments by this factor
+  max_rounds: 6
+  stretch_factor: 1.5          # each round slows offending segments by this factor more
+  max_stretch: 4.0             # ... up to this many times slower than planned
   stretch_pad_s: 0.25          # segments widen by this much on each side

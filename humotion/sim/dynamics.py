@@ -2,7 +2,8 @@
 self-collision.
 
 Torques come from inverse dynamics (:func:`mujoco.mj_inverse`, constraints off) on
-finite-difference velocities and accelerations. The floating base cannot push itself, so the
+finite-difference velocities and accelerations (smoothed over ``torque_smoothing_s``, the
+servo's response time). The floating base cannot push itself, so the
 six root components are supplied by point forces at the foot points on the floor (the
 least-norm forces whose Jacobian transpose balances the root wrench); what remains on each
 joint is what its servo must deliver, compared with the actuator's force limit.
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from humotion.sim.derivatives import accelerations, velocities
+from humotion.sim.derivatives import accelerations, smooth, velocities
 from humotion.sim.scene import SimRobot
 from humotion.sim.settings import Settings, default_settings
 from humotion.sim.support import FootPoints
@@ -112,8 +113,11 @@ def analyse_feasibility(sim: SimRobot, qpos: np.ndarray, fps: float, settings: S
     """Torques, speeds and collisions of the plan ``qpos`` (T, nq) at ``fps``."""
     settings = settings or default_settings()
     qvel = velocities(sim.model, qpos, fps) if qvel is None else qvel
-    qacc = accelerations(qvel, fps)
-    torque = inverse_torques(sim, qpos, qvel, qacc, settings.contact_height_m)
+    # A servo cannot follow a velocity kink between two frames; inverse dynamics sees the plan
+    # smoothed over the servo's response time.
+    qvel_s = smooth(qvel, fps, settings.torque_smoothing_s)
+    qacc = accelerations(qvel_s, fps)
+    torque = inverse_torques(sim, qpos, qvel_s, qacc, settings.contact_height_m)
     speed = qvel[:, sim.dof_adr]
     floor, selfp, pairs, touch = collisions(sim, qpos)
     return Feasibility(

@@ -122,7 +122,8 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
 
 def _offending_frames(v: Validation, fps: float, settings: Settings) -> np.ndarray:
     f = v.feasibility
-    mask = (f.torque_ratio > settings.torque_ratio_max).any(1) | (f.speed_ratio > settings.speed_ratio_max).any(1)
+    tol = 1.0 + 1e-3
+    mask = (f.torque_ratio > settings.torque_ratio_max * tol).any(1) | (f.speed_ratio > settings.speed_ratio_max * tol).any(1)
     mask |= v.balance.zmp_margin < settings.zmp_margin_m
     if v.fell_at_s is not None:  # the second before a fall
         i = int(round(v.fell_at_s * fps))
@@ -145,38 +146,43 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     original = np.asarray(qpos, float)
     T = len(original)
     factors = np.ones(max(T - 1, 0))
-    v, current = before, original
     balance_issue = _has(before.reasons, "CoM", "ZMP", "fell")
+    best = (_score(before), original, before, dict(changes))
     for rnd in range(rs.max_rounds):
         changes["rounds"] = rnd + 1
         # Every round starts from the original plan (stance feet where it puts them), with a
-        # wider inset than the last, and then slows what still fails.
+        # wider inset than the last, and slows (more) what still failed in the last round.
         base = original
         if balance_issue:
-            base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.5 ** rnd, ik)
+            base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik)
             changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
                            mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
         current = stretch(sim.model, base, fps, factors) if (factors > 1).any() else base
         v = check_qpos(sim, current, fps, settings)
+        changes["duration_after_s"] = len(current) / fps
+        if _score(v) > best[0]:
+            best = (_score(v), current, v, {**changes, "stretched_segments": list(changes["stretched_segments"])})
         if v.passed:
             break
-        if (factors > 1).any():  # offending frames on the stretched timeline: check the base instead
-            v_base = check_qpos(sim, base, fps, settings)
-        else:
-            v_base = v
-        mask = _offending_frames(v_base, fps, settings)
-        if not mask.any():
+        mask_new = _offending_frames(v, fps, settings)
+        if not mask_new.any():
             continue
-        factors = np.maximum(factors, segment_factors(T, fps, mask, rs.stretch_factor ** (rnd + 1), rs.stretch_pad_s))
-        hit = np.flatnonzero(mask)
+        # Offending frames of the stretched plan, back on the original time line.
+        t_src = np.concatenate([[0.0], np.cumsum(factors)])
+        src = np.clip(np.searchsorted(t_src, np.flatnonzero(mask_new), side="right") - 1, 0, T - 1)
+        mask = np.zeros(T, bool)
+        mask[src] = True
+        grow = segment_factors(T, fps, mask, rs.stretch_factor, rs.stretch_pad_s)
+        factors = np.minimum(factors * grow, rs.max_stretch)
         changes["stretched_segments"].append(
-            {"from_s": float(hit[0] / fps), "to_s": float(hit[-1] / fps), "factor": rs.stretch_factor ** (rnd + 1)})
-        current = stretch(sim.model, base, fps, factors)
-        v = check_qpos(sim, current, fps, settings)
-        if v.passed:
-            break
-    changes["duration_after_s"] = len(current) / fps
+            {"from_s": float(src.min() / fps), "to_s": float(src.max() / fps), "factor": float(factors.max())})
+    _, current, v, changes = best
     return current, before, v, changes
+
+
+def _score(v: Validation) -> tuple:
+    """Order of preference between attempts: passes, stays up, fewer failures, larger margin."""
+    return (v.passed, v.dynamic_passed, -len(v.reasons), v.min_margin_m)
 
 
 def repair(robot_motion, robot, settings: Settings | None = None, before: Validation | None = None) -> Repair:
@@ -184,8 +190,8 @@ def repair(robot_motion, robot, settings: Settings | None = None, before: Valida
     sim = build_sim_robot(robot, settings)
     q0 = sim.model_qpos(robot_motion)
     q, before, after, changes = repair_qpos(sim, q0, robot_motion.fps, settings, before)
-    if changes["rounds"] == 0:
-        return Repair(True, robot_motion, before, after, changes)
+    if changes["rounds"] == 0 or q is q0:  # passed as planned, or no attempt did better
+        return Repair(after.passed, robot_motion, before, after, changes)
     meta = dict(robot_motion.meta, repaired=after.passed, repair_changes=changes)
     motion = sim.robot_motion(q, robot_motion.fps, meta=meta)
     return Repair(after.passed, motion, before, after, changes)

@@ -28,6 +28,7 @@ class RepairSettings:
     posture_cost: float
     max_rounds: int
     stretch_factor: float
+    max_stretch: float
     stretch_pad_s: float
 
 
@@ -41,6 +42,7 @@ class Settings:
     zmp_outside_max_s: float
     zmp_smoothing_s: float
     torque_ratio_max: float
+    torque_smoothing_s: float
     speed_ratio_max: float
     default_velocity_limit: float
     floor_penetration_m: float
