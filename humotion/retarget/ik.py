@@ -29,7 +29,7 @@ def ik_model(robot: Robot) -> mujoco.MjModel:
     spec = robot.spec()
     _add_sole_corners(spec, robot)
     spec.worldbody.add_geom(name=FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                            contype=1, conaffinity=1)
+                            contype=3, conaffinity=3)
     return spec.compile()
 
 
@@ -101,8 +101,9 @@ class IkOptions:
 class FootPinTask(mink.Task):
     """Keep a frame's horizontal position and heading (x, y, yaw) at a target, world frame.
 
-    Used as an equality constraint (``constraints=``) for a planted foot: the sole may still
-    settle vertically and level out (soft FrameTask), but it cannot slide or twist.
+    Used as an equality constraint (``constraints=``) for a planted foot: it cannot slide or
+    twist; once it has settled level on the floor its height is held too (``height``), before
+    that it settles through the soft FrameTask.
     """
 
     k = 3
@@ -114,6 +115,7 @@ class FootPinTask(mink.Task):
         obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}
         self.id = mujoco.mj_name2id(model, obj[frame_type], frame_name)
         self.target = np.zeros(3)  # x, y, yaw
+        self.height = None  # also hold z at this height (a settled, level foot)
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
 
@@ -131,7 +133,14 @@ class FootPinTask(mink.Task):
     def compute_error(self, configuration) -> np.ndarray:
         e = self.current(configuration.data) - self.target
         e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
+        if self.height is not None:
+            e = np.append(e, self._pose(configuration.data)[0][2] - self.height)
         return e
+
+    def settled(self, data, height: float, tol: float = 0.0015, tilt: float = 0.1) -> bool:
+        """True when the frame sits level within ``tol`` of ``height``."""
+        pos, mat = self._pose(data)
+        return abs(pos[2] - height) < tol and mat[8] > np.cos(tilt)
 
     def compute_jacobian(self, configuration) -> np.ndarray:
         d = configuration.data
@@ -141,6 +150,8 @@ class FootPinTask(mink.Task):
             mujoco.mj_jacBody(self.model, d, self._jacp, self._jacr, self.id)
         else:
             mujoco.mj_jacGeom(self.model, d, self._jacp, self._jacr, self.id)
+        if self.height is not None:
+            return np.vstack([self._jacp[:2], self._jacr[2:3], self._jacp[2:3]])
         return np.vstack([self._jacp[:2], self._jacr[2:3]])
 
 
@@ -264,39 +275,43 @@ class IkSolver:
         pinned = np.zeros((T, 2), bool)
         pin_pose = [None, None]
         pins = [FootPinTask(self.model, fr.name, fr.kind) for fr in foot_frames]
+        hold = [None, None]
         pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
+        landing_cost = [c * np.array([1.0, 1.0, 2.0, 1.0, 1.0, 1.0]) for c in swing_cost]
         limits_run = self.limits(dt, with_velocity=True)
         for t in range(T):
             for task, pose in zip(tasks, poses):
                 task.transform_target_to_world = SE3(pose[t])
-            if o.pinned_feet:
-                for s in range(n_feet):
-                    if targets.contacts[t, s]:
-                        if pin_pose[s] is None:
-                            pose = self._flat_on_floor(foot_frames[s], t, conf)
-                            if t > 0 and self._sole_height(foot_frames[s], conf) > o.touchdown_height:
-                                # Still in the air (the robot lags the human): drop straight down.
-                                foot_tasks[s].transform_target_to_world = pose
-                                foot_tasks[s].cost[:] = pinned_cost[s]
-                                continue
-                            pin_pose[s] = pose
-                        foot_tasks[s].transform_target_to_world = pin_pose[s]
-                        foot_tasks[s].cost[:] = pinned_cost[s]
-                        pinned[t, s] = True
-                    else:
-                        pin_pose[s] = None
-                        foot_tasks[s].cost[:] = swing_cost[s]
+            active = []
+            for s in range(n_feet if o.pinned_feet else 0):
+                task = foot_tasks[s]
+                if not targets.contacts[t, s]:
+                    pin_pose[s] = hold[s] = None
+                    task.cost[:] = swing_cost[s]
+                    continue
+                if pin_pose[s] is None:
+                    pose = self._flat_on_floor(foot_frames[s], t, conf)
+                    if t > 0 and self._sole_height(foot_frames[s], conf) > o.touchdown_height:
+                        # Still in the air (the robot lags the human): come down level, here.
+                        task.transform_target_to_world = pose
+                        task.cost[:] = landing_cost[s]
+                        continue
+                    pin_pose[s] = pose
+                pinned[t, s] = True
+                task.transform_target_to_world = pin_pose[s]
+                if not o.hard_pins:
+                    task.cost[:] = pinned_cost[s]
+                    continue
+                task.cost[:] = pinned_soft[s]
+                pins[s].target = self._pin_target(pin_pose[s])
+                if hold[s] is None and pins[s].settled(conf.data, o.floor_margin):
+                    hold[s] = float(pins[s]._pose(conf.data)[0][2])  # hold it where it settled
+                pins[s].height = hold[s]
+                active.append(pins[s])
             n_iter = o.first_frame_iterations if t == 0 else o.iterations
-            active = [pins[s] for s in range(n_feet) if pinned[t, s]] if o.hard_pins else []
-            for s in range(n_feet):
-                if pinned[t, s] and o.hard_pins:
-                    pins[s].target = self._pin_target(pin_pose[s])
-                    foot_tasks[s].cost[:] = pinned_soft[s]
             for _ in range(n_iter):
-                try:
-                    v = mink.solve_ik(conf, all_tasks, dt, SOLVER, damping=damping, limits=limits_run,
-                                      constraints=active or None)
-                except mink.NoSolutionFound:
+                v = self._solve_pinned(conf, all_tasks, dt, damping, limits_run, active)
+                if v is None:
                     # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
                     for s in range(n_feet):
                         if pinned[t, s]:
@@ -307,6 +322,25 @@ class IkSolver:
                 self._lift_above_floor(conf)
             qpos[t] = conf.q
         return qpos, pinned
+
+    @staticmethod
+    def _solve_pinned(conf, tasks, dt, damping, limits, pins):
+        """Solve with the pins as equality constraints: first with settled feet's heights held,
+        then (if that is infeasible) xy and yaw only. None when both are infeasible."""
+        if not pins:
+            return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits)
+        try:
+            return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits, constraints=pins)
+        except mink.NoSolutionFound:
+            pass
+        if not any(p.height is not None for p in pins):
+            return None
+        for p in pins:
+            p.height = None
+        try:
+            return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits, constraints=pins)
+        except mink.NoSolutionFound:
+            return None
 
     def _sole_height(self, frame, conf) -> float:
         """Height (m) of the lowest foot geom above the floor."""

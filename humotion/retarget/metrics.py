@@ -3,7 +3,8 @@
 Every retarget reports them (``retarget_metrics.json``): keypoint and hand errors against the
 scaled targets (mm), joint-limit and velocity-limit violations (counts; must be 0),
 self-collision frames (configured pairs penetrating), foot sliding while in contact (mm/frame),
-sole height in contact and floor penetration (mm), and jitter (mean |joint acceleration|, rad/s^2).
+height of the foot's lowest point above the floor in contact frames, the sole
+frame's mean height there, and floor penetration (mm), and jitter (mean |joint acceleration|, rad/s^2).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ class RetargetMetrics:
     contact_frames: int
     contact_height_mean_mm: float
     contact_height_max_mm: float
+    sole_height_mean_mm: float
     foot_sliding_mean_mm_per_frame: float
     foot_sliding_max_mm_per_frame: float
     floor_penetration_mm: float
@@ -65,6 +67,9 @@ class MetricsEvaluator:
         ).reshape(-1, 2)
         self.floor = model.geom(FLOOR_GEOM).id
         self.robot_geoms = np.array(robot_collision_geoms(model), int)
+        from humotion.retarget.robots import collision_geoms
+
+        self.foot_geoms = [[g for n in f.geoms for g in collision_geoms(model, n)] for f in robot.config.feet]
         joints = robot.joint_names
         self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
         self.ranges = np.array([model.joint(j).range for j in joints])
@@ -90,6 +95,7 @@ class MetricsEvaluator:
         tracked = [f for f in targets.frames if f.position_weight > 0]
         errors = np.zeros((T, len(tracked)))
         soles = np.zeros((T, 2, 3))
+        foot_gap = np.zeros((T, 2))  # lowest point of each foot above the floor, in contact frames
         feet = targets.feet
         min_self = np.inf
         collide_frames = 0
@@ -103,6 +109,8 @@ class MetricsEvaluator:
                 errors[t, k] = np.linalg.norm(self._frame_pos(f.kind, f.name) - f.pose[t, 4:])
             for s, f in enumerate(feet):
                 soles[t, s] = self._frame_pos(f.kind, f.name)
+                if contacts[t, s]:
+                    foot_gap[t, s] = min(mujoco.mj_geomDistance(m, d, g, self.floor, 0.5, fromto) for g in self.foot_geoms[s])
             if len(self.self_pairs):
                 g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
                 gap = np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2], axis=1) - rb[g1] - rb[g2]
@@ -130,7 +138,8 @@ class MetricsEvaluator:
 
         hand_cols = [k for k, f in enumerate(tracked) if f.joint in HAND_JOINTS]
         hand = errors[:, hand_cols] if hand_cols else np.zeros((T, 0))
-        c_heights = np.abs(soles[:, :, 2][contacts]) if contacts.any() else np.zeros(0)
+        c_heights = np.abs(foot_gap[contacts]) if contacts.any() else np.zeros(0)
+        sole_heights = np.abs(soles[:, :, 2][contacts]) if contacts.any() else np.zeros(0)
         slide = []
         for s in range(2):
             both = contacts[1:, s] & contacts[:-1, s]
@@ -152,6 +161,7 @@ class MetricsEvaluator:
             contact_frames=int(contacts.any(axis=1).sum()),
             contact_height_mean_mm=_mm(c_heights.mean()) if c_heights.size else 0.0,
             contact_height_max_mm=_mm(c_heights.max()) if c_heights.size else 0.0,
+            sole_height_mean_mm=_mm(sole_heights.mean()) if sole_heights.size else 0.0,
             foot_sliding_mean_mm_per_frame=_mm(slide.mean()) if slide.size else 0.0,
             foot_sliding_max_mm_per_frame=_mm(slide.max()) if slide.size else 0.0,
             floor_penetration_mm=_mm(max(0.0, -min_floor)) if np.isfinite(min_floor) else 0.0,

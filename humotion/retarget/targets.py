@@ -202,19 +202,23 @@ def align_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis * angle[:, None]).as_matrix()
 
 
-def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, heading: np.ndarray, contact: np.ndarray):
-    """(T, 3, 3) foot rotation: yaw from the ankle -> toe heading, pitch relative to the planted
-    pitch, no roll. heading: (T, 3) fallback forward direction (pelvis) when there is no toe."""
+def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, trunk: np.ndarray, contact: np.ndarray):
+    """(T, 3, 3) foot rotation from the neutral stance.
+
+    The foot's forward axis is ankle -> toe, its lateral axis is the trunk's (no roll of its
+    own), and the pitch the foot has when planted (median over contact frames; the toe joint
+    sits below the ankle) is removed, so a planted foot is level. ``trunk``: (T, 3, 3) trunk
+    rotations (used alone when there is no toe)."""
     if toe is None:
-        d = heading
-        pitch = np.zeros(len(d))
-    else:
-        d = toe - ankle
-        pitch = -np.arctan2(d[:, 2], np.linalg.norm(d[:, :2], axis=1))
-        ref = np.median(pitch[contact]) if contact.any() else np.median(pitch)
-        pitch = pitch - ref
-    yaw = np.arctan2(d[:, 1], d[:, 0])
-    return Rotation.from_euler("ZY", np.stack([yaw, pitch], axis=1)).as_matrix()
+        return trunk.copy()
+    x = _unit(toe - ankle)
+    lateral = trunk[:, :, 1]
+    z = _unit(np.cross(x, lateral))
+    y = np.cross(z, x)
+    R = np.stack([x, y, z], axis=-1)
+    pitch = np.arcsin(np.clip(-x[:, 2], -1.0, 1.0))
+    ref = float(np.median(pitch[contact])) if contact.any() else float(np.median(pitch))
+    return R @ Rotation.from_euler("y", -ref).as_matrix()
 
 
 def _median_length(p, a, b):
@@ -307,7 +311,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         scale_info[j] = float(k)
         pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
 
-    heading = rule("trunk")[:, :, 0]
+    trunk = rule("trunk")
     frames: list[Frame] = []
     for j, t in mapped.items():
         if t.position_weight == 0 and t.orientation_weight == 0:
@@ -330,7 +334,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         weight = f.position_weight if f.ankle in pos else 0.0
         ankle = pos.get(f.ankle, pos["pelvis"])
         toe = p[:, J[f.toe]] if present[J[f.toe]] else None
-        r_foot = foot_rotation(p[:, J[f.ankle]], toe, heading, contacts[:, i])
+        r_foot = foot_rotation(p[:, J[f.ankle]], toe, trunk, contacts[:, i])
         ankle_frame = cfg.target(f.ankle).frame
         sole = ankle + r_foot @ (zero[f.frame][0] - zero[ankle_frame][0])
         frames.append(Frame(f.frame, kind, "", weight, f.orientation_weight if weight else 0.0,
