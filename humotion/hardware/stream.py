@@ -10,8 +10,10 @@ slowly to the first frame (``approach_speed``) and settle, stream the motion sam
 control rate (default 125 Hz, the OP3's 8 ms cycle) by linear interpolation of its frames,
 settle on the last frame, then torque off or hold (``on_end``). Each cycle is one SYNC_WRITE of
 goal positions and one SYNC_READ of present positions; cycle ``k`` starts at
-``t0 + k * period`` on the monotonic clock (no drift; a cycle later than a whole period is
-skipped, not caught up in a burst).
+``t0 + k * period`` on the monotonic clock (no drift). A cycle that misses its whole slot
+counts as an overrun: in the motion the loop skips to the current slot (the motion stays on
+time, never caught up in a burst); in the slow approach and settle phases it shifts the
+schedule instead, so the approach is never cut short.
 
 Safety: every goal passes :class:`~humotion.hardware.safety.GoalLimiter` (limits, per-cycle
 speed cap). On a communication fault (timeout, CRC error, missing servo, hardware error) the
@@ -64,6 +66,7 @@ class StreamReport:
     lateness_p99_ms: float = 0.0
     drift_ms: float = 0.0
     overruns: int = 0
+    skipped_cycles: int = 0
     max_tracking_error_rad: float = 0.0
     rms_tracking_error_rad: float = 0.0
     max_tracking_error_joint: str = ""
@@ -261,7 +264,6 @@ def stream_motion(
         limiter.reset(present)
         link.torque_on()
         targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
-        report.approach_cycles = int(np.count_nonzero(phases == APPROACH))
         _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, log, report, cycle)
         report.stopped_reason = "completed"
     except HardwareError as e:
@@ -325,6 +327,7 @@ def _limits(servo_map: ServoMap):
 def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, report, cycle) -> None:
     servos = link.servo_map.servos
     n = len(targets)
+    last_motion = int(np.flatnonzero(phases == MOTION)[-1])
     t0 = clock.now() + period
     k = 0
     while k < n:
@@ -346,10 +349,15 @@ def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, repo
         log.bus_times.append(bus)
         k += 1
         now = clock.now()
-        if k < n and now >= t0 + (k + 1) * period:  # missed a whole slot: skip to the current one
-            nk = min(n - 1, int((now - t0) / period))
-            report.overruns += nk - k
-            k = nk
+        if k < n and now >= t0 + (k + 1) * period:  # missed a whole slot
+            report.overruns += 1
+            if phases[k] == MOTION:  # keep the motion on time: skip to the current slot
+                nk = min(last_motion, int((now - t0) / period))
+                if nk > k:
+                    report.skipped_cycles += nk - k
+                    k = nk
+            else:  # approach and settle are paced by position, not time: never skip them
+                t0 = now - k * period
 
 
 def _fill_report(report: StreamReport, log: CycleLog, limiter, link: Link, rate: float) -> None:
@@ -371,6 +379,7 @@ def _fill_report(report: StreamReport, log: CycleLog, limiter, link: Link, rate:
     report.bus_time_p99_ms = float(np.percentile(bus, 99))
     motion = a["phase"] == MOTION
     report.motion_cycles = int(motion.sum())
+    report.approach_cycles = int(np.count_nonzero(a["phase"] == APPROACH))
     err = np.abs(a["present"] - a["goal"])[motion]
     if err.size:
         report.max_tracking_error_rad = float(err.max())

@@ -53,7 +53,7 @@ def test_long_stream_never_leaves_the_limits_nor_exceeds_the_speed_cap(servo_map
         torque = [v.torque_on for v in bus.servos.values()]
     assert report.stopped_reason == "completed" and report.ok
     assert report.goals_out_of_limits == 0 and report.goals_clamped > 0 and report.goals_speed_capped > 0
-    assert report.cycles == len(goals) and report.motion_cycles >= 2.5 * RATE
+    assert report.cycles == len(goals) and report.motion_cycles + report.skipped_cycles >= 2.5 * RATE
     ticks = np.array([[g[s.id] for s in servo_map.servos] for g in goals])
     bounds = np.array([s.bounds for s in servo_map.servos])
     assert (ticks >= bounds[:, 0]).all() and (ticks <= bounds[:, 1]).all()
