@@ -22,6 +22,7 @@ from humotion.retarget.targets import Targets
 
 SOLVER = "daqp"
 FLOOR_GEOM = "humotion_ik_floor"
+SOLE_CORNER = "humotion_sole_"
 
 
 def ik_model(robot: Robot) -> mujoco.MjModel:
@@ -34,41 +35,39 @@ def ik_model(robot: Robot) -> mujoco.MjModel:
 
 
 def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
-    """Tiny spheres at the lower corners of each foot geom (IK model only), so the floor limit
-    sees every corner of a tilting sole, not only the currently lowest point."""
+    """Four tiny spheres at the lower corners of each foot's bounding box (IK model only).
+
+    The floor limit then sees every corner of a tilting sole, not only the currently lowest
+    point; the sole face is the convex hull of its corners, so corners above the floor keep the
+    whole sole above it."""
     model = robot.model
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
     bodies = {b.name: b for b in spec.bodies}
     for foot in robot.config.feet:
-        for name in foot.geoms:
-            for g in collision_geoms(model, name):
-                body = bodies[model.body(model.geom_bodyid[g]).name]
-                for k, local in enumerate(_lower_corners(model, g)):
-                    body.add_geom(name=f"humotion_sole_{g}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                                  size=[1e-4, 0, 0], pos=local, contype=2, conaffinity=2, mass=0, group=5)
+        geoms = [g for n in foot.geoms for g in collision_geoms(model, n)]
+        by_body: dict[int, list[int]] = {}
+        for g in geoms:
+            by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
+        for bid, gs in by_body.items():
+            lo, hi = _body_frame_aabb(model, gs)
+            body = bodies[model.body(bid).name]
+            for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
+                body.add_geom(name=f"{SOLE_CORNER}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                              size=[1e-4, 0, 0], pos=[x, y, lo[2]], contype=2, conaffinity=2, mass=0, group=5)
 
 
-def _lower_corners(model: mujoco.MjModel, g: int) -> list[np.ndarray]:
-    """Corner points of geom ``g`` below its centre, in its body's frame (box, capsule, else AABB)."""
-    size = model.geom_size[g]
-    if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-        hx, hy, hz = size
-    elif model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        hx, hy, hz = 0.0, 0.0, size[1] + size[0]
-    else:
-        hx, hy, hz = model.geom_aabb[g, 3:]
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, model.geom_quat[g])
-    R = R.reshape(3, 3)
-    pts = []
-    for sx in (-1, 1):
-        for sy in (-1, 1):
-            for sz in (-1, 1):
-                local = R @ np.array([sx * hx, sy * hy, sz * hz])
-                pts.append(model.geom_pos[g] + local)
-    pts = sorted(pts, key=lambda p: p[2])[:4]
-    return pts
+def _body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (in the geoms' body frame) around the given geoms."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for g in geoms:
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, model.geom_quat[g])
+        R = R.reshape(3, 3)
+        half = model.geom_aabb[g, 3:]
+        centre = model.geom_pos[g] + R @ model.geom_aabb[g, :3]
+        extent = np.abs(R) @ half
+        lo = np.minimum(lo, centre - extent)
+        hi = np.maximum(hi, centre + extent)
+    return lo, hi
 
 
 @dataclass
@@ -92,7 +91,6 @@ class IkOptions:
     hard_pins: bool = True
     touchdown_height: float = 0.004
     self_collision_margin: float = 0.005
-    collision_detection_distance: float = 0.08
     floor_margin: float = 0.001
     base_linear_speed: float = 2.0
     base_angular_speed: float = 2.0
@@ -184,6 +182,12 @@ def robot_collision_geoms(model: mujoco.MjModel) -> list[int]:
             if g != floor and (model.geom_contype[g] or model.geom_conaffinity[g]) and model.geom_bodyid[g] != 0]
 
 
+def floor_pair_geoms(robot: Robot, model: mujoco.MjModel) -> list[int]:
+    """Geoms the floor limit watches: the sole corners and every non-foot collision geom."""
+    feet = {g for f in robot.config.feet for n in f.geoms for g in collision_geoms(model, n)}
+    return [g for g in robot_collision_geoms(model) if g not in feet]
+
+
 class IkSolver:
     """Retargeting IK for one robot; reuse it across clips (model and limits are built once)."""
 
@@ -203,10 +207,10 @@ class IkSolver:
             self.base_limits.append(CollisionLimit(
                 self.model, self_collision_pairs(robot, self.model),
                 minimum_distance_from_collisions=o.self_collision_margin,
-                collision_detection_distance=o.collision_detection_distance))
+                collision_detection_distance=robot.config.collision_distance))
         if o.floor_limit:
             self.base_limits.append(CollisionLimit(
-                self.model, [(robot_collision_geoms(self.model), [FLOOR_GEOM])],
+                self.model, [(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])],
                 minimum_distance_from_collisions=o.floor_margin, collision_detection_distance=0.05))
         self._floor = self.model.geom(FLOOR_GEOM).id
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)

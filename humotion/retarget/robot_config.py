@@ -112,6 +112,7 @@ class RobotConfig:
     contact_height: float = 0.05
     contact_speed: float = 0.6
     ik_damping: float = 1e-3
+    collision_distance: float = 0.04
     path: Path | None = None
 
     def target(self, joint: str) -> TargetSpec | None:
@@ -279,7 +280,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
     contact = raw.get("contact") or {}
     v.keys(contact, {"height", "speed"}, "contact")
     ik = raw.get("ik") or {}
-    v.keys(ik, {"damping"}, "ik")
+    v.keys(ik, {"damping", "collision_distance"}, "ik")
     return RobotConfig(
         name=name,
         mjcf=mjcf,
@@ -298,6 +299,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         contact_height=v.number(contact, "height", "contact", default=0.05, minimum=1e-4),
         contact_speed=v.number(contact, "speed", "contact", default=0.6, minimum=1e-4),
         ik_damping=v.number(ik, "damping", "ik", default=1e-3, minimum=0.0),
+        collision_distance=v.number(ik, "collision_distance", "ik", default=0.04, minimum=0.001),
         path=None if path is None else Path(path),
     )
 

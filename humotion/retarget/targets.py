@@ -86,6 +86,27 @@ class Targets:
         return [f for f in self.frames if f.joint == ""]
 
 
+def nearest_mapped_ancestor(joint: str, mapped) -> str:
+    """The closest canonical ancestor of ``joint`` that is in ``mapped`` (pelvis at the latest)."""
+    k = CANONICAL.parents[J[joint]]
+    while k >= 0 and CANONICAL_JOINTS[k] not in mapped:
+        k = CANONICAL.parents[k]
+    return CANONICAL_JOINTS[max(k, 0)]
+
+
+def leg_length(lengths, zero, mapped) -> tuple[float, float]:
+    """(robot, human) summed hip-knee-ankle lengths over both legs; ``lengths(a, b)`` gives the
+    human segment length, ``zero`` the robot zero-pose frames, ``mapped`` joint -> TargetSpec."""
+    robot_leg = human_leg = 0.0
+    for side in ("l", "r"):
+        chain = [f"{side}_hip", f"{side}_knee", f"{side}_ankle"]
+        if all(c in mapped for c in chain):
+            for a, b in zip(chain[:-1], chain[1:]):
+                robot_leg += float(np.linalg.norm(zero[mapped[b].frame][0] - zero[mapped[a].frame][0]))
+                human_leg += lengths(a, b)
+    return robot_leg, human_leg
+
+
 # -- robot zero pose ---------------------------------------------------------------------------
 
 def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -258,13 +279,9 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
 
     zero = zero_pose_frames(robot)
     mapped = {t.joint: t for t in cfg.targets if present[J[t.joint]]}
-    parents = CANONICAL.parents
 
     def mapped_ancestor(j: str) -> str:
-        k = parents[J[j]]
-        while k >= 0 and CANONICAL_JOINTS[k] not in mapped:
-            k = parents[k]
-        return CANONICAL_JOINTS[max(k, 0)]
+        return nearest_mapped_ancestor(j, mapped)
 
     rules: dict[str, np.ndarray] = {}
 
@@ -275,13 +292,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
 
     # Root: moves by the leg ratio.
     scale_info = {}
-    robot_leg = human_leg = 0.0
-    for side in ("l", "r"):
-        chain = [f"{side}_hip", f"{side}_knee", f"{side}_ankle"]
-        if all(c in mapped for c in chain):
-            for a, b in zip(chain[:-1], chain[1:]):
-                robot_leg += np.linalg.norm(zero[mapped[b].frame][0] - zero[mapped[a].frame][0])
-                human_leg += _median_length(p, a, b)
+    robot_leg, human_leg = leg_length(lambda a, b: _median_length(p, a, b), zero, mapped)
     legs_scale = cfg.scale.get("legs", "auto")
     if legs_scale != "auto":
         root_scale = float(legs_scale)

@@ -10,20 +10,31 @@ targets:
   pelvis:     {frame: body_link, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: trunk}
   neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
   head:       {frame: head_tilt_link, type: body, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
-  l_shoulder: {frame: l_sho_roll_link, type: body, position_weight: 0.0}
-  l_elbow:    {frame: l_el_link, type: body, position_weight: 1.0}
+  l_shoulder: {frame: l_shoulder_c, type: site, position_weight: 0.0}
+  l_elbow:    {frame: l_elbow_c, type: site, position_weight: 1.0}
   l_wrist:    {frame: l_hand, type: site, position_weight: 3.0}
-  r_shoulder: {frame: r_sho_roll_link, type: body, position_weight: 0.0}
-  r_elbow:    {frame: r_el_link, type: body, position_weight: 1.0}
+  r_shoulder: {frame: r_shoulder_c, type: site, position_weight: 0.0}
+  r_elbow:    {frame: r_elbow_c, type: site, position_weight: 1.0}
   r_wrist:    {frame: r_hand, type: site, position_weight: 3.0}
-  l_hip:      {frame: l_hip_pitch_link, type: body, position_weight: 0.0}
-  l_knee:     {frame: l_knee_link, type: body, position_weight: 1.0}
-  l_ankle:    {frame: l_ank_roll_link, type: body, position_weight: 0.0}
-  r_hip:      {frame: r_hip_pitch_link, type: body, position_weight: 0.0}
-  r_knee:     {frame: r_knee_link, type: body, position_weight: 1.0}
-  r_ankle:    {frame: r_ank_roll_link, type: body, position_weight: 0.0}
+  l_hip:      {frame: l_hip_c, type: site, position_weight: 0.0}
+  l_knee:     {frame: l_knee_c, type: site, position_weight: 1.0}
+  l_ankle:    {frame: l_ankle_c, type: site, position_weight: 0.0}
+  r_hip:      {frame: r_hip_c, type: site, position_weight: 0.0}
+  r_knee:     {frame: r_knee_c, type: site, position_weight: 1.0}
+  r_ankle:    {frame: r_ankle_c, type: site, position_weight: 0.0}
 
 sites:                         # frames the Menagerie file lacks, added on load (body frame, metres)
+  # joint centres on the limb's centre line (the OP3's link origins sit on servo horns, off it)
+  l_shoulder_c: {body: l_sho_roll_link, pos: [-0.019, 0.0, 0.0]}
+  r_shoulder_c: {body: r_sho_roll_link, pos: [-0.019, 0.0, 0.0]}
+  l_elbow_c: {body: l_el_link, pos: [-0.019, 0.0, 0.0]}
+  r_elbow_c: {body: r_el_link, pos: [-0.019, 0.0, 0.0]}
+  l_hip_c: {body: l_hip_pitch_link, pos: [0.0, -0.019, 0.0]}
+  r_hip_c: {body: r_hip_pitch_link, pos: [0.0, 0.019, 0.0]}
+  l_knee_c: {body: l_knee_link, pos: [0.0, -0.019, 0.0]}
+  r_knee_c: {body: r_knee_link, pos: [0.0, 0.019, 0.0]}
+  l_ankle_c: {body: l_ank_pitch_link, pos: [0.0, -0.019, 0.0]}
+  r_ankle_c: {body: r_ank_pitch_link, pos: [0.0, 0.019, 0.0]}
   l_hand: {body: l_el_link, pos: [-0.019, 0.12, 0.003]}
   r_hand: {body: r_el_link, pos: [-0.019, -0.12, 0.003]}
   l_sole: {body: l_ank_roll_link, pos: [0.024, 0.0125, -0.0305]}
