@@ -96,22 +96,27 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
             continue
         need_com = shrink_target(b.com[t, :2], s.polygon, inset) - b.com[t, :2]
         need_zmp = shrink_target(b.zmp[t], s.polygon, 0.5 * inset) - b.zmp[t]
-        shift[t] = need_com if np.linalg.norm(need_com) >= np.linalg.norm(need_zmp) else need_zmp
+        want = b.com[t, :2] + (need_com if np.linalg.norm(need_com) >= np.linalg.norm(need_zmp) else need_zmp)
+        # Moving the CoM to drag a dynamic ZMP back must not push the CoM itself out.
+        shift[t] = shrink_target(want, s.polygon, inset) - b.com[t, :2]
     # A smooth shift: a jump in the CoM target would itself move the ZMP.
     shift = smooth(shift, fps, 0.3)
     todo = np.linalg.norm(shift, axis=1) > 1e-4
     out = qpos.copy()
-    q = qpos[0].copy()
     solved = 0
     for t in range(T):
         if not todo[t]:
-            q = qpos[t].copy()
             continue
+        # Start from the plan's own frame: no lag behind a fast plan, only the CoM moves.
         stance = b.supports[t].feet or SIDES
         feet = {side: ik.foot_pose(qpos[t], side) for side in stance}
-        q = ik.solve(q, qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet)
-        out[t] = q
+        out[t] = ik.solve(qpos[t], qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet)
         solved += 1
+    # Frames are solved one by one; smooth the correction (not the plan) so the solves'
+    # frame-to-frame jitter adds no speed or acceleration of its own.
+    out = qpos + smooth(out - qpos, fps, 0.2)
+    if sim.has_free_joint:
+        out[:, 3:7] /= np.linalg.norm(out[:, 3:7], axis=1, keepdims=True)
     joint_change = np.abs(out[:, sim.qpos_adr] - qpos[:, sim.qpos_adr])
     com_new = np.array([ik.com(q)[:2] for q in out[todo]]) if solved else np.zeros((0, 2))
     com_shift = np.linalg.norm(com_new - b.com[todo, :2], axis=1) if solved else np.zeros(0)
