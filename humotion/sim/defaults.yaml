@@ -17,6 +17,7 @@ floor_penetration_m: 0.008     # deeper than this into the floor fails
 self_penetration_m: 0.004      # deeper than this between two robot geoms fails
 
 # Dynamic playback and fall detection
+servo_rate_hz: 100.0           # servo targets (interpolated between plan frames) are updated at this rate
 fall_tilt_rad: 0.7             # root (torso/pelvis) tilt off the plan's tilt
 fall_height_fraction: 0.6      # root height below this fraction of the planned root height
 floor_touch_settle_s: 0.0      # non-foot floor contact is ignored before this time

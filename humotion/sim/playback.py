@@ -130,6 +130,7 @@ def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | N
     d.ctrl[acts] = targets[0]
     mujoco.mj_forward(m, d)
     dt = m.opt.timestep
+    substeps = max(1, int(round(1.0 / (settings.servo_rate_hz * dt))))
     feet = set(sim.all_foot_geoms.tolist())
     root_h = plan.body_pos[:, sim.root_body, 2] + offset
     rec_q, rec_force, fell_at, reason = [], [], None, None
@@ -154,10 +155,11 @@ def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | N
         nxt = targets[k + 1]
         cur = targets[k]
         while step < n_end:
+            n = min(substeps, n_end - step)
             u = (step * dt - t_k) * fps
-            d.ctrl[acts] = cur + np.clip(u, 0.0, 1.0) * (nxt - cur)
-            mujoco.mj_step(m, d)
-            step += 1
+            d.ctrl[acts] = cur + min(max(u, 0.0), 1.0) * (nxt - cur)
+            mujoco.mj_step(m, d, nstep=n)
+            step += n
     wall = time.perf_counter() - t0
     F = len(rec_q)
     sim_q = np.array(rec_q)

@@ -47,6 +47,7 @@ class Settings:
     default_velocity_limit: float
     floor_penetration_m: float
     self_penetration_m: float
+    servo_rate_hz: float
     fall_tilt_rad: float
     fall_height_fraction: float
     floor_touch_settle_s: float
