@@ -13,12 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mink
+from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
+from mink.limits.limit import Constraint
 import mujoco
 import numpy as np
 from mink.lie import SE3
 
 from humotion.retarget.robots import Robot, collision_geoms
 from humotion.retarget.targets import Targets
+from humotion.retarget.tasks import StackedFrameTask
 
 SOLVER = "daqp"
 FLOOR_GEOM = "humotion_ik_floor"
@@ -154,16 +157,36 @@ class FootPinTask(mink.Task):
 
 
 class CollisionLimit(mink.CollisionAvoidanceLimit):
-    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve.
+    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve, and only
+    the rows of pairs within the detection distance.
 
     mink 1.3 bounds the QP variable (a displacement, ``v * dt``) by ``gain * (d - d_min) / dt``,
-    which at 30 fps lets geoms close 25x the gap in one step. Evaluating the limit with
-    ``dt = 1`` bounds the displacement by ``gain * (d - d_min)``: the gap can never be crossed.
+    which at 30 fps lets geoms close 25x the gap in one step. Here the displacement along the
+    contact normal is bounded by ``gain * (d - d_min)``: the gap can never be crossed. Pairs
+    farther than the detection distance contribute no row (mink adds an unbounded one).
     """
 
     def compute_qp_inequalities(self, configuration, dt):
         del dt
-        return super().compute_qp_inequalities(configuration, 1.0)
+        model, data = self.model, configuration.data
+        if self.broadphase and self.max_num_contacts >= self.broadphase_min_pairs:
+            indices = self._broadphase_survivors(data)
+        else:
+            indices = range(self.max_num_contacts)
+        distmax, min_dist, gain = self.collision_detection_distance, self.minimum_distance_from_collisions, self.gain
+        rows, bounds = [], []
+        for idx in indices:
+            g1, g2 = self.geom_id_pairs[idx]
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
+            if abs(dist - distmax) < 1e-12:
+                continue
+            row = compute_contact_normal_jacobian(
+                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
+            bounds.append(gain * (dist - min_dist) + self.bound_relaxation if dist > min_dist else self.bound_relaxation)
+            rows.append(-row if dist >= 0 else row)
+        if not rows:
+            return Constraint()
+        return Constraint(G=np.array(rows), h=np.array(bounds))
 
 
 def self_collision_pairs(robot: Robot, model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]:
@@ -254,74 +277,90 @@ class IkSolver:
         q[2] -= min(low, 0.0)
         return q
 
+    def stacked_task(self, targets: Targets) -> StackedFrameTask:
+        """All driven frames and the posture as one task (costs from the targets)."""
+        m = self.model
+        hinges = [j for j in range(m.njnt) if int(m.jnt_type[j]) != int(mujoco.mjtJoint.mjJNT_FREE)]
+        task = StackedFrameTask(
+            m, [(fr.name, fr.kind) for fr in targets.frames], self.posture_q, self.robot.config.posture_weight,
+            posture_dofs=m.jnt_dofadr[hinges], posture_qadr=m.jnt_qposadr[hinges])
+        for k, fr in enumerate(targets.frames):
+            task.cost[k, :3] = fr.position_weight
+            task.cost[k, 3:] = fr.orientation_weight
+        return task
+
     def solve(self, targets: Targets, fps: float) -> tuple[np.ndarray, np.ndarray]:
         """Run the IK over all frames.
 
+        Args:
+            targets: scaled human targets (the last two frames are the left and right soles).
+            fps: frames per second (the velocity limits act per frame, dt = 1 / fps).
         Returns:
-            qpos (T, nq) float64, pinned (T, 2) bool (feet pinned by contact).
+            qpos (T, nq) float64, pinned (T, 2) bool (robot foot pinned on the floor).
         """
         o = self.options
         dt = 1.0 / fps
         T = len(targets.contacts)
-        tasks = self.make_tasks(targets)
-        all_tasks = tasks + [self.posture_task]
-        n_feet = 2
-        foot_tasks = tasks[-n_feet:]
-        foot_frames = targets.frames[-n_feet:]
-        swing_cost = [t.cost.copy() for t in foot_tasks]
+        task = self.stacked_task(targets)
+        K = len(targets.frames)
+        feet = [K - 2, K - 1]
+        foot_frames = targets.frames[-2:]
+        swing_cost = [task.cost[k].copy() for k in feet]
         pinned_cost = [c * np.array([1, 1, 4, 2, 2, 1]) * 20.0 for c in swing_cost]
-        poses = [fr.pose for fr in targets.frames]
+        pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
+        landing_cost = [c * np.array([1.0, 1.0, 2.0, 1.0, 1.0, 1.0]) for c in swing_cost]
+        pos = np.stack([fr.pose[:, 4:] for fr in targets.frames], axis=1)  # (T, K, 3)
+        rot = np.stack([_quat_to_mat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
         damping = self.robot.config.ik_damping
         conf = self.configuration
         conf.update(self.initial_q(targets))
+        limits = self.limits(dt, with_velocity=True)
 
         qpos = np.empty((T, self.model.nq))
         pinned = np.zeros((T, 2), bool)
-        pin_pose = [None, None]
-        pins = [FootPinTask(self.model, fr.name, fr.kind) for fr in foot_frames]
+        pin = [None, None]  # (position, rotation) of each pinned sole
         hold = [None, None]
-        pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
-        landing_cost = [c * np.array([1.0, 1.0, 2.0, 1.0, 1.0, 1.0]) for c in swing_cost]
-        limits_run = self.limits(dt, with_velocity=True)
+        pins = [FootPinTask(self.model, fr.name, fr.kind) for fr in foot_frames]
         for t in range(T):
-            for task, pose in zip(tasks, poses):
-                task.transform_target_to_world = SE3(pose[t])
+            task.pos_target[:] = pos[t]
+            task.rot_target[:] = rot[t]
             active = []
-            for s in range(n_feet if o.pinned_feet else 0):
-                task = foot_tasks[s]
+            for s in range(2 if o.pinned_feet else 0):
+                k = feet[s]
                 if not targets.contacts[t, s]:
-                    pin_pose[s] = hold[s] = None
-                    task.cost[:] = swing_cost[s]
+                    pin[s] = hold[s] = None
+                    task.cost[k] = swing_cost[s]
                     continue
-                if pin_pose[s] is None:
-                    pose = self._flat_on_floor(foot_frames[s], t, conf)
+                if pin[s] is None:
+                    pose = self._flat_on_floor(task, k, rot[t, k], conf)
                     if t > 0 and self._sole_height(foot_frames[s], conf) > o.touchdown_height:
                         # Still in the air (the robot lags the human): come down level, here.
-                        task.transform_target_to_world = pose
-                        task.cost[:] = landing_cost[s]
+                        task.pos_target[k], task.rot_target[k] = pose
+                        task.cost[k] = landing_cost[s]
                         continue
-                    pin_pose[s] = pose
+                    pin[s] = pose
                 pinned[t, s] = True
-                task.transform_target_to_world = pin_pose[s]
+                task.pos_target[k], task.rot_target[k] = pin[s]
                 if not o.hard_pins:
-                    task.cost[:] = pinned_cost[s]
+                    task.cost[k] = pinned_cost[s]
                     continue
-                task.cost[:] = pinned_soft[s]
-                pins[s].target = self._pin_target(pin_pose[s])
+                task.cost[k] = pinned_soft[s]
+                pins[s].target = _xy_yaw(*pin[s])
                 if hold[s] is None and pins[s].settled(conf.data, o.floor_margin):
                     hold[s] = float(pins[s]._pose(conf.data)[0][2])  # hold it where it settled
                 pins[s].height = hold[s]
                 active.append(pins[s])
-            n_iter = o.first_frame_iterations if t == 0 else o.iterations
-            for _ in range(n_iter):
-                v = self._solve_pinned(conf, all_tasks, dt, damping, limits_run, active)
+            for it in range(o.first_frame_iterations if t == 0 else o.iterations):
+                v = self._solve_pinned(conf, [task], dt, damping, limits, active)
                 if v is None:
                     # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
-                    for s in range(n_feet):
+                    for s in range(2):
                         if pinned[t, s]:
-                            foot_tasks[s].cost[:] = pinned_cost[s]
-                    v = mink.solve_ik(conf, all_tasks, dt, SOLVER, damping=damping, limits=limits_run)
+                            task.cost[feet[s]] = pinned_cost[s]
+                    v = mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
                 conf.integrate_inplace(v, dt)
+                if t == 0 and it > 3 and np.abs(v).max() * dt < 1e-4:
+                    break  # the first frame has converged
             if o.floor_limit:
                 self._lift_above_floor(conf)
             qpos[t] = conf.q
@@ -352,15 +391,9 @@ class IkSolver:
         return float(min(mujoco.mj_geomDistance(self.model, d, g, self._floor, 0.2, self._fromto)
                          for g in self._foot_geoms[frame.name]))
 
-    @staticmethod
-    def _pin_target(pose: SE3) -> np.ndarray:
-        R = pose.rotation().as_matrix()
-        p = pose.translation()
-        return np.array([p[0], p[1], np.arctan2(R[1, 0], R[0, 0])])
-
     def _lift_above_floor(self, conf: mink.Configuration) -> None:
         """Raise the base by the depth of any geom below the floor (the linearised floor limit
-        can let a tilting box corner dip by a millimetre or two)."""
+        can let a geom dip by a millimetre or two)."""
         m, d = self.model, conf.data
         g = self._floor_geoms
         low = g[d.geom_xpos[g, 2] - m.geom_rbound[g] < 0.0]
@@ -372,27 +405,25 @@ class IkSolver:
             q[2] -= depth
             conf.update(q)
 
-    def _flat_on_floor(self, frame, t: int, conf: mink.Configuration) -> SE3:
-        """Target for a planted foot: where the robot sole is now (xy), on the floor, level,
-        keeping its heading."""
-        if frame.kind == "site":
-            xpos, xmat = conf.data.site(frame.name).xpos, conf.data.site(frame.name).xmat
-        elif frame.kind == "body":
-            xpos, xmat = conf.data.body(frame.name).xpos, conf.data.body(frame.name).xmat
-        else:
-            xpos, xmat = conf.data.geom(frame.name).xpos, conf.data.geom(frame.name).xmat
-        R = xmat.reshape(3, 3)
-        # Heading of the target's forward axis, level.
-        target_R = SE3(frame.pose[t]).rotation().as_matrix()
-        fwd_t = target_R[:, 0]
-        fwd_now = R[:, 0]
-        yaw_now = np.arctan2(fwd_now[1], fwd_now[0])
-        yaw_t = np.arctan2(fwd_t[1], fwd_t[0])
-        # Level rotation: the target rotation with its tilt removed, turned to the current heading.
-        level = _remove_tilt(target_R)
-        level = _rot_z(yaw_now - yaw_t) @ level
-        pos = np.array([xpos[0], xpos[1], self.options.floor_margin])
-        return SE3.from_rotation_and_translation(mink.SO3.from_matrix(level), pos)
+    def _flat_on_floor(self, task: StackedFrameTask, k: int, target_R: np.ndarray, conf) -> tuple:
+        """Pose for a planted sole: where it is now (xy), on the floor, level (the target
+        rotation with its tilt removed), turned to its current heading."""
+        pos, rot = task.frame_poses(conf.data)
+        R = rot[k]
+        yaw_now = np.arctan2(R[1, 0], R[0, 0])
+        yaw_t = np.arctan2(target_R[1, 0], target_R[0, 0])
+        level = _rot_z(yaw_now - yaw_t) @ _remove_tilt(target_R)
+        return np.array([pos[k, 0], pos[k, 1], self.options.floor_margin]), level
+
+
+def _xy_yaw(pos: np.ndarray, R: np.ndarray) -> np.ndarray:
+    return np.array([pos[0], pos[1], np.arctan2(R[1, 0], R[0, 0])])
+
+
+def _quat_to_mat(wxyz: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(np.concatenate([wxyz[:, 1:], wxyz[:, :1]], axis=1)).as_matrix()
 
 
 def _rot_z(a: float) -> np.ndarray:
