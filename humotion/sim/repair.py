@@ -90,26 +90,39 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
     (and further where the ZMP is outside), stance feet pinned, posture kept near the plan."""
     b = validation.balance
     T = len(qpos)
-    shift = np.zeros((T, 2))
+    # Where the plan leaves the floor (a hop), hold the feet where they last stood: the robot
+    # cannot jump, but it can stay on its feet.
+    feet_at, polygons, last_feet, last_poly = [], [], None, None
     for t, s in enumerate(b.supports):
-        if len(s.polygon) == 0:
+        if s.feet:
+            last_feet = {side: ik.foot_pose(qpos[t], side) for side in s.feet}
+            last_poly = s.polygon
+            feet_at.append({side: last_feet[side] for side in s.feet})
+            polygons.append(s.polygon)
+        else:
+            feet_at.append(last_feet)
+            polygons.append(last_poly)
+    shift = np.zeros((T, 2))
+    for t in range(T):
+        poly = polygons[t]
+        if poly is None or len(poly) == 0:
             continue
-        need_com = shrink_target(b.com[t, :2], s.polygon, inset) - b.com[t, :2]
-        need_zmp = shrink_target(b.zmp[t], s.polygon, 0.5 * inset) - b.zmp[t]
+        need_com = shrink_target(b.com[t, :2], poly, inset) - b.com[t, :2]
+        need_zmp = shrink_target(b.zmp[t], poly, 0.5 * inset) - b.zmp[t]
         want = b.com[t, :2] + (need_com if np.linalg.norm(need_com) >= np.linalg.norm(need_zmp) else need_zmp)
         # Moving the CoM to drag a dynamic ZMP back must not push the CoM itself out.
-        shift[t] = shrink_target(want, s.polygon, inset) - b.com[t, :2]
+        shift[t] = shrink_target(want, poly, inset) - b.com[t, :2]
     # A smooth shift: a jump in the CoM target would itself move the ZMP.
     shift = smooth(shift, fps, 0.3)
-    todo = np.linalg.norm(shift, axis=1) > 1e-4
+    airborne = np.array([not s.feet and feet_at[t] is not None for t, s in enumerate(b.supports)])
+    todo = (np.linalg.norm(shift, axis=1) > 1e-4) | airborne
     out = qpos.copy()
     solved = 0
     for t in range(T):
         if not todo[t]:
             continue
         # Start from the plan's own frame: no lag behind a fast plan, only the CoM moves.
-        stance = b.supports[t].feet or SIDES
-        feet = {side: ik.foot_pose(qpos[t], side) for side in stance}
+        feet = feet_at[t] or {side: ik.foot_pose(qpos[t], side) for side in SIDES}
         out[t] = ik.solve(qpos[t], qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet)
         solved += 1
     # Frames are solved one by one; smooth the correction (not the plan) so the solves'
@@ -151,7 +164,7 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     original = np.asarray(qpos, float)
     T = len(original)
     factors = np.ones(max(T - 1, 0))
-    balance_issue = _has(before.reasons, "CoM", "ZMP", "fell")
+    balance_issue = _has(before.reasons, "CoM", "ZMP", "fell", "no foot")
     best = (_score(before), original, before, dict(changes))
     for rnd in range(rs.max_rounds):
         changes["rounds"] = rnd + 1
