@@ -41,6 +41,8 @@ def register(subparsers) -> None:
                    help="at the end, on Ctrl-C and on a fault (default: the map's)")
     p.add_argument("--max-speed", type=float, default=None, metavar="RAD_S",
                    help="global cap on commanded joint speed, on top of the map's")
+    p.add_argument("--realtime", action="store_true",
+                   help="run the control loop under SCHED_FIFO (root or CAP_SYS_NICE); steadier timing under load")
     p.add_argument("--verbose", action="store_true", help="dry run: print every packet")
     p.set_defaults(func=run)
 
@@ -54,7 +56,7 @@ def run(args) -> int:
     try:
         report = stream_motion(motion, target, servo_map=servo_map, rate_hz=args.rate, on_end=args.on_end,
                                max_speed=args.max_speed, baudrate=args.baud, log_path=args.log,
-                               verbose=args.verbose)
+                               realtime=args.realtime, verbose=args.verbose)
     except (Exception, KeyboardInterrupt) as e:
         report = getattr(e, "report", None)
         if report is not None:

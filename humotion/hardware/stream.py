@@ -38,7 +38,14 @@ from humotion.fileio import atomic_write, write_json
 from humotion.hardware.link import DryRunLink, Link, ServoLink
 from humotion.hardware.safety import GoalLimiter
 from humotion.hardware.servo_map import ServoMap, load_servo_map
-from humotion.hardware.timing import Clock, MonotonicClock, SimulatedClock, period_stats
+from humotion.hardware.timing import (
+    Clock,
+    MonotonicClock,
+    SimulatedClock,
+    period_stats,
+    restore_normal_priority,
+    use_realtime_priority,
+)
 
 APPROACH, SETTLE, MOTION = 0, 1, 2
 PHASE_NAMES = {APPROACH: "approach", SETTLE: "settle", MOTION: "motion"}
@@ -83,6 +90,7 @@ class StreamReport:
     fault: str | None = None
     fault_cycle: int | None = None
     end_action: str = ""
+    realtime: bool = False
     unmapped_joints: list = field(default_factory=list)
 
     @property
@@ -214,6 +222,7 @@ def stream_motion(
     clock: Clock | None = None,
     log_path=None,
     raise_on_fault: bool = True,
+    realtime: bool = False,
     verbose: bool = False,
 ) -> StreamReport:
     """Stream ``robot_motion`` to ``link_or_target``; returns a :class:`StreamReport`.
@@ -231,6 +240,8 @@ def stream_motion(
         clock: default MonotonicClock (SimulatedClock for a dry run: instant).
         log_path: write the per-cycle log (.csv or .npz).
         raise_on_fault: raise HardwareError (with ``.report``) after the safe stop.
+        realtime: run the loop under SCHED_FIFO (root / CAP_SYS_NICE; ignored where refused);
+            the report's ``realtime`` says whether it was granted.
     """
     if servo_map is None:
         servo_map = link_or_target.servo_map if isinstance(link_or_target, Link) else load_servo_map()
@@ -254,6 +265,7 @@ def stream_motion(
     limiter = None
     error: BaseException | None = None
     cycle = [0]
+    report.realtime = bool(realtime) and not isinstance(link, DryRunLink) and use_realtime_priority()
     try:
         link.open()
         link.identify()
@@ -278,6 +290,8 @@ def stream_motion(
     finally:
         report.end_action = link.safe_stop(on_end)
         cleanup()
+        if report.realtime:
+            restore_normal_priority()
     _fill_report(report, log, limiter, link, rate)
     if log_path is not None:
         log.save(log_path)

@@ -8,9 +8,29 @@ which keeps the period jitter well under a millisecond on a normal Linux kernel.
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
+
+
+def use_realtime_priority(priority: int = 40, pid: int = 0) -> bool:
+    """Put ``pid`` (0: this thread) under SCHED_FIFO at ``priority``, as the OP3's own
+    controller runs, so other load cannot delay the control loop. Needs root or
+    CAP_SYS_NICE; returns False (and changes nothing) where it is not allowed."""
+    try:
+        os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(priority))
+        return True
+    except (AttributeError, PermissionError, OSError):
+        return False
+
+
+def restore_normal_priority(pid: int = 0) -> None:
+    """Back to the default time-sharing scheduler."""
+    try:
+        os.sched_setscheduler(pid, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, PermissionError, OSError):
+        pass
 
 
 class Clock:

@@ -36,3 +36,16 @@ def test_monotonic_clock_never_wakes_early():
         deadline = c.now() + 0.002
         c.sleep_until(deadline)
         assert c.now() >= deadline
+
+
+def test_realtime_priority_is_granted_or_refused_cleanly():
+    import os
+
+    from humotion.hardware.timing import restore_normal_priority, use_realtime_priority
+
+    granted = use_realtime_priority(priority=1)
+    try:
+        assert (os.sched_getscheduler(0) == os.SCHED_FIFO) == granted
+    finally:
+        restore_normal_priority()
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER
