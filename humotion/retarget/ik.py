@@ -82,7 +82,9 @@ class IkOptions:
         iterations: solves per frame (1 = one warm-started step per frame).
         first_frame_iterations: solves to converge the first frame from the posture.
         pinned_feet: pin planted feet (else they just track the human foot).
-        self_collision_margin: minimum distance kept between the configured geom pairs (m).
+        max_step, max_substeps: a frame whose largest joint step exceeds max_step (rad) is
+            re-solved in up to max_substeps sub-steps (collision limits re-linearised).
+        collision_gain: fraction of a collision pair's gap (beyond the config's margin) one step may close.
     """
 
     velocity_limit: bool = True
@@ -93,9 +95,11 @@ class IkOptions:
     pinned_feet: bool = True
     hard_pins: bool = True
     touchdown_height: float = 0.004
-    self_collision_margin: float = 0.005
+    collision_gain: float = 0.5
     floor_margin: float = 0.001
     base_linear_speed: float = 2.0
+    max_step: float = 0.25
+    max_substeps: int = 4
     base_angular_speed: float = 2.0
 
 
@@ -162,7 +166,8 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
 
     mink 1.3 bounds the QP variable (a displacement, ``v * dt``) by ``gain * (d - d_min) / dt``,
     which at 30 fps lets geoms close 25x the gap in one step. Here the displacement along the
-    contact normal is bounded by ``gain * (d - d_min)``: the gap can never be crossed. Pairs
+    contact normal is bounded by ``gain * (d - d_min)``: the gap cannot be crossed (to first
+    order), and a pair that ends up inside the margin is pushed back out. Pairs
     farther than the detection distance contribute no row (mink adds an unbounded one).
     """
 
@@ -182,7 +187,8 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
                 continue
             row = compute_contact_normal_jacobian(
                 model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
-            bounds.append(gain * (dist - min_dist) + self.bound_relaxation if dist > min_dist else self.bound_relaxation)
+            # Inside the margin the bound turns negative: the pair must move apart again.
+            bounds.append(gain * (dist - min_dist) + self.bound_relaxation)
             rows.append(-row if dist >= 0 else row)
         if not rows:
             return Constraint()
@@ -229,7 +235,7 @@ class IkSolver:
         if o.collision_limit and robot.config.collision_pairs:
             self.base_limits.append(CollisionLimit(
                 self.model, self_collision_pairs(robot, self.model),
-                minimum_distance_from_collisions=o.self_collision_margin,
+                minimum_distance_from_collisions=robot.config.collision_margin, gain=o.collision_gain,
                 collision_detection_distance=robot.config.collision_distance))
         if o.floor_limit:
             self.base_limits.append(CollisionLimit(
@@ -351,20 +357,33 @@ class IkSolver:
                 pins[s].height = hold[s]
                 active.append(pins[s])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
-                v = self._solve_pinned(conf, [task], dt, damping, limits, active)
-                if v is None:
-                    # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
-                    for s in range(2):
-                        if pinned[t, s]:
-                            task.cost[feet[s]] = pinned_cost[s]
-                    v = mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
-                conf.integrate_inplace(v, dt)
+                v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)
+                step = np.abs(v[6:]).max() * dt if len(v) > 6 else 0.0
+                if step > o.max_step and t > 0:
+                    # A large step: redo it in sub-steps, re-linearising the collision limits.
+                    n = min(int(np.ceil(step / o.max_step)), o.max_substeps)
+                    for _ in range(n):
+                        v = self._step(conf, task, dt / n, damping, limits, active, pinned[t], feet, pinned_cost)
+                        conf.integrate_inplace(v, dt / n)
+                else:
+                    conf.integrate_inplace(v, dt)
                 if t == 0 and it > 3 and np.abs(v).max() * dt < 1e-4:
                     break  # the first frame has converged
             if o.floor_limit:
                 self._lift_above_floor(conf)
             qpos[t] = conf.q
         return qpos, pinned
+
+    def _step(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
+        """One solve (velocity, tangent space); pins fall back to soft costs when infeasible."""
+        v = self._solve_pinned(conf, [task], dt, damping, limits, active)
+        if v is None:
+            # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
+            for s in range(2):
+                if pinned[s]:
+                    task.cost[feet[s]] = pinned_cost[s]
+            v = mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
+        return v
 
     @staticmethod
     def _solve_pinned(conf, tasks, dt, damping, limits, pins):

@@ -113,6 +113,7 @@ class RobotConfig:
     contact_speed: float = 0.6
     ik_damping: float = 1e-3
     collision_distance: float = 0.04
+    collision_margin: float = 0.01
     path: Path | None = None
 
     def target(self, joint: str) -> TargetSpec | None:
@@ -280,7 +281,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
     contact = raw.get("contact") or {}
     v.keys(contact, {"height", "speed"}, "contact")
     ik = raw.get("ik") or {}
-    v.keys(ik, {"damping", "collision_distance"}, "ik")
+    v.keys(ik, {"damping", "collision_distance", "collision_margin"}, "ik")
     return RobotConfig(
         name=name,
         mjcf=mjcf,
@@ -300,6 +301,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         contact_speed=v.number(contact, "speed", "contact", default=0.6, minimum=1e-4),
         ik_damping=v.number(ik, "damping", "ik", default=1e-3, minimum=0.0),
         collision_distance=v.number(ik, "collision_distance", "ik", default=0.04, minimum=0.001),
+        collision_margin=v.number(ik, "collision_margin", "ik", default=0.01, minimum=0.0),
         path=None if path is None else Path(path),
     )
 
