@@ -33,6 +33,7 @@ def detect_foot_contacts(
     fps: float,
     height: float = 0.05,
     speed: float = 0.6,
+    floor: tuple[float, float | None] | None = None,
 ) -> np.ndarray:
     """Contact flags of one human foot.
 
@@ -42,18 +43,29 @@ def detect_foot_contacts(
         fps: frames per second.
         height: a joint within this height of its floor level counts as low (m).
         speed: and slower than this (m/s) counts as planted.
+        floor: (ankle, toe) floor levels shared by both feet (see :func:`floor_levels`);
+            default: this foot's own.
     Returns:
         (T,) bool, True where the foot is on the floor.
     """
     points = [ankle] if toe is None else [ankle, toe]
+    levels = floor if floor is not None else tuple(floor_level(p[:, 2]) for p in points)
     contact = np.zeros(len(ankle), bool)
-    for p in points:
-        low = p[:, 2] - floor_level(p[:, 2]) < height
+    for p, level in zip(points, levels):
+        low = p[:, 2] - level < height
         contact |= low & (_speed(p, fps) < speed)
     if len(contact) >= 5:
         contact = binary_closing(contact, structure=np.ones(3), border_value=0) | contact
         contact = binary_opening(contact, structure=np.ones(3))
     return contact
+
+
+def floor_levels(ankles: list[np.ndarray], toes: list[np.ndarray]) -> tuple[float, float | None]:
+    """Floor levels of the ankle and toe joints over both feet (the lower foot's level: a foot
+    held up for the whole clip does not count as standing). Arrays are (T, 3)."""
+    a = min(floor_level(p[:, 2]) for p in ankles)
+    t = min(floor_level(p[:, 2]) for p in toes) if toes else None
+    return a, t
 
 
 def reconstruct_root_travel(positions: np.ndarray, foot_joints: list[int], fps: float) -> np.ndarray:

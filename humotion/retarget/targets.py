@@ -32,7 +32,7 @@ from scipy.spatial.transform import Rotation
 
 from humotion.errors import InputError
 from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
-from humotion.retarget.contacts import detect_foot_contacts, reconstruct_root_travel
+from humotion.retarget.contacts import detect_foot_contacts, floor_levels, reconstruct_root_travel
 from humotion.retarget.robots import Robot, frame_type_of
 
 J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
@@ -272,10 +272,16 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
     T = len(p)
 
     contacts = np.zeros((T, 2), bool)
-    for i, f in enumerate(cfg.feet):
-        if present[J[f.ankle]]:
-            toe = p[:, J[f.toe]] if present[J[f.toe]] else None
-            contacts[:, i] = detect_foot_contacts(p[:, J[f.ankle]], toe, fps, cfg.contact_height, cfg.contact_speed)
+    feet_present = [f for f in cfg.feet if present[J[f.ankle]]]
+    if feet_present:
+        with_toes = all(present[J[f.toe]] for f in feet_present)
+        levels = floor_levels([p[:, J[f.ankle]] for f in feet_present],
+                              [p[:, J[f.toe]] for f in feet_present] if with_toes else [])
+        for i, f in enumerate(cfg.feet):
+            if f in feet_present:
+                toe = p[:, J[f.toe]] if with_toes else None
+                contacts[:, i] = detect_foot_contacts(p[:, J[f.ankle]], toe, fps, cfg.contact_height,
+                                                      cfg.contact_speed, floor=levels)
 
     zero = zero_pose_frames(robot)
     mapped = {t.joint: t for t in cfg.targets if present[J[t.joint]]}

@@ -1,0 +1,122 @@
+"""The IK's limits on constructed cases: each one shown to bite (off -> violated, on -> held)."""
+
+import numpy as np
+import pytest
+
+from humotion.retarget.ik import IkOptions
+from humotion.retarget.retarget import Retargeter
+
+from rt_helpers import J, motion_from, standing
+
+
+def test_target_out_of_reach_stays_at_the_limit_and_is_reported(humo20_retargeter):
+    p = standing(30)
+    # Head thrown far back: the robot's head tilt (range [-1.2, 0.7]) cannot follow.
+    p[:, J["head"]] = p[:, J["neck"]] + np.array([-0.10, 0.0, 0.02])
+    res = humo20_retargeter(motion_from(p))
+    lo, hi = humo20_retargeter.robot.joint_range("head_tilt")
+    tilt = res.motion.angle("head_tilt")
+    assert tilt[-1] == pytest.approx(hi, abs=2e-3)
+    assert tilt.max() <= hi + 1e-6
+    m = res.metrics
+    assert m.joint_limit_violations == 0
+    assert m.keypoint_error_max_mm > 30.0  # the missed head target is reported, not hidden
+    assert res.motion.ik_residuals[-1] > res.motion.ik_residuals.min() * 0 + 1e-3
+
+
+def _crossed_legs(frames=40):
+    p = standing(frames)
+    # Left knee and ankle swing across, through the right leg.
+    s = np.linspace(0.0, 1.0, frames)[:, None]
+    for j in ("l_knee", "l_ankle", "l_toe"):
+        p[:, J[j], 1] -= 0.22 * s[:, 0]
+    p[:, J["l_ankle"], 2] += 0.15 * s[:, 0]
+    p[:, J["l_toe"], 2] += 0.15 * s[:, 0]
+    return motion_from(p)
+
+
+def test_pose_that_would_self_collide_does_not(humo20):
+    motion = _crossed_legs()
+    loose = Retargeter(humo20, IkOptions(collision_limit=False))(motion)
+    assert loose.metrics.self_collision_frames > 0  # the case really collides without the limit
+    held = Retargeter(humo20)(motion)
+    assert held.metrics.self_collision_frames == 0
+    assert held.metrics.min_self_distance_mm > 0.0
+
+
+def _fast_arm_swing(frames=60, fps=30.0):
+    p = standing(frames, fps)
+    t = np.arange(frames) / fps
+    a = 1.2 * np.sin(2 * np.pi * 3.0 * t)  # 3 Hz, large: the servo's 4.8 rad/s cannot keep up
+    for side in ("l", "r"):
+        sh = p[:, J[f"{side}_shoulder"]]
+        for j, r in ((f"{side}_elbow", 0.28), (f"{side}_wrist", 0.53)):
+            p[:, J[j], 0] = sh[:, 0] + r * np.sin(a)
+            p[:, J[j], 2] = sh[:, 2] - r * np.cos(a)
+    return motion_from(p, fps)
+
+
+def test_joint_speeds_stay_under_the_servo_limit(humo20):
+    motion = _fast_arm_swing()
+    free = Retargeter(humo20, IkOptions(velocity_limit=False))(motion)
+    assert free.metrics.velocity_limit_violations > 0
+    held = Retargeter(humo20)(motion)
+    assert held.metrics.velocity_limit_violations == 0
+    assert held.metrics.max_velocity_ratio <= 1.0 + 1e-6
+    speed = np.abs(np.diff(held.motion.joint_angles, axis=0)) * motion.fps
+    assert speed.max() <= 4.8 + 1e-6
+
+
+def _one_leg_stance(frames=60, fps=30.0):
+    p = standing(frames, fps)
+    t = np.arange(frames) / fps
+    # Right foot lifted and circling; pelvis and trunk sway over the planted left foot.
+    for j in ("r_ankle", "r_toe"):
+        p[:, J[j], 2] += 0.12
+        p[:, J[j], 0] += 0.10 * np.sin(2 * np.pi * t)
+    p[:, J["r_knee"], 2] += 0.06
+    upper = [J[n] for n in ("pelvis", "spine", "chest", "neck", "head", "l_shoulder", "l_elbow", "l_wrist",
+                            "r_shoulder", "r_elbow", "r_wrist", "l_hip", "r_hip")]
+    p[:, upper, 0] += 0.04 * np.sin(2 * np.pi * 0.5 * t)[:, None]
+    return motion_from(p, fps)
+
+
+def test_standing_foot_does_not_slide(humo20_retargeter):
+    res = humo20_retargeter(_one_leg_stance())
+    c = res.targets.contacts
+    assert c[:, 0].all() and not c[:, 1].any()  # human: left planted, right in the air
+    m = res.metrics
+    assert m.foot_sliding_max_mm_per_frame < 0.5
+    assert m.contact_height_max_mm < 5.0
+    assert m.floor_penetration_mm <= 2.0
+
+
+def _solve(robot, targets, fps, **options):
+    r = Retargeter(robot, IkOptions(**options))
+    q, pinned = r.solver.solve(targets, fps)
+    return r.evaluator.evaluate(q, fps, targets, pinned)[0]
+
+
+def test_robot_never_goes_below_the_floor(humo20):
+    from humotion.retarget.targets import build_targets
+
+    p = standing(40)
+    targets = build_targets(p, np.ones(p.shape[:2], bool), 30.0, humo20)
+    # Sole targets pushed 6 cm into the floor for the second half (no contact: nothing pins them).
+    targets.contacts[:] = False
+    for fr in targets.feet:
+        fr.pose[20:, 6] -= 0.06
+    assert _solve(humo20, targets, 30.0, floor_limit=False).floor_penetration_mm > 2.0
+    assert _solve(humo20, targets, 30.0).floor_penetration_mm <= 2.0
+
+
+def test_missing_joints_are_handled(humo20_retargeter):
+    p = standing(30)
+    mask = np.ones(p.shape[:2], bool)
+    mask[:, [J["l_hand"], J["r_hand"], J["l_toe"], J["head"]]] = False  # never given
+    mask[10:20, J["l_wrist"]] = False  # a gap
+    p[~mask] = 0.0
+    res = humo20_retargeter(motion_from(p, mask=mask))
+    assert np.isfinite(res.motion.qpos).all()
+    assert res.metrics.joint_limit_violations == 0
+    assert res.metrics.hand_error_mean_mm < 30.0

@@ -1,0 +1,47 @@
+"""Targets: per-limb scaling to the robot, ground alignment from the data, orientations."""
+
+import numpy as np
+import pytest
+
+from humotion.retarget.targets import build_targets, frame_from_axes, orientation_rule, zero_pose_frames
+
+from rt_helpers import J, standing
+
+
+def _targets(robot, p):
+    return build_targets(p, np.ones(p.shape[:2], bool), 30.0, robot)
+
+
+def test_bones_are_scaled_to_the_robot_segments(humo20):
+    p = standing(10)
+    tg = _targets(humo20, p)
+    zero = zero_pose_frames(humo20)
+    by = {f.joint: f for f in tg.frames}
+    for joint, parent in (("l_wrist", "l_elbow"), ("r_wrist", "r_elbow")):
+        d = np.linalg.norm(by[joint].pose[0, 4:] - by[parent].pose[0, 4:])
+        robot = np.linalg.norm(zero[by[joint].name][0] - zero[by[parent].name][0])
+        assert d == pytest.approx(robot, rel=1e-3)
+
+
+def test_ground_alignment_does_not_depend_on_where_the_data_puts_the_floor(humo20):
+    p = standing(10)
+    a = _targets(humo20, p)
+    lifted = p.copy()
+    lifted[:, :, 2] += 0.37  # a capture whose floor is 37 cm up
+    b = _targets(humo20, lifted)
+    for fa, fb in zip(a.frames, b.frames):
+        np.testing.assert_allclose(fa.pose, fb.pose, atol=1e-6)
+    for sole in a.feet:
+        assert np.abs(sole.pose[:, 6]).max() < 1e-6  # soles on z = 0 while standing
+
+
+def test_standing_figure_has_neutral_orientations():
+    p = standing(3)
+    present = np.ones(21, bool)
+    for kind in ("pelvis", "trunk", "torso", "head"):
+        np.testing.assert_allclose(orientation_rule(kind, p, present), np.tile(np.eye(3), (3, 1, 1)), atol=1e-6)
+    # Turning the figure 90 degrees about z turns the pelvis frame with it.
+    R = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    turned = p @ R.T
+    np.testing.assert_allclose(orientation_rule("pelvis", turned, present)[0], R, atol=1e-6)
+    assert frame_from_axes(np.array([[0, 1.0, 0]]), np.array([[0, 0, 1.0]])).shape == (1, 3, 3)
