@@ -1,7 +1,8 @@
 """Human foot contacts and the floor, found from the data (no hard-coded offsets).
 
-A foot is in contact in a frame when its ankle or its toe is near that joint's floor level
-(a low percentile of its height over the clip) and slower than a speed threshold. Short gaps
+A foot is in (flat) contact in a frame when its ankle is near the ankle floor level (a low
+percentile over both feet and the clip) and slower than a speed threshold, and its toe is
+near the toe floor level: what a flat robot sole can hold. Toe-only support (heel off) is swing. Short gaps
 and blips are closed / removed. Clips captured on a treadmill (root fixed, stance feet
 sweeping backwards, like the CMU benchmark files) get their root travel back from the planted
 feet before contact detection.
@@ -50,10 +51,11 @@ def detect_foot_contacts(
     """
     points = [ankle] if toe is None else [ankle, toe]
     levels = floor if floor is not None else tuple(floor_level(p[:, 2]) for p in points)
-    contact = np.zeros(len(ankle), bool)
-    for p, level in zip(points, levels):
-        low = p[:, 2] - level < height
-        contact |= low & (_speed(p, fps) < speed)
+    # A flat-footed contact (what a robot sole can hold): the heel (ankle) down and still,
+    # and the toe down too where the source has one; toe-only support (heel off) is not one.
+    contact = (ankle[:, 2] - levels[0] < height) & (_speed(ankle, fps) < speed)
+    if toe is not None and levels[1] is not None:
+        contact &= toe[:, 2] - levels[1] < height
     if len(contact) >= 5:
         contact = binary_closing(contact, structure=np.ones(3), border_value=0) | contact
         contact = binary_opening(contact, structure=np.ones(3))

@@ -20,7 +20,7 @@ import numpy as np
 from mink.lie import SE3
 
 from humotion.retarget.robots import Robot, collision_geoms
-from humotion.retarget.targets import Targets
+from humotion.retarget.targets import Targets, sole_corners
 from humotion.retarget.tasks import StackedFrameTask
 
 SOLVER = "daqp"
@@ -244,6 +244,8 @@ class IkSolver:
         self._floor = self.model.geom(FLOOR_GEOM).id
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
         self._fromto = np.empty(6)
+        # Height of each sole frame when its foot's lowest corner sits at the floor margin.
+        self._sole_z = [o.floor_margin - sole_corners(robot, f)[:, 2].min() for f in robot.config.feet]
         self._foot_geoms = {}
         for f in robot.config.feet:
             self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
@@ -352,7 +354,7 @@ class IkSolver:
                     continue
                 task.cost[k] = pinned_soft[s]
                 pins[s].target = _xy_yaw(*pin[s])
-                if hold[s] is None and pins[s].settled(conf.data, o.floor_margin):
+                if hold[s] is None and pins[s].settled(conf.data, self._sole_z[s]):
                     hold[s] = float(pins[s]._pose(conf.data)[0][2])  # hold it where it settled
                 pins[s].height = hold[s]
                 active.append(pins[s])
@@ -432,7 +434,7 @@ class IkSolver:
         yaw_now = np.arctan2(R[1, 0], R[0, 0])
         yaw_t = np.arctan2(target_R[1, 0], target_R[0, 0])
         level = _rot_z(yaw_now - yaw_t) @ _remove_tilt(target_R)
-        return np.array([pos[k, 0], pos[k, 1], self.options.floor_margin]), level
+        return np.array([pos[k, 0], pos[k, 1], self._sole_z[k - len(pos) + 2]]), level
 
 
 def _xy_yaw(pos: np.ndarray, R: np.ndarray) -> np.ndarray:

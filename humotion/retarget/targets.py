@@ -128,6 +128,30 @@ def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+def sole_corners(robot: Robot, foot) -> np.ndarray:
+    """(4, 3) lower corners of a foot's geoms' bounding box, in the sole frame (zero pose)."""
+    from humotion.retarget.robots import collision_geoms
+
+    m = robot.model
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    kind = frame_type_of(m, foot.frame, foot.frame_type)
+    pos, rot = frame_pose(m, d, foot.frame, kind)
+    pts = []
+    for name in foot.geoms:
+        for g in collision_geoms(m, name):
+            R = d.geom_xmat[g].reshape(3, 3)
+            c = d.geom_xpos[g] + R @ m.geom_aabb[g, :3]
+            half = m.geom_aabb[g, 3:]
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    for sz in (-1, 1):
+                        pts.append(rot.T @ (c + R @ (half * [sx, sy, sz]) - pos))
+    pts = np.array(pts)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return np.array([[x, y, lo[2]] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+
+
 def frame_pose(m, d, name: str, kind: str) -> tuple[np.ndarray, np.ndarray]:
     if kind == "site":
         o = d.site(name)
@@ -366,4 +390,10 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
     for fr in frames:
         fr.pose[:, 6] += shift
     scale_info["ground_shift"] = shift
+    # No sole target below the floor: lift a tilted sole until its lowest corner is at z = 0.
+    for f, fr in zip(cfg.feet, frames[-2:]):
+        corners = sole_corners(robot, f)  # (4, 3) in the sole frame
+        rot = Rotation.from_quat(np.concatenate([fr.pose[:, 1:4], fr.pose[:, :1]], axis=1)).as_matrix()
+        lowest = (rot[:, 2, :] @ corners.T).min(axis=1)  # (T,) lowest corner relative to the frame
+        fr.pose[:, 6] = np.maximum(fr.pose[:, 6], -lowest)
     return Targets(frames=frames, contacts=contacts, scale_info=scale_info, human=p)

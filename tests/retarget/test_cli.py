@@ -1,0 +1,69 @@
+"""`humotion retarget` and `humotion robot-config` end to end (real files, real processes)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from humotion.motion.io import save_motion
+from humotion.motion.robot_motion import RobotMotion
+from humotion.pipeline.cli import main
+from humotion.retarget.robots import load_robot, robot_config_path
+
+from rt_helpers import motion_from, standing
+
+
+@pytest.fixture()
+def clip(tmp_path):
+    p = standing(20)
+    p[:, :, 0] += np.linspace(0, 0.05, 20)[:, None]
+    return save_motion(motion_from(p), tmp_path / "clips" / "sway.npz")
+
+
+def test_retarget_writes_npz_csv_and_metrics(clip, tmp_path):
+    out = tmp_path / "out"
+    assert main(["retarget", str(clip), "--robot", "humo20", "--out", str(out)]) == 0
+    rm = RobotMotion.load(out / "robot_motion.npz")
+    robot = load_robot("humo20")
+    assert rm.qpos.shape == (20, 27) and rm.joint_names == robot.joint_names
+    rows = (out / "robot_motion.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    assert header[:7] == ["root_x", "root_y", "root_z", "root_qw", "root_qx", "root_qy", "root_qz"]
+    assert header[7:] == list(robot.joint_names) and len(rows) == 21
+    np.testing.assert_allclose(np.array(rows[5].split(","), float), rm.qpos[4], atol=1e-5)
+    metrics = json.loads((out / "retarget_metrics.json").read_text())
+    for key in ("frames_per_second", "hand_error_mean_mm", "joint_limit_violations", "velocity_limit_violations",
+                "self_collision_frames", "foot_sliding_mean_mm_per_frame", "floor_penetration_mm", "jitter_rad_s2"):
+        assert key in metrics
+    assert metrics["frames_per_second"] > 0 and metrics["joint_limit_violations"] == 0
+
+
+def test_retarget_folder_in_worker_processes(clip, tmp_path, capsys):
+    save_motion(motion_from(standing(15)), clip.parent / "still.npz")
+    out = tmp_path / "many"
+    assert main(["retarget", str(clip.parent), "--robot", "humo20", "--out", str(out), "--workers", "2"]) == 0
+    for name in ("sway", "still"):
+        assert (out / name / "robot_motion.npz").exists() and (out / name / "retarget_metrics.json").exists()
+    assert "retargeted 2 of 2" in capsys.readouterr().out
+
+
+def test_bad_inputs_exit_2_with_a_message(tmp_path, capsys):
+    assert main(["retarget", str(tmp_path / "none.bvh"), "--out", str(tmp_path)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot: x\n")
+    (tmp_path / "c.npz").write_bytes(b"")
+    assert main(["retarget", str(tmp_path / "c.npz"), "--robot", str(robot_config_path("humo20").parent / "humo20.xml"),
+                 "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "bad.yaml" in capsys.readouterr().err
+
+
+def test_robot_config_proposal_loads_and_retargets(tmp_path, clip):
+    xml = robot_config_path("humo20").parent / "humo20.xml"
+    out = tmp_path / "proposed.yaml"
+    assert main(["robot-config", str(xml), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "root_body: body_link" in text and "l_knee: {frame: l_knee_link" in text
+    robot = load_robot(xml, out)
+    assert main(["retarget", str(clip), "--robot", str(xml), "--config", str(out), "--out", str(tmp_path / "o")]) == 0
+    assert robot.config.feet[0].geoms == ("l_foot_long", "l_foot_wide")
