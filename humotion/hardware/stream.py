@@ -58,7 +58,8 @@ class StreamReport:
     """What a stream did. Times in ms unless named _s, angles in radians.
 
     ``stopped_reason`` is ``"completed"``, ``"interrupted"`` or ``"fault"`` (then ``fault``
-    holds the message and ``fault_cycle`` the cycle it happened in).
+    holds the message and ``fault_cycle`` the 0-based number, in executed order, of the
+    cycle it happened in; it equals ``cycles``, the cycles that completed).
     """
 
     target: str
@@ -348,7 +349,7 @@ def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, repo
         deadline = t0 + k * period
         clock.sleep_until(deadline)
         start = clock.now()
-        cycle[0] = k
+        cycle[0] = len(log.starts)  # executed cycles so far: this one's 0-based number
         goal = limiter.step(targets[k], speeds[k])
         ticks = limiter.to_ticks(goal)
         link.write_goals(ticks)
