@@ -1,0 +1,97 @@
+"""``humotion train``, ``humotion sample`` and ``humotion evaluate``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the CVAE or an action classifier from a YAML config",
+                       description="Train what the config's `kind` names (cvae | classifier). Runs under "
+                       "torchrun for multi-process DDP. A run resumes from OUT_DIR/last.pt unless --fresh.")
+    p.add_argument("--config", required=True, help="YAML training config (see humotion/model/configs/)")
+    p.add_argument("--fresh", action="store_true", help="ignore an existing checkpoint in out_dir")
+    p.add_argument("--out-dir", help="override train.out_dir")
+    p.add_argument("--max-steps", type=int, help="override train.max_steps")
+    p.add_argument("--max-minutes", type=float, help="override train.max_minutes")
+    p.add_argument("--device", choices=("cpu", "cuda", "auto"), help="override device")
+    p.set_defaults(func=run_train)
+
+    p = sub.add_parser("sample", help="synthesize full motions from a partial one",
+                       description="Fill the frames/joints a partial motion leaves out (its mask) with the CVAE.")
+    p.add_argument("input", help="partial motion (.npz Motion file or any file humotion.motion.io reads)")
+    p.add_argument("-o", "--output", required=True, help="output .npz (samples stacked) or folder")
+    p.add_argument("-n", type=int, default=1, help="number of samples")
+    p.add_argument("--action", help="action label (see `humotion sample --list-actions`)")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--checkpoint", help="model checkpoint (default: the bundled one)")
+    p.set_defaults(func=run_sample)
+
+    p = sub.add_parser("evaluate", help="paper metrics of the CVAE against baselines on the test split",
+                       description="Completion MPJPE (best of 50, centred 30-frame gap), FID_g, FID_a, IS, "
+                       "Diversity and action accuracy for generation from 10 initial frames, with linear "
+                       "interpolation, last-pose hold, the model without labels and real-vs-real FID.")
+    p.add_argument("--checkpoint", help="CVAE checkpoint (default: bundled cvae.pt)")
+    p.add_argument("--noaction", help="no-action CVAE checkpoint (default: bundled cvae_noaction.pt)")
+    p.add_argument("--classifier", help="evaluation classifier (default: bundled classifier_eval.pt)")
+    p.add_argument("--max-windows", type=int, help="evaluate on at most this many test windows")
+    p.add_argument("--samples", type=int, default=50, help="samples per window for best-of-N MPJPE")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="write the numbers to this JSON file")
+    p.set_defaults(func=run_evaluate)
+
+
+def run_train(args) -> int:
+    from humotion.model.config import load_config, validate
+    from humotion.model.train import train
+
+    cfg = load_config(args.config)
+    if args.out_dir:
+        cfg["train"]["out_dir"] = args.out_dir
+    if args.max_steps:
+        cfg["train"]["max_steps"] = args.max_steps
+    if args.max_minutes:
+        cfg["train"]["max_minutes"] = args.max_minutes
+    if args.device:
+        cfg["device"] = args.device
+    cfg = validate(cfg, args.config)
+    out = train(cfg, fresh=args.fresh)
+    print(f"wrote {out}")
+    return 0
+
+
+def run_sample(args) -> int:
+    import numpy as np
+
+    from humotion.fileio import atomic_write
+    from humotion.model.sampling import load_model, read_partial
+
+    model = load_model(args.checkpoint)
+    partial = read_partial(args.input)
+    samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed)
+    out = Path(args.output)
+    arrays = {
+        "positions": np.stack([s.positions for s in samples]),
+        "mask": partial.mask,
+        "fps": np.float32(model.fps),
+        "joints": np.array(samples[0].skeleton.names),
+        "action": np.array(args.action or ""),
+    }
+    atomic_write(out, lambda f: np.savez(f, **arrays))
+    print(f"wrote {len(samples)} samples of {samples[0].num_frames} frames to {out}")
+    return 0
+
+
+def run_evaluate(args) -> int:
+    from humotion.model.evaluate import evaluate, format_table
+
+    results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
+                       max_windows=args.max_windows, samples=args.samples, seed=args.seed)
+    print(format_table(results))
+    if args.json:
+        from humotion.fileio import write_json
+
+        write_json(args.json, results)
+        print(f"wrote {args.json}")
+    return 0
+

@@ -1,0 +1,151 @@
+"""Training configuration: a small YAML file, validated on load against :data:`DEFAULTS`.
+
+Every key is optional; a missing key takes its default, an unknown key or a value of the
+wrong type or range is a :class:`~humotion.errors.ConfigError` naming the file and the field
+(``model.channels``). ``kind`` selects what is trained: ``cvae`` (the synthesis model) or
+``classifier`` (the ST-GCN action classifier, for the loss or for evaluation).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from humotion.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+DEFAULTS: dict = {
+    "kind": "cvae",
+    "seed": 0,
+    "device": "cpu",  # cpu | cuda | auto
+    "data": {
+        "root": None,  # default: ../shared/data
+        "datasets": ["cmu", "bandai1", "bandai2"],
+        "fps": 25.0,
+        "window": 64,
+        "stride": 16,
+        "min_frames": 24,  # shorter clips are dropped; clips shorter than a window are padded by holding the last pose
+        "max_clips_per_action": None,  # for tiny test runs
+        "cache": None,  # folder for the preprocessed windows (.npz)
+    },
+    "model": {
+        "channels": 64,
+        "latent_channels": 16,
+        "levels": 3,
+        "heads": 4,
+        "embed_dim": 32,
+        "actions": True,  # False: the model without action labels (no AAM / classifier / label conditioning)
+        "cross_attention": True,
+        "root_trajectory": True,
+        "disc_channels": 64,
+        "classifier_channels": 16,
+    },
+    "loss": {
+        "lambda_kl": 20.0,
+        "lambda_ad": 1.0,
+        "lambda_m": 20.0,
+        "lambda_c": 1.0,
+        "mu": 0.5,  # Eq. (2) trade-off between the reconstructive and generative likelihood terms
+        "sigma_min": 0.1,  # sigma(m) = sigma_min + (1 - sigma_min) * missing ratio
+    },
+    "train": {
+        "batch_size": 32,
+        "lr": 1e-4,
+        "betas": [0.5, 0.999],
+        "max_steps": 100000,
+        "max_minutes": None,  # stop after this wall time (checkpoint written)
+        "checkpoint_every": 200,
+        "log_every": 10,
+        "out_dir": "runs/cvae",
+        "classifier": None,  # CVAE: checkpoint of the pre-trained loss classifier
+        "threads": 1,
+        "balance": 0.5,  # class-balanced sampling: weight = count ** -balance
+        "progress": True,
+    },
+}
+
+_CHOICES = {"kind": ("cvae", "classifier"), "device": ("cpu", "cuda", "auto")}
+_POSITIVE = {
+    "data.fps", "data.window", "data.stride", "model.channels", "model.latent_channels", "model.heads",
+    "model.embed_dim", "model.disc_channels", "model.classifier_channels", "train.batch_size", "train.lr",
+    "train.max_steps", "train.checkpoint_every", "train.log_every", "train.threads",
+}
+
+
+def _check(value, default, name: str, path):
+    if isinstance(default, dict):
+        if not isinstance(value, dict):
+            raise ConfigError(f"must be a mapping, got {type(value).__name__}", path=path, field=name)
+        out = {}
+        for key in value:
+            if key not in default:
+                raise ConfigError(f"unknown key; known: {', '.join(default)}", path=path, field=f"{name}.{key}" if name else key)
+        for key, d in default.items():
+            sub = f"{name}.{key}" if name else key
+            out[key] = _check(value[key], d, sub, path) if key in value else copy.deepcopy(d)
+        return out
+    if value is None or default is None:
+        return value
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"must be true or false, got {value!r}", path=path, field=name)
+        return value
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"must be a number, got {value!r}", path=path, field=name)
+        if isinstance(default, int) and not isinstance(default, bool) and not float(value).is_integer():
+            raise ConfigError(f"must be an integer, got {value!r}", path=path, field=name)
+        value = type(default)(value)
+        if name in _POSITIVE and value <= 0:
+            raise ConfigError(f"must be positive, got {value!r}", path=path, field=name)
+        return value
+    if isinstance(default, list):
+        if not isinstance(value, list):
+            raise ConfigError(f"must be a list, got {value!r}", path=path, field=name)
+        return list(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"must be a string, got {value!r}", path=path, field=name)
+        if name in _CHOICES and value not in _CHOICES[name]:
+            raise ConfigError(f"must be one of {', '.join(_CHOICES[name])}, got {value!r}", path=path, field=name)
+        return value
+    return value
+
+
+def validate(raw: dict | None, path=None) -> dict:
+    """Merge ``raw`` over the defaults and check every field. Returns a new dict."""
+    cfg = _check(raw or {}, DEFAULTS, "", path)
+    if not 0.0 <= cfg["loss"]["mu"] <= 1.0:
+        raise ConfigError("must lie in [0, 1]", path=path, field="loss.mu")
+    if not 0.0 < cfg["loss"]["sigma_min"] <= 1.0:
+        raise ConfigError("must lie in (0, 1]", path=path, field="loss.sigma_min")
+    if cfg["data"]["window"] % (2 ** cfg["model"]["levels"]):
+        raise ConfigError(f"window must be divisible by 2**levels = {2 ** cfg['model']['levels']}", path=path, field="data.window")
+    if cfg["model"]["channels"] % cfg["model"]["heads"]:
+        raise ConfigError("channels must be divisible by heads", path=path, field="model.channels")
+    unknown = set(cfg["data"]["datasets"]) - {"cmu", "bandai1", "bandai2"}
+    if unknown:
+        raise ConfigError(f"unknown dataset {sorted(unknown)[0]!r}; known: cmu, bandai1, bandai2", path=path, field="data.datasets")
+    if len(cfg["train"]["betas"]) != 2:
+        raise ConfigError("must be two numbers", path=path, field="train.betas")
+    if cfg["train"]["max_minutes"] is not None and cfg["train"]["max_minutes"] <= 0:
+        raise ConfigError("must be positive", path=path, field="train.max_minutes")
+    return cfg
+
+
+def load_config(path) -> dict:
+    """Read and validate a YAML training config."""
+    path = Path(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as e:
+        raise ConfigError(f"cannot read config ({e.strerror})", path=path) from None
+    except yaml.YAMLError as e:
+        line = getattr(getattr(e, "problem_mark", None), "line", None)
+        raise ConfigError(f"not valid YAML ({e})", path=path, line=None if line is None else line + 1) from None
+    if raw is not None and not isinstance(raw, dict):
+        raise ConfigError("top level must be a mapping", path=path)
+    return validate(raw, path)

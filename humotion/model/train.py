@@ -1,0 +1,336 @@
+"""Training loops: the ST-GCN action classifier and the unified CVAE (Eq. 2-11).
+
+``train(cfg)`` runs what ``cfg['kind']`` names, in one process or under ``torchrun``
+(DistributedDataParallel; gloo on CPU, nccl on CUDA). Features:
+
+* seeded and repeatable (numpy batches / masks and torch draws seeded per rank);
+* a tqdm bar with the running losses (rank 0), a CSV log ``log.csv`` in ``out_dir``;
+* ``last.pt`` (full training state) written atomically every ``checkpoint_every`` steps and
+  at the end; a new run in the same ``out_dir`` resumes from it (unless ``fresh``);
+* stops at ``max_steps`` or after ``max_minutes`` of wall time (summed over resumes);
+* writes the small inference export ``model.pt`` at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from torch import nn
+
+from humotion.errors import ConfigError, ModelError
+from humotion.model import checkpoint as ckpt
+from humotion.model import losses as L
+from humotion.model.data import BatchSampler, action_labels, fit_normalizer, load_windows, to_tensor
+from humotion.model.networks import MotionDiscriminator, classifier_from_config, cvae_from_config
+from humotion.motion.preprocess import Normalizer
+
+
+class _Discriminators(nn.Module):
+    """D_A (generative path) and D_B (reconstructive path) in one module, so one DDP wrapper
+    synchronises both."""
+
+    def __init__(self, features: int, channels: int, num_actions: int):
+        super().__init__()
+        self.d_a = MotionDiscriminator(features, channels, num_actions)
+        self.d_b = MotionDiscriminator(features, channels, num_actions)
+
+    def forward(self, real, gen, rec, action):
+        s_real_a, _ = self.d_a(real, action)
+        s_gen, _ = self.d_a(gen, action)
+        s_real_b, f_real_b = self.d_b(real, action)
+        s_rec, f_rec = self.d_b(rec, action)
+        return s_real_a, s_gen, s_real_b, s_rec, f_real_b, f_rec
+
+
+def _setup_distributed(device_name: str):
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    if device_name == "auto":
+        device_name = "cuda" if torch.cuda.is_available() else "cpu"
+    if device_name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device is cuda but no CUDA device is available", field="device")
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if device_name == "cuda" else "gloo")
+    device = torch.device(device_name)
+    if device_name == "cuda":
+        local = int(os.environ.get("LOCAL_RANK", "0"))
+        device = torch.device("cuda", local)
+        torch.cuda.set_device(device)
+    return rank, world, device
+
+
+def _wrap(module: nn.Module, world: int, device: torch.device) -> nn.Module:
+    if world == 1:
+        return module
+    ids = [device.index] if device.type == "cuda" else None
+    return nn.parallel.DistributedDataParallel(module, device_ids=ids)
+
+
+def _bare(module: nn.Module) -> nn.Module:
+    return module.module if isinstance(module, nn.parallel.DistributedDataParallel) else module
+
+
+def _norm_dict(norm: Normalizer) -> dict:
+    return {"mean": torch.from_numpy(norm.mean), "std": torch.from_numpy(norm.std)}
+
+
+def norm_from_dict(d: dict) -> Normalizer:
+    return Normalizer(np.asarray(d["mean"], np.float32), np.asarray(d["std"], np.float32))
+
+
+class _Log:
+    """CSV log (rank 0), appended to on resume."""
+
+    def __init__(self, path: Path, enabled: bool):
+        self.path, self.enabled, self.fields = path, enabled, None
+
+    def write(self, row: dict) -> None:
+        if not self.enabled:
+            return
+        new = not self.path.exists()
+        with open(self.path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                w.writeheader()
+            w.writerow(row)
+
+
+def _stop_now(step: int, max_steps: int, elapsed: float, max_minutes, world: int, device) -> bool:
+    stop = step >= max_steps or (max_minutes is not None and elapsed >= 60.0 * max_minutes)
+    if world > 1:
+        flag = torch.tensor([1.0 if stop else 0.0], device=device)
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        stop = bool(flag.item() > 0)
+    return stop
+
+
+def train(cfg: dict, *, fresh: bool = False, quiet: bool = False) -> Path:
+    """Train what ``cfg`` describes; returns the path of the inference export ``model.pt``."""
+    torch.set_num_threads(cfg["train"]["threads"])
+    rank, world, device = _setup_distributed(cfg["device"])
+    out_dir = Path(cfg["train"]["out_dir"])
+    if rank == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        if cfg["kind"] == "classifier":
+            return _ClassifierTrainer(cfg, rank, world, device, out_dir, fresh, quiet).run()
+        return _CVAETrainer(cfg, rank, world, device, out_dir, fresh, quiet).run()
+    finally:
+        if world > 1 and dist.is_initialized():
+            dist.barrier()
+            dist.destroy_process_group()
+
+
+class _Trainer:
+    """What both trainers share: data, seeding, the loop, checkpoints, logs."""
+
+    kind = ""
+
+    def __init__(self, cfg, rank, world, device, out_dir: Path, fresh: bool, quiet: bool):
+        self.cfg, self.rank, self.world, self.device, self.out_dir = cfg, rank, world, device, out_dir
+        self.quiet = quiet
+        torch.manual_seed(cfg["seed"] * 1000 + rank)
+        self.actions = action_labels(cfg["data"])
+        self.root = cfg["model"]["root_trajectory"] if cfg["kind"] == "cvae" else True
+        self.train_ws = load_windows(cfg["data"], "train", self.actions, self.root)
+        self.norm = fit_normalizer(self.train_ws)
+        self.sampler = BatchSampler(self.train_ws, self.norm, len(self.actions), cfg["train"]["batch_size"],
+                                    cfg["seed"], cfg["train"]["balance"], rank, world)
+        self.build()
+        self.step, self.elapsed = 0, 0.0
+        self.last = out_dir / "last.pt"
+        if not fresh and self.last.exists():
+            self.resume(ckpt.load(self.last))
+        self.log = _Log(out_dir / "log.csv", rank == 0)
+
+    # subclasses: build(), train_step() -> dict of floats, state() / load_state(), export()
+
+    def resume(self, state: dict) -> None:
+        if state.get("kind") != self.kind or state.get("actions") != self.actions:
+            raise ModelError(f"{self.last}: checkpoint is for a different run (kind/actions); use a new out_dir or --fresh")
+        self.load_state(state["state"])
+        self.step, self.elapsed = state["step"], state["elapsed"]
+        if self.world == 1 and state.get("sampler") is not None:
+            self.sampler.set_state(state["sampler"])
+            torch.set_rng_state(state["torch_rng"])
+        else:
+            self.sampler.rng = np.random.default_rng([self.cfg["seed"], self.rank, self.world, self.step])
+        if self.rank == 0 and not self.quiet:
+            print(f"resuming {self.kind} from {self.last} at step {self.step} ({self.elapsed / 60:.1f} min done)")
+
+    def save_checkpoint(self) -> None:
+        if self.rank != 0:
+            return
+        ckpt.save({
+            "kind": self.kind, "config": self.cfg, "actions": self.actions, "step": self.step,
+            "elapsed": self.elapsed, "state": self.state(), "sampler": self.sampler.state(),
+            "torch_rng": torch.get_rng_state(), "normalizer": _norm_dict(self.norm),
+        }, self.last)
+
+    def run(self) -> Path:
+        tc = self.cfg["train"]
+        bar = None
+        if self.rank == 0 and tc["progress"] and not self.quiet:
+            from tqdm import tqdm
+
+            bar = tqdm(total=tc["max_steps"], initial=self.step, desc=f"train {self.kind}", dynamic_ncols=True)
+        t0 = time.time() - self.elapsed
+        running: dict[str, float] = {}
+        while not _stop_now(self.step, tc["max_steps"], time.time() - t0, tc["max_minutes"], self.world, self.device):
+            terms = self.train_step()
+            self.step += 1
+            for k, v in terms.items():
+                running[k] = 0.9 * running.get(k, v) + 0.1 * v
+            if bar is not None:
+                bar.update(1)
+                if self.step % tc["log_every"] == 0:
+                    bar.set_postfix({k: f"{v:.3g}" for k, v in running.items()}, refresh=False)
+            if self.step % tc["log_every"] == 0:
+                self.log.write({"step": self.step, "elapsed_s": round(time.time() - t0, 2), **{k: round(v, 6) for k, v in terms.items()}})
+            if self.step % tc["checkpoint_every"] == 0:
+                self.elapsed = time.time() - t0
+                self.save_checkpoint()
+        self.elapsed = time.time() - t0
+        if bar is not None:
+            bar.close()
+        self.save_checkpoint()
+        export = self.out_dir / "model.pt"
+        if self.rank == 0:
+            ckpt.save(self.export(), export)
+        return export
+
+    def _export_base(self) -> dict:
+        return {"format": ckpt.FORMAT, "kind": self.kind, "config": self.cfg, "actions": self.actions,
+                "normalizer": _norm_dict(self.norm), "step": self.step, "elapsed": self.elapsed}
+
+
+class _ClassifierTrainer(_Trainer):
+    """Cross-entropy on ground-truth windows (all frames given)."""
+
+    kind = "classifier"
+
+    def build(self):
+        self.net = classifier_from_config(self.cfg["model"], len(self.actions)).to(self.device)
+        self.ddp = _wrap(self.net, self.world, self.device)
+        self.opt = torch.optim.Adam(self.net.parameters(), lr=self.cfg["train"]["lr"], betas=tuple(self.cfg["train"]["betas"]))
+
+    def train_step(self):
+        x, valid, _, a, _ = self.sampler()
+        x, y = x.to(self.device), a.argmax(1).to(self.device)
+        self.ddp.train()
+        logits = self.ddp(x)
+        loss = F.cross_entropy(logits, y)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        return {"ce": loss.item(), "acc": (logits.argmax(1) == y).float().mean().item()}
+
+    def state(self):
+        return {"net": self.net.state_dict(), "opt": self.opt.state_dict()}
+
+    def load_state(self, s):
+        self.net.load_state_dict(s["net"])
+        self.opt.load_state_dict(s["opt"])
+
+    def export(self):
+        return {**self._export_base(), "state": self.net.state_dict()}
+
+
+class _CVAETrainer(_Trainer):
+    """Both CVAE paths, D_A / D_B, and the frozen pre-trained classifier of Eq. (10)."""
+
+    kind = "cvae"
+
+    def build(self):
+        cfg, A = self.cfg, len(self.actions)
+        self.use_actions = cfg["model"]["actions"]
+        self.gen = cvae_from_config(cfg["model"], A).to(self.device)
+        self.disc = _Discriminators(63, cfg["model"]["disc_channels"], A if self.use_actions else 0).to(self.device)
+        self.g = _wrap(self.gen, self.world, self.device)
+        self.d = _wrap(self.disc, self.world, self.device)
+        betas = tuple(cfg["train"]["betas"])
+        self.opt_g = torch.optim.Adam(self.gen.parameters(), lr=cfg["train"]["lr"], betas=betas)
+        self.opt_d = torch.optim.Adam(self.disc.parameters(), lr=cfg["train"]["lr"], betas=betas)
+        self.classifier = None
+        if self.use_actions and cfg["loss"]["lambda_c"] > 0:
+            if not cfg["train"]["classifier"]:
+                raise ConfigError("a CVAE with actions needs train.classifier (a pre-trained classifier checkpoint)",
+                                  field="train.classifier")
+            c = ckpt.load(cfg["train"]["classifier"])
+            if c["kind"] != "classifier" or c["actions"] != self.actions:
+                raise ModelError(f"{cfg['train']['classifier']}: not a classifier for these {A} actions")
+            self.classifier = classifier_from_config(c["config"]["model"], A)
+            self.classifier.load_state_dict(c["state"])
+            self.classifier.to(self.device).eval().requires_grad_(False)
+            # affine map from this model's normalised features to the classifier's
+            cn = norm_from_dict(c["normalizer"])
+            self.cl_scale = torch.from_numpy(self.norm.std / cn.std)[None, :, None].to(self.device)
+            self.cl_shift = torch.from_numpy((self.norm.mean - cn.mean) / cn.std)[None, :, None].to(self.device)
+
+    def _scores(self, x, valid):
+        xc = (x * self.cl_scale + self.cl_shift) * valid
+        return F.softmax(self.classifier(xc), dim=1)
+
+    def compute_terms(self, x, valid, m, a):
+        """Every loss term of Eq. (4)-(10) for one batch; returns (terms, gen_c, rec_c)."""
+        lam = self.cfg["loss"]
+        act = a if self.use_actions else None
+        out = self.g(x, m, valid, act)
+        gen_c = valid * (m * x + (1 - m) * out["gen"])
+        rec_c = valid * (m * x + (1 - m) * out["rec"])
+        missing = 1.0 - m.sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1.0)
+        terms = {
+            "kl_g": L.kl_gaussians(out["mu_q"], out["logvar_q"], out["mu_p"], out["logvar_p"]),
+            "kl_p": L.kl_to_smooth_prior(out["mu_q"], out["logvar_q"], L.sigma_of_missing(missing, lam["sigma_min"])),
+            "m_r": L.masked_l1(out["rec"], x, valid),
+            "m_g": L.masked_l1(out["gen"], x, m),
+        }
+        return terms, gen_c, rec_c, act
+
+    def train_step(self):
+        lam = self.cfg["loss"]
+        x, valid, m, a, _ = self.sampler()
+        x, valid, m, a = (t.to(self.device) for t in (x, valid, m, a))
+        self.g.train()
+        terms, gen_c, rec_c, act = self.compute_terms(x, valid, m, a)
+        # discriminator step (LSGAN for both)
+        s_real_a, s_gen, s_real_b, s_rec, _, _ = self.d(x, gen_c.detach(), rec_c.detach(), act)
+        loss_d = L.lsgan_discriminator(s_real_a, s_gen) + L.lsgan_discriminator(s_real_b, s_rec)
+        self.opt_d.zero_grad(set_to_none=True)
+        loss_d.backward()
+        self.opt_d.step()
+        # generator step
+        _, s_gen, _, _, f_real_b, f_rec = self.d(x, gen_c, rec_c, act)
+        terms["ad_g"] = L.lsgan_generator(s_gen)
+        terms["ad_r"] = L.feature_matching(f_rec, f_real_b)
+        if self.classifier is not None:
+            real_scores = self._scores(x, valid).detach()
+            terms["c"] = L.classification_l1(self._scores(gen_c, valid), real_scores) + \
+                L.classification_l1(self._scores(rec_c, valid), real_scores)
+        loss = L.generator_objective(terms, lam)
+        self.opt_g.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt_g.step()
+        return {"loss": loss.item(), "d": loss_d.item(), **{k: v.item() for k, v in terms.items()}}
+
+    def state(self):
+        return {"gen": self.gen.state_dict(), "disc": self.disc.state_dict(),
+                "opt_g": self.opt_g.state_dict(), "opt_d": self.opt_d.state_dict()}
+
+    def load_state(self, s):
+        self.gen.load_state_dict(s["gen"])
+        self.disc.load_state_dict(s["disc"])
+        self.opt_g.load_state_dict(s["opt_g"])
+        self.opt_d.load_state_dict(s["opt_d"])
+
+    def export(self):
+        """Only what sampling needs: encoder A and the decoder (encoder B is training-only)."""
+        state = {k: v for k, v in self.gen.state_dict().items() if not k.startswith("encoder_b.")}
+        return {**self._export_base(), "state": state}

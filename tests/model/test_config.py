@@ -1,0 +1,55 @@
+from pathlib import Path
+
+import pytest
+
+from humotion.errors import ConfigError
+from humotion.model.config import CONFIG_DIR, DEFAULTS, load_config, validate
+
+
+def test_defaults_are_the_paper_weights():
+    cfg = validate({})
+    assert cfg["loss"]["lambda_kl"] == 20 and cfg["loss"]["lambda_ad"] == 1
+    assert cfg["loss"]["lambda_m"] == 20 and cfg["loss"]["lambda_c"] == 1
+    assert cfg["model"]["heads"] == 4 and cfg["train"]["lr"] == 1e-4
+    assert cfg == validate(None) and cfg is not DEFAULTS
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in CONFIG_DIR.glob("*.yaml")))
+def test_bundled_configs_validate(name):
+    cfg = load_config(CONFIG_DIR / name)
+    assert cfg["kind"] in ("cvae", "classifier")
+
+
+@pytest.mark.parametrize(
+    "raw, field",
+    [
+        ({"model": {"chanels": 8}}, "model.chanels"),
+        ({"model": {"channels": "wide"}}, "model.channels"),
+        ({"model": {"channels": -4}}, "model.channels"),
+        ({"model": {"actions": 1}}, "model.actions"),
+        ({"kind": "gan"}, "kind"),
+        ({"loss": {"mu": 2}}, "loss.mu"),
+        ({"data": {"window": 60}}, "data.window"),
+        ({"data": {"datasets": ["h36"]}}, "data.datasets"),
+        ({"train": {"batch_size": 2.5}}, "train.batch_size"),
+    ],
+)
+def test_bad_values_name_the_field(tmp_path, raw, field):
+    import yaml
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError) as e:
+        load_config(path)
+    assert e.value.field == field
+    assert str(path) in str(e.value)
+
+
+def test_unreadable_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError):
+        load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("model: [1, 2\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(bad)
+    assert Path(e.value.path) == bad
