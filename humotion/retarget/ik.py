@@ -97,6 +97,7 @@ class IkOptions:
     touchdown_height: float = 0.004
     collision_gain: float = 0.5
     floor_margin: float = 0.001
+    floor_detection_distance: float = 0.03
     base_linear_speed: float = 2.0
     max_step: float = 0.25
     max_substeps: int = 4
@@ -240,7 +241,7 @@ class IkSolver:
         if o.floor_limit:
             self.base_limits.append(CollisionLimit(
                 self.model, [(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])],
-                minimum_distance_from_collisions=o.floor_margin, collision_detection_distance=0.05))
+                minimum_distance_from_collisions=o.floor_margin, collision_detection_distance=o.floor_detection_distance))
         self._floor = self.model.geom(FLOOR_GEOM).id
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
         self._fromto = np.empty(6)

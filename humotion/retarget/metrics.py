@@ -69,17 +69,14 @@ class MetricsEvaluator:
         self.robot_geoms = np.array(robot_collision_geoms(model), int)
         from humotion.retarget.robots import collision_geoms
 
-        self.foot_geoms = [[g for n in f.geoms for g in collision_geoms(model, n)] for f in robot.config.feet]
+        self.foot_geoms = [np.array([g for n in f.geoms for g in collision_geoms(model, n)], int)
+                           for f in robot.config.feet]
         joints = robot.joint_names
         self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
         self.ranges = np.array([model.joint(j).range for j in joints])
         self.limited = np.array([bool(model.joint(j).limited[0]) for j in joints])
         vl = robot.velocity_limits()
         self.vel_limit = np.array([vl.get(j, np.inf) for j in joints])
-
-    def _frame_pos(self, kind: str, name: str) -> np.ndarray:
-        d = self.data
-        return {"site": d.site, "body": d.body, "geom": d.geom}[kind](name).xpos
 
     def evaluate(self, qpos: np.ndarray, fps: float, targets: Targets, pinned: np.ndarray | None = None):
         """Metrics of ``qpos`` (T, nq) against ``targets``.
@@ -102,21 +99,29 @@ class MetricsEvaluator:
         min_floor = np.inf
         rb = m.geom_rbound
         fromto = np.empty(6)
+        track_pos = _Positions(m, [(f.name, f.kind) for f in tracked])
+        sole_pos = _Positions(m, [(f.name, f.kind) for f in feet])
+        track_targets = np.stack([f.pose[:, 4:] for f in tracked], axis=1) if tracked else np.zeros((T, 0, 3))
         for t in range(T):
             d.qpos[:] = qpos[t]
             mujoco.mj_kinematics(m, d)
-            for k, f in enumerate(tracked):
-                errors[t, k] = np.linalg.norm(self._frame_pos(f.kind, f.name) - f.pose[t, 4:])
-            for s, f in enumerate(feet):
-                soles[t, s] = self._frame_pos(f.kind, f.name)
+            errors[t] = np.linalg.norm(track_pos(d) - track_targets[t], axis=1)
+            soles[t] = sole_pos(d)
+            for s in range(2):
                 if contacts[t, s]:
-                    foot_gap[t, s] = min(mujoco.mj_geomDistance(m, d, g, self.floor, 0.5, fromto) for g in self.foot_geoms[s])
+                    g = self.foot_geoms[s]
+                    bottom = d.geom_xpos[g, 2] - rb[g]
+                    near = g[bottom <= bottom.min() + 0.01]  # only the lowest geoms can be the lowest point
+                    foot_gap[t, s] = min(mujoco.mj_geomDistance(m, d, int(k), self.floor, 0.5, fromto) for k in near)
             if len(self.self_pairs):
                 g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
                 gap = np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2], axis=1) - rb[g1] - rb[g2]
                 hit = False
-                for i in np.where(gap < 0.02)[0]:
-                    dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.02, fromto)
+                close = gap < 0.005  # only pairs whose bounding spheres (nearly) touch can collide
+                if (~close).any():
+                    min_self = min(min_self, float(gap[~close].min()))  # a lower bound for the rest
+                for i in np.where(close)[0]:
+                    dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.05, fromto)
                     min_self = min(min_self, dist)
                     hit |= dist < 0.0
                 collide_frames += int(hit)
@@ -170,6 +175,26 @@ class MetricsEvaluator:
         )
         residuals = errors.mean(axis=1) if errors.size else np.zeros(T)
         return metrics, residuals
+
+
+class _Positions:
+    """Gathers the world positions of named sites / bodies / geoms from MjData in one go."""
+
+    def __init__(self, model, frames):
+        obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}
+        self.groups = []
+        for kind, attr in (("site", "site_xpos"), ("body", "xpos"), ("geom", "geom_xpos")):
+            rows = [k for k, (_, kd) in enumerate(frames) if kd == kind]
+            ids = [mujoco.mj_name2id(model, obj[kind], frames[k][0]) for k in rows]
+            if rows:
+                self.groups.append((np.array(rows), np.array(ids), attr))
+        self.n = len(frames)
+
+    def __call__(self, data) -> np.ndarray:
+        out = np.empty((self.n, 3))
+        for rows, ids, attr in self.groups:
+            out[rows] = getattr(data, attr)[ids]
+        return out
 
 
 def _mm(x) -> float:

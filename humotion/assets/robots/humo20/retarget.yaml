@@ -45,7 +45,7 @@ scale: {torso: auto, head: auto, arms: auto, legs: auto}   # auto: per-bone robo
 velocity_limits: {default: 4.8}   # XM430-W350 no-load speed, 46 rpm, rad/s
 
 collision_pairs:
-  - [[l_thigh, l_shin, l_ankle, l_foot_long, l_foot_wide], [r_thigh, r_shin, r_ankle, r_foot_long, r_foot_wide]]
+  - [[l_thigh, l_shin, l_ankle, l_foot_wide], [r_thigh, r_shin, r_ankle, r_foot_wide]]
   - [[l_forearm, l_upper_arm], [torso, head, l_thigh, l_hip]]
   - [[r_forearm, r_upper_arm], [torso, head, r_thigh, r_hip]]
   - [[l_forearm], [r_forearm]]
