@@ -129,6 +129,7 @@ def main(argv=None) -> int:
     for c in clips:
         m = to_canonical(load_clip(c))
         motions.append((c.name if hasattr(c, "name") else c.path.stem, m.slice(0, min(m.num_frames, args.max_frames))))
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (wall-clock figures shrink under load)")
     print(f"{len(motions)} clips: " + ", ".join(f"{n} ({m.num_frames} f @ {m.fps:.0f} fps)" for n, m in motions))
     for robot in args.robots:
         try:
@@ -138,11 +139,13 @@ def main(argv=None) -> int:
             continue
         ours, gmr = [], []
         t_ours = t_solve = t_gmr = 0.0
+        c_ours = c_gmr = 0.0  # CPU seconds of this process (what one core spent; the machine is shared)
         frames = 0
         for name, m in motions:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = r(m)
             t_ours += time.perf_counter() - t0
+            c_ours += time.process_time() - c0
             ours.append(res.metrics.to_dict())
             frames += m.num_frames
             t0 = time.perf_counter()
@@ -150,9 +153,10 @@ def main(argv=None) -> int:
             t_solve += time.perf_counter() - t0
             if not args.no_gmr:
                 targets = build_targets(m.positions, m.mask, m.fps, r.robot)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 q = gmr_style_solve(r, targets, m.fps)
                 t_gmr += time.perf_counter() - t0
+                c_gmr += time.process_time() - c0
                 gm, _ = r.evaluator.evaluate(q, m.fps, targets)
                 gmr.append(gm.to_dict())
         a = aggregate(ours)
@@ -168,7 +172,11 @@ def main(argv=None) -> int:
             fps_gmr = frames / t_gmr
             line += f" {fps_gmr:12.0f}   (ours / GMR-style: {fps_ours / fps_gmr:.1f}x)"
         print(line)
-        print(f"{'frames/s IK loop only':34s} {fps_solve:18.0f}")
+        line = f"{'frames/s per CPU-second':34s} {frames / c_ours:18.0f}"
+        if g:
+            line += f" {frames / c_gmr:12.0f}   (ours / GMR-style: {c_gmr / c_ours:.1f}x)"
+        print(line)
+        print(f"{'frames/s IK loop only (wall)':34s} {fps_solve:18.0f}")
         print(f"targets: {check(a)}")
     return 0
 
