@@ -162,34 +162,58 @@ class FootPinTask(mink.Task):
 
 
 class CollisionLimit(mink.CollisionAvoidanceLimit):
-    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve, and only
-    the rows of pairs within the detection distance.
+    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve, per-group
+    margins, and only the rows of pairs within their detection distance.
 
     mink 1.3 bounds the QP variable (a displacement, ``v * dt``) by ``gain * (d - d_min) / dt``,
     which at 30 fps lets geoms close 25x the gap in one step. Here the displacement along the
     contact normal is bounded by ``gain * (d - d_min)``: the gap cannot be crossed (to first
-    order), and a pair that ends up inside the margin is pushed back out. Pairs
-    farther than the detection distance contribute no row (mink adds an unbounded one).
+    order), and a pair that ends up inside the margin is pushed back out. Pairs farther than
+    their detection distance contribute no row (mink adds an unbounded one).
+
+    Args:
+        model: MuJoCo model.
+        groups: ``(geom_pairs, minimum_distance, detection_distance, gain)`` per group, e.g. the
+            self-collision pairs and the robot-vs-floor pairs, so one limit serves both; gain is
+            the fraction of the gap (beyond the margin) one solve may close.
     """
+
+    def __init__(self, model: mujoco.MjModel, groups):
+        pairs, min_dist, detect, gains = [], [], [], []
+        for geom_pairs, minimum, detection, gain in groups:
+            ids = self._pairs_of(model, geom_pairs)
+            pairs += ids
+            min_dist += [minimum] * len(ids)
+            detect += [detection] * len(ids)
+            gains += [gain] * len(ids)
+        super().__init__(model, [], collision_detection_distance=max(detect, default=0.01))
+        self.pair_gain = np.array(gains)
+        self.geom_id_pairs = pairs
+        self.max_num_contacts = len(pairs)
+        self.pair_min_distance = np.array(min_dist)
+        self.pair_detection = np.array(detect)
+        self._init_broadphase(model)
+
+    @staticmethod
+    def _pairs_of(model, geom_pairs) -> list[tuple[int, int]]:
+        probe = mink.CollisionAvoidanceLimit(model, geom_pairs, broadphase=False)
+        return sorted(probe.geom_id_pairs)
 
     def compute_qp_inequalities(self, configuration, dt):
         del dt
         model, data = self.model, configuration.data
-        if self.broadphase and self.max_num_contacts >= self.broadphase_min_pairs:
-            indices = self._broadphase_survivors(data)
-        else:
-            indices = range(self.max_num_contacts)
-        distmax, min_dist, gain = self.collision_detection_distance, self.minimum_distance_from_collisions, self.gain
+        indices = self._broadphase_survivors(data) if self.max_num_contacts else []
         rows, bounds = [], []
         for idx in indices:
             g1, g2 = self.geom_id_pairs[idx]
+            distmax = self.pair_detection[idx]
             dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
-            if abs(dist - distmax) < 1e-12:
+            if dist >= distmax - 1e-12:
                 continue
             row = compute_contact_normal_jacobian(
                 model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
             # Inside the margin the bound turns negative: the pair must move apart again.
-            bounds.append(gain * (dist - min_dist) + self.bound_relaxation)
+            bounds.append(self.pair_gain[idx] * (dist - self.pair_min_distance[idx]))
             rows.append(-row if dist >= 0 else row)
         if not rows:
             return Constraint()
@@ -233,15 +257,15 @@ class IkSolver:
         self._limits_cache: dict[float, list] = {}
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model)]
+        groups = []
         if o.collision_limit and robot.config.collision_pairs:
-            self.base_limits.append(CollisionLimit(
-                self.model, self_collision_pairs(robot, self.model),
-                minimum_distance_from_collisions=robot.config.collision_margin, gain=o.collision_gain,
-                collision_detection_distance=robot.config.collision_distance))
+            groups.append((self_collision_pairs(robot, self.model), robot.config.collision_margin,
+                           robot.config.collision_distance, o.collision_gain))
         if o.floor_limit:
-            self.base_limits.append(CollisionLimit(
-                self.model, [(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])],
-                minimum_distance_from_collisions=o.floor_margin, collision_detection_distance=o.floor_detection_distance))
+            groups.append(([(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])], o.floor_margin,
+                           o.floor_detection_distance, 0.85))
+        if groups:
+            self.base_limits.append(CollisionLimit(self.model, groups))
         self._floor = self.model.geom(FLOOR_GEOM).id
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
         self._fromto = np.empty(6)
@@ -454,15 +478,14 @@ def _rot_z(a: float) -> np.ndarray:
 
 
 def _remove_tilt(R: np.ndarray) -> np.ndarray:
-    """R with the rotation that tilts its world-z image away from vertical removed."""
-    # Find the column most aligned with world z and rotate it back to vertical.
+    """R with the rotation that tilts its most vertical axis away from world z removed."""
     k = int(np.argmax(np.abs(R[2])))
     axis = R[:, k] * np.sign(R[2, k])
     v = np.cross(axis, [0, 0, 1.0])
     s, c = np.linalg.norm(v), axis[2]
     if s < 1e-9:
         return R.copy()
-    from scipy.spatial.transform import Rotation
-
-    fix = Rotation.from_rotvec(v / s * np.arctan2(s, c)).as_matrix()
+    u = v / s
+    K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+    fix = np.eye(3) + s * K + (1 - c) * (K @ K)  # Rodrigues: rotate `axis` onto +z
     return fix @ R
