@@ -82,6 +82,7 @@ class IkOptions:
         iterations: solves per frame (1 = one warm-started step per frame).
         first_frame_iterations: solves to converge the first frame from the posture.
         pinned_feet: pin planted feet (else they just track the human foot).
+        smoothing: cost (1/rad) on changing a joint's step from the previous frame's (less jitter).
         max_step, max_substeps: a frame whose largest joint step exceeds max_step (rad) is
             re-solved in up to max_substeps sub-steps (collision limits re-linearised).
         collision_gain: fraction of a collision pair's gap (beyond the config's margin) one step may close.
@@ -98,8 +99,10 @@ class IkOptions:
     collision_gain: float = 0.5
     floor_margin: float = 0.001
     floor_detection_distance: float = 0.03
-    base_linear_speed: float = 2.0
+    base_linear_speed: float = 1.0
+    base_speed_headroom: float = 1.5
     max_step: float = 0.25
+    smoothing: float = 0.0
     max_substeps: int = 4
     base_angular_speed: float = 2.0
 
@@ -254,7 +257,7 @@ class IkSolver:
         self.posture_task = mink.PostureTask(self.model, cost=robot.config.posture_weight)
         self.posture_task.set_target(self.posture_q)
         self.velocity_limits = robot.velocity_limits()
-        self._limits_cache: dict[float, list] = {}
+        self._joint_velocity_limit = None
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model)]
         groups = []
@@ -275,17 +278,20 @@ class IkSolver:
         for f in robot.config.feet:
             self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
 
-    def limits(self, dt: float, with_velocity: bool) -> list:
-        if not (with_velocity and self.options.velocity_limit and self.velocity_limits):
+    def limits(self, targets: Targets, fps: float) -> list:
+        """The QP limits for a clip: joint ranges, collisions, servo speeds, and a base speed
+        limit (the root target's top speed with headroom: it only stops wild jumps)."""
+        if not (self.options.velocity_limit and self.velocity_limits):
             return self.base_limits
-        if not hasattr(self, "_velocity_limits"):
-            o = self.options
-            self._velocity_limits = [
-                mink.VelocityLimit(self.model, self.velocity_limits),
-                mink.FreeJointVelocityLimit(self.model, max_linear_velocity=o.base_linear_speed,
-                                            max_angular_velocity=o.base_angular_speed),
-            ]
-        return self.base_limits + self._velocity_limits
+        o = self.options
+        root = targets.frames[0].pose[:, 4:]
+        top = float(np.linalg.norm(np.diff(root, axis=0), axis=1).max() * fps) if len(root) > 1 else 0.0
+        linear = max(o.base_linear_speed, o.base_speed_headroom * top)
+        if self._joint_velocity_limit is None:
+            self._joint_velocity_limit = mink.VelocityLimit(self.model, self.velocity_limits)
+        base = mink.FreeJointVelocityLimit(self.model, max_linear_velocity=linear,
+                                           max_angular_velocity=o.base_angular_speed)
+        return self.base_limits + [self._joint_velocity_limit, base]
 
     def make_tasks(self, targets: Targets) -> list[mink.FrameTask]:
         tasks = []
@@ -335,6 +341,8 @@ class IkSolver:
         dt = 1.0 / fps
         T = len(targets.contacts)
         task = self.stacked_task(targets)
+        task.smooth_cost = o.smoothing
+        task.previous[:] = 0.0
         K = len(targets.frames)
         feet = [K - 2, K - 1]
         foot_frames = targets.frames[-2:]
@@ -347,7 +355,7 @@ class IkSolver:
         damping = self.robot.config.ik_damping
         conf = self.configuration
         conf.update(self.initial_q(targets))
-        limits = self.limits(dt, with_velocity=True)
+        limits = self.limits(targets, fps)
 
         qpos = np.empty((T, self.model.nq))
         pinned = np.zeros((T, 2), bool)
@@ -394,6 +402,7 @@ class IkSolver:
                         conf.integrate_inplace(v, dt / n)
                 else:
                     conf.integrate_inplace(v, dt)
+                task.previous = v * dt
                 if t == 0 and it > 3 and np.abs(v).max() * dt < 1e-4:
                     break  # the first frame has converged
             if o.floor_limit:

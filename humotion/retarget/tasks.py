@@ -35,6 +35,8 @@ class StackedFrameTask(BaseTask):
         pos_target: (K, 3) target positions, metres, world frame.
         rot_target: (K, 3, 3) target rotations, world frame.
         posture_cost: cost on each hinge's distance to ``posture_target`` (1/rad).
+        smooth_cost: cost on the change of joint velocity from the previous step (``previous``,
+            a displacement per step): damps the bang-bang of speed-limited tracking (jitter).
     """
 
     def __init__(self, model: mujoco.MjModel, frames: list[tuple[str, str]], posture: np.ndarray,
@@ -50,6 +52,8 @@ class StackedFrameTask(BaseTask):
         self.posture_target = np.asarray(posture, float).copy()
         self.posture_cost = float(posture_cost)
         self.posture_dofs = np.asarray(posture_dofs, int)
+        self.smooth_cost = 0.0
+        self.previous = np.zeros(model.nv)
         self.posture_qadr = np.asarray(posture_qadr, int)
         self._jac = np.zeros((K, 6, model.nv))
         self._jp = np.zeros((3, model.nv))
@@ -110,6 +114,9 @@ class StackedFrameTask(BaseTask):
             pe = q[self.posture_qadr] - self.posture_target[self.posture_qadr]
             W = np.vstack([W, self.posture_cost * self._posture_rows])
             err = np.concatenate([err, -self.posture_cost * pe])
+        if self.smooth_cost > 0:
+            W = np.vstack([W, self.smooth_cost * self._posture_rows])
+            err = np.concatenate([err, self.smooth_cost * self.previous[self.posture_dofs]])
         return W, err, 0.0
 
     def compute_qp_objective(self, configuration):
