@@ -8,7 +8,8 @@ versioned file (``plan.npz``), with a JSON summary (``plan.json``).
 ``schema_version``     1
 ``meta_json``          JSON: keyframes file, robot, action, seed, versions, timings
 ``human_positions``    (T, 21, 3) float32 canonical joint locations, metres
-``human_mask``         (T, 21) bool: True where the keyframes constrained the joint
+``human_mask``         (T, 21) bool: True where the human location is known (all, once synthesized)
+``key_mask``           (T, 21) bool: True where the keyframes constrained the joint
 ``human_fps``          float
 ``robot_qpos``         (T', nq) float64 MuJoCo qpos (free joint first)
 ``robot_fps``          float
@@ -43,10 +44,10 @@ class Plan:
     """A validated robot plan.
 
     Attributes:
-        human: the chosen synthesized human Motion (canonical skeleton); its mask marks the
-            keyframe constraints.
+        human: the chosen synthesized human Motion (canonical skeleton).
         robot_motion: the robot trajectory to play or stream.
         validation: the physics check of ``robot_motion`` (``passed`` is the verdict).
+        key_mask: (T, 21) bool, True where the keyframes constrained ``human``.
         retarget_metrics: retarget quality metrics of ``robot_motion``.
         candidates: one summary dict per candidate that was tried.
         meta: provenance and timings.
@@ -55,6 +56,7 @@ class Plan:
     human: Motion
     robot_motion: RobotMotion
     validation: dict
+    key_mask: np.ndarray | None = None
     retarget_metrics: dict = field(default_factory=dict)
     candidates: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)
@@ -95,6 +97,7 @@ class Plan:
             "human_positions": self.human.positions,
             "human_mask": self.human.mask,
             "human_fps": np.float64(self.human.fps),
+            "key_mask": self.key_mask if self.key_mask is not None else np.zeros(self.human.mask.shape, bool),
             "human_action": np.array(self.human.action or ""),
             "robot_qpos": rm.qpos,
             "robot_fps": np.float64(rm.fps),
@@ -125,8 +128,9 @@ class Plan:
                                mask=z["human_mask"], source=str(path))
                 rm = RobotMotion(z["robot_qpos"], float(z["robot_fps"]), tuple(str(s) for s in z["robot_joint_names"]),
                                  robot=str(z["robot_name"]), has_free_joint=bool(z["robot_has_free_joint"]))
-                return cls(human, rm, json.loads(str(z["validation_json"])), json.loads(str(z["retarget_json"])),
-                           json.loads(str(z["candidates_json"])), json.loads(str(z["meta_json"])))
+                return cls(human, rm, json.loads(str(z["validation_json"])), key_mask=z["key_mask"],
+                           retarget_metrics=json.loads(str(z["retarget_json"])),
+                           candidates=json.loads(str(z["candidates_json"])), meta=json.loads(str(z["meta_json"])))
         except FileNotFoundError:
             raise InputError("no such file", path=path) from None
         except (KeyError, ValueError, OSError) as e:

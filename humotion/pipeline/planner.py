@@ -125,8 +125,6 @@ def plan(
     bar = tqdm(humans, desc="retarget + check", unit="candidate", disable=not progress, leave=False)
     for i, human in enumerate(bar):
         human.action = action
-        if human.num_frames == partial.num_frames:
-            human.mask = partial.mask.copy()  # remember which entries the keyframes fixed
         result = retarget(human)
         validation = check(result.motion, rob)
         candidates.append(Candidate(i, human, result.motion, _metrics_dict(result.metrics), validation))
@@ -162,6 +160,7 @@ def plan(
         human=best.human,
         robot_motion=chosen_rm,
         validation=chosen_v.to_dict(),
+        key_mask=partial.mask if partial.num_frames == best.human.num_frames else None,
         retarget_metrics=best.metrics,
         candidates=[c.row() for c in candidates],
         meta=meta,
@@ -191,7 +190,7 @@ def write_plan(plan: Plan, out, robot, *, validation=None, render: bool = True) 
 
         if validation is not None:
             plots = [Path(p).name for p in save_plots(validation, out)]
-        render_motion(plan.robot_motion, robot, out / "plan.mp4", human=plan.human)
+        render_motion(plan.robot_motion, robot, out / "plan.mp4", human=plan.human, width=640, height=480)
         video = "plan.mp4"
     plan.save_summary(out / "plan.json")
     write_report(out, plan.summary(), video=video, plots=plots)

@@ -37,8 +37,13 @@ def test_plan_files_and_schema(wave_plan):
     np.testing.assert_array_equal(back.human.positions, result.human.positions)
     assert back.passed == result.passed
     # the keyframes are kept exactly in the chosen human motion
-    keys = result.human.mask
-    assert keys.any()
+    keys = back.key_mask
+    assert keys.sum() == 6 * 21  # six whole-pose keys in wave.yaml
+    np.testing.assert_array_equal(back.human.positions[keys], result.human.positions[keys])
+    from humotion.pipeline.keyframes import load_keyframes
+
+    partial = load_keyframes(KEYFRAMES_DIR / "wave.yaml").to_partial_motion()
+    np.testing.assert_array_equal(result.human.positions[keys], partial.positions[partial.mask])
 
 
 def test_bundled_wave_passes_and_streams_on_the_virtual_bus(wave_plan):
