@@ -65,4 +65,4 @@ actuators:                     # position servos the physics check adds (the MJC
     right_wrist_yaw_joint: {kp: 5.0, damping: 0.2, force: 5.0}
 
 # The G1's fast motors move a leg several cm per frame: watch collision pairs from 10 cm.
-ik: {collision_distance: 0.10, collision_margin: 0.02}
+ik: {damping: 0.01, collision_distance: 0.10, collision_margin: 0.02}
