@@ -191,6 +191,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
             gains += [gain] * len(ids)
         super().__init__(model, [], collision_detection_distance=max(detect, default=0.01))
         self.pair_gain = np.array(gains)
+        self.last_active: list[int] = []  # pairs that got a row in the last evaluation
         self.geom_id_pairs = pairs
         self.max_num_contacts = len(pairs)
         self.pair_min_distance = np.array(min_dist)
@@ -207,6 +208,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         model, data = self.model, configuration.data
         indices = self._broadphase_survivors(data) if self.max_num_contacts else []
         rows, bounds = [], []
+        self.last_active = []
         for idx in indices:
             g1, g2 = self.geom_id_pairs[idx]
             distmax = self.pair_detection[idx]
@@ -217,6 +219,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
                 model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
             # Inside the margin the bound turns negative: the pair must move apart again.
             bounds.append(self.pair_gain[idx] * (dist - self.pair_min_distance[idx]))
+            self.last_active.append(idx)
             rows.append(-row if dist >= 0 else row)
         if not rows:
             return Constraint()
@@ -267,8 +270,9 @@ class IkSolver:
         if o.floor_limit:
             groups.append(([(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])], o.floor_margin,
                            o.floor_detection_distance, 0.85))
+        self._collision_limit = CollisionLimit(self.model, groups) if groups else None
         if groups:
-            self.base_limits.append(CollisionLimit(self.model, groups))
+            self.base_limits.append(self._collision_limit)
         self._floor = self.model.geom(FLOOR_GEOM).id
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
         self._fromto = np.empty(6)
@@ -392,16 +396,20 @@ class IkSolver:
                 pins[s].height = hold[s]
                 active.append(pins[s])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
+                q_before = conf.q.copy()
                 v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)
                 step = np.abs(v[6:]).max() * dt if len(v) > 6 else 0.0
-                if step > o.max_step and t > 0:
-                    # A large step: redo it in sub-steps, re-linearising the collision limits.
-                    n = min(int(np.ceil(step / o.max_step)), o.max_substeps)
+                n = min(int(np.ceil(step / o.max_step)), o.max_substeps) if t > 0 else 1
+                if n == 1:
+                    conf.integrate_inplace(v, dt)
+                    if t > 0 and self._penetrating(conf):
+                        conf.update(q_before)  # the linearised collision limit overshot: redo in sub-steps
+                        n = o.max_substeps
+                if n > 1:
+                    # Sub-steps re-linearise the collision limits; together they stay within v_max * dt.
                     for _ in range(n):
                         v = self._step(conf, task, dt / n, damping, limits, active, pinned[t], feet, pinned_cost)
                         conf.integrate_inplace(v, dt / n)
-                else:
-                    conf.integrate_inplace(v, dt)
                 task.previous = v * dt
                 if t == 0 and it > 3 and np.abs(v).max() * dt < 1e-4:
                     break  # the first frame has converged
@@ -439,6 +447,22 @@ class IkSolver:
             return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits, constraints=pins)
         except mink.NoSolutionFound:
             return None
+
+    def _penetrating(self, conf) -> bool:
+        """True when a configured collision pair (self, not floor) overlaps now."""
+        lim = self._collision_limit
+        if lim is None:
+            return False
+        d = conf.data
+        m = self.model
+        for idx in lim._broadphase_survivors(d):
+            g1, g2 = lim.geom_id_pairs[idx]
+            if np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2]) > m.geom_rbound[g1] + m.geom_rbound[g2]:
+                continue
+            if g1 != self._floor and g2 != self._floor and \
+                    mujoco.mj_geomDistance(self.model, d, g1, g2, 0.0, self._fromto) < 0.0:
+                return True
+        return False
 
     def _sole_height(self, frame, conf) -> float:
         """Height (m) of the lowest foot geom above the floor."""
