@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from humotion.hardware.servo_map import default_servo_map_path, load_servo_map
 
 DESCRIPTION = """\
-Stream a RobotMotion .npz to the robot's servos over Dynamixel Protocol 2.0.
+Stream a RobotMotion .npz (or the robot motion of a plan.npz) to the robot's servos over
+Dynamixel Protocol 2.0.
 
 Pings and identifies every servo in the servo map, sets position mode, turns torque on, moves
 slowly to the first frame, streams at the control rate (SYNC_WRITE goals + SYNC_READ present
@@ -26,13 +28,14 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("stream", help="stream a robot motion to Dynamixel servos",
                               description=DESCRIPTION, formatter_class=_Formatter)
-    p.add_argument("file", metavar="FILE", help="RobotMotion .npz (RobotMotion.save)")
+    p.add_argument("file", metavar="FILE", help="RobotMotion .npz (RobotMotion.save) or a plan.npz")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", metavar="DEV", help="serial device of the servo bus, e.g. /dev/ttyUSB0")
     where.add_argument("--virtual", action="store_true", help="stream to a virtual Protocol 2.0 servo chain (pty)")
     where.add_argument("--dry-run", action="store_true", help="open no port; print what would be sent")
     p.add_argument("--baud", type=int, default=None, metavar="B", help="bit/s (default: the servo map's)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ", help="control rate (default: the map's, 125)")
+    p.add_argument("--rate", type=_rate, default=None, metavar="HZ",
+                   help="control rate in Hz, or 'motion' for the motion's fps (default: the map's, 125)")
     p.add_argument("--report", metavar="JSON", help="write the stream report here")
     p.add_argument("--log", metavar="CSV|NPZ", help="write the per-cycle goal/present log here")
     p.add_argument("--servo-map", metavar="YAML", default=str(default_servo_map_path()), help="servo map")
@@ -45,6 +48,15 @@ def register(subparsers) -> None:
                    help="run the control loop under SCHED_FIFO (root or CAP_SYS_NICE); steadier timing under load")
     p.add_argument("--verbose", action="store_true", help="dry run: print every packet")
     p.set_defaults(func=run)
+
+
+def _rate(text: str):
+    if text == "motion":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a rate in Hz nor 'motion': {text!r}") from None
 
 
 def run(args) -> int:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import select
 import sys
+import time
 from dataclasses import replace
 
 import dynamixel_sdk as sdk
@@ -122,6 +123,10 @@ class _PortHandler(sdk.PortHandler):
         super().__init__(port_name)
         self.latency_timer_ms = latency_timer_ms
         self.poll_s = poll_s
+
+    def getCurrentTime(self):  # noqa: N802 (SDK name)
+        """Milliseconds on the monotonic clock (the SDK uses wall time, which NTP may step)."""
+        return time.monotonic() * 1000.0
 
     def readPort(self, length):  # noqa: N802 (SDK name)
         data = self.ser.read(length)

@@ -51,6 +51,9 @@ APPROACH, SETTLE, MOTION = 0, 1, 2
 PHASE_NAMES = {APPROACH: "approach", SETTLE: "settle", MOTION: "motion"}
 # A present position this far outside the limits refuses to start (pose the robot first).
 START_TOLERANCE_RAD = 0.1
+# The in-process virtual bus shares the CPUs with its client (and, in tests, with everything
+# else): a generous status timeout (2 x this + 2 ms), so load never fakes a fault.
+VIRTUAL_LATENCY_MS = 100.0
 
 
 @dataclass
@@ -149,8 +152,10 @@ class CycleLog:
 
 def sample_targets(robot_motion, servo_map: ServoMap, rate_hz: float) -> tuple[np.ndarray, list[str]]:
     """(N, J) joint angles (radians, servo-map order) at the control rate, by linear
-    interpolation of the motion's frames; N = floor(duration_between_first_and_last_frame *
-    rate) + 1, ending exactly on the last frame. Also the motion's joints the map lacks.
+    interpolation of the motion's frames. Frame i is shown at ``i / fps`` and lasts ``1 / fps``,
+    so the samples cover the motion's ``duration`` (``T / fps``): N = ceil(duration * rate),
+    the last frame held for its own duration (and always reached exactly). Also returns the
+    motion's joints the map lacks.
 
     Raises InputError naming a mapped joint the motion does not have."""
     names = list(robot_motion.joint_names)
@@ -164,10 +169,10 @@ def sample_targets(robot_motion, servo_map: ServoMap, rate_hz: float) -> tuple[n
     frames = angles.shape[0]
     if frames == 0:
         raise InputError("the motion has no frames", field="qpos")
-    span = (frames - 1) / robot_motion.fps
-    n = int(math.floor(span * rate_hz + 1e-9)) + 1
+    span = (frames - 1) / robot_motion.fps  # time of the last frame
+    n = max(1, int(math.ceil(frames / robot_motion.fps * rate_hz - 1e-9)))
     t = np.arange(n) / rate_hz
-    if n > 1 and t[-1] < span:
+    if t[-1] < span:
         t = np.append(t, span)
     src = np.arange(frames) / robot_motion.fps
     targets = np.stack([np.interp(t, src, angles[:, j]) for j in range(angles.shape[1])], axis=1)
@@ -198,7 +203,7 @@ def open_link(target, servo_map: ServoMap, *, baudrate: int | None = None, verbo
         bus = VirtualServoBus(servo_map.ids, baudrate=baudrate or servo_map.baudrate, record=False,
                               positions={s.id: s.to_ticks(0.0) for s in servo_map.servos})
         bus.start()
-        link = ServoLink(servo_map, bus.port, baudrate=baudrate)
+        link = ServoLink(servo_map, bus.port, baudrate=baudrate, latency_timer_ms=VIRTUAL_LATENCY_MS)
 
         def cleanup():
             link.close()
@@ -214,7 +219,7 @@ def stream_motion(
     link_or_target="dry-run",
     *,
     servo_map: ServoMap | None = None,
-    rate_hz: float | None = None,
+    rate_hz: float | str | None = None,
     on_end: str | None = None,
     max_speed: float | None = None,
     mjcf=None,
@@ -233,7 +238,8 @@ def stream_motion(
         link_or_target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` or a serial port path.
         servo_map: default the given link's map, else the bundled humo20 map; clamped to
             ``mjcf`` if given.
-        rate_hz: control rate (default: the map's, 125 Hz).
+        rate_hz: control rate in Hz, or ``"motion"`` for the motion's own fps (default: the
+            map's, 125 Hz, the OP3's 8 ms cycle).
         on_end: ``"torque_off"`` or ``"hold"`` (default: the map's) at the end, on Ctrl-C, on a fault.
         max_speed: global cap on commanded joint speed, rad/s, on top of the map's per-joint ones.
         mjcf: MJCF whose joint ranges also clamp the goals.
@@ -248,7 +254,7 @@ def stream_motion(
         servo_map = link_or_target.servo_map if isinstance(link_or_target, Link) else load_servo_map()
     if mjcf is not None:
         servo_map = servo_map.clamped_to_mjcf(mjcf)
-    rate = float(rate_hz or servo_map.control_rate_hz)
+    rate = float(robot_motion.fps if rate_hz == "motion" else rate_hz or servo_map.control_rate_hz)
     if not (math.isfinite(rate) and 1.0 <= rate <= 1000.0):
         raise InputError(f"control rate must be 1..1000 Hz, got {rate_hz}", field="rate")
     on_end = on_end or servo_map.on_end
@@ -403,11 +409,13 @@ def _fill_report(report: StreamReport, log: CycleLog, limiter, link: Link, rate:
 
 
 def load_stream_input(path):
-    """The RobotMotion to stream from ``path``: a RobotMotion ``.npz`` (RobotMotion.save).
+    """The RobotMotion to stream from ``path``: a RobotMotion ``.npz`` (RobotMotion.save) or
+    a pipeline ``plan.npz`` (its robot motion), via ``humotion.pipeline.plan_file``."""
+    try:
+        from humotion.pipeline.plan_file import load_robot_motion
+    except ImportError:
+        from humotion.motion.robot_motion import RobotMotion
 
-    A pipeline plan ``.npz`` is accepted once it carries the RobotMotion arrays (qpos,
-    fps, joint_names) under the same keys."""
-    from humotion.motion.robot_motion import RobotMotion
-
-    return RobotMotion.load(path)
+        return RobotMotion.load(path)
+    return load_robot_motion(path)
 

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 from humotion.hardware import protocol as P
 from humotion.hardware.control_table import XM430_W350, ServoModel
+from humotion.hardware.timing import use_realtime_priority
 
 
 class VirtualServo:
@@ -217,15 +218,19 @@ class VirtualServoBus:
         wire_timing: delay replies by their physical bus time (see module docstring).
         record: keep every received instruction packet in :attr:`packets`.
         positions: optional {id: ticks} start positions (default 2048).
+        realtime: serve under SCHED_FIFO where the OS allows it (it mostly sleeps in poll);
+            afterwards the attribute says whether it was granted.
     """
 
     def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, wire_timing: bool = True,
-                 record: bool = True, positions: dict[int, int] | None = None, model: ServoModel = XM430_W350):
+                 record: bool = True, positions: dict[int, int] | None = None, model: ServoModel = XM430_W350,
+                 realtime: bool = True):
         positions = positions or {}
         self.servos: dict[int, VirtualServo] = {
             int(i): VirtualServo(int(i), model, position=positions.get(int(i), model.center_tick)) for i in ids
         }
         self.baudrate = baudrate
+        self.realtime = realtime
         self.wire_timing = wire_timing
         self.record = record
         self.packets: list[P.Packet] = []
@@ -292,6 +297,10 @@ class VirtualServoBus:
         self._serve()
 
     def _serve(self) -> None:
+        if self.realtime:
+            # A servo answers whatever else the host is doing: SCHED_FIFO where allowed
+            # (root / CAP_SYS_NICE), so a loaded machine does not fake a timeout.
+            self.realtime = use_realtime_priority(priority=30)
         try:
             poller = select.poll()
             poller.register(self._master, select.POLLIN)
@@ -577,8 +586,10 @@ def main(argv=None) -> int:
     parser.add_argument("--ids", default="1-20", help="servo IDs, e.g. 1-20 or 1,2,5")
     parser.add_argument("--baud", type=int, default=2_000_000)
     parser.add_argument("--no-wire-timing", action="store_true")
+    parser.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO")
     args = parser.parse_args(argv)
-    bus = VirtualServoBus(_parse_ids(args.ids), baudrate=args.baud, wire_timing=not args.no_wire_timing, record=False)
+    bus = VirtualServoBus(_parse_ids(args.ids), baudrate=args.baud, wire_timing=not args.no_wire_timing, record=False,
+                          realtime=not args.no_realtime)
     bus._open_pty()
     print(bus.port, flush=True)
     try:

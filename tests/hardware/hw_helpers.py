@@ -8,7 +8,7 @@ from humotion.motion.robot_motion import RobotMotion
 
 # Status timeout on the virtual bus: 2 x latency + 2 ms. Generous, so a busy test machine
 # never fakes a fault; injected faults are still caught in well under a second.
-LATENCY_MS = 30.0
+LATENCY_MS = 100.0
 
 
 def make_motion(servo_map, seconds=1.0, fps=30.0, *, amplitude=0.3, freq=0.5, free_joint=False, seed=0):

@@ -59,6 +59,14 @@ def test_bad_inputs_exit_2(servo_map, motion_file, tmp_path, capsys):
     assert main(["stream", str(wrong), "--dry-run"]) == 2
 
 
+def test_rate_can_follow_the_motion(motion_file, tmp_path):
+    report = tmp_path / "r.json"
+    assert main(["stream", motion_file, "--dry-run", "--rate", "motion", "--report", str(report)]) == 0
+    assert json.loads(report.read_text())["rate_hz"] == 30.0
+    with pytest.raises(SystemExit):
+        main(["stream", motion_file, "--dry-run", "--rate", "fast"])
+
+
 def test_cannot_open_port_exits_3(motion_file, capsys):
     assert main(["stream", motion_file, "--port", "/dev/does-not-exist"]) == 3
     assert "cannot open /dev/does-not-exist" in capsys.readouterr().err

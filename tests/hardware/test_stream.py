@@ -190,10 +190,14 @@ def test_mjcf_ranges_clamp_the_goals(servo_map):
 def test_sample_targets_interpolates_at_the_control_rate(servo_map):
     motion = make_motion(servo_map, seconds=1.0, fps=10.0)
     targets, unmapped = sample_targets(motion, servo_map, 40.0)
-    assert targets.shape == (41, 20) and unmapped == []
+    assert motion.num_frames == 11 and unmapped == []
+    assert targets.shape == (44, 20)  # covers the duration 11 / 10 s at 40 Hz
     angles = motion.joint_angles
-    np.testing.assert_allclose(targets[::4], angles, atol=1e-12)  # every 4th sample is a frame
+    np.testing.assert_allclose(targets[:41:4], angles, atol=1e-12)  # every 4th sample is a frame
     np.testing.assert_allclose(targets[2], (angles[0] + angles[1]) / 2, atol=1e-12)
+    np.testing.assert_allclose(targets[40:], np.repeat(angles[-1:], 4, axis=0), atol=1e-12)  # last frame held
+    slow, _ = sample_targets(motion, servo_map, 3.0)  # slower than the frames: still ends on the last one
+    np.testing.assert_allclose(slow[-1], angles[-1], atol=1e-12)
 
 
 def test_motion_must_cover_the_servo_map(servo_map):

@@ -16,7 +16,7 @@ class _Port(sdk.PortHandler):
 
     def setPacketTimeout(self, packet_length):  # noqa: N802
         self.packet_start_time = self.getCurrentTime()
-        self.packet_timeout = self.tx_time_per_byte * packet_length + 60.0
+        self.packet_timeout = self.tx_time_per_byte * packet_length + 200.0
 
 
 @pytest.fixture
@@ -138,12 +138,12 @@ def test_injected_faults_as_the_sdk_sees_them(chain, kind, result):
     elif kind == "corrupt":
         bus.corrupt_reply(2, after=1)
     elif kind == "delay":
-        bus.delay_reply(2, 0.2, after=1)
+        bus.delay_reply(2, 0.5, after=1)
     else:
         bus.remove_servo(2, after=1)
     assert ph.read4ByteTxRx(port, 2, 132)[1] == 0  # `after=1`: one good reply first
     assert ph.read4ByteTxRx(port, 2, 132)[1] == result
-    time.sleep(0.25 if kind == "delay" else 0)
+    time.sleep(0.6 if kind == "delay" else 0)
     assert ph.read4ByteTxRx(port, 2, 132)[1] == (result if kind == "missing" else 0)  # count=1: then normal
     assert ph.read4ByteTxRx(port, 3, 132)[1] == 0  # the other servos are fine
 
