@@ -60,7 +60,10 @@ class Repair:
     def summary(self) -> str:
         c = self.changes
         if not c.get("rounds"):
-            return "passed as planned; nothing changed" if self.repaired else "not repaired"
+            if self.repaired:
+                return "passed as planned; nothing changed"
+            return ("UNREPAIRABLE: no repair attempt did better than the plan; remaining: "
+                    + "; ".join(self.after.reasons))
         head = "repaired" if self.repaired else "UNREPAIRABLE: still fails after repair"
         parts = [f"{head} in {c['rounds']} round(s)"]
         if c.get("frames_resolved"):
@@ -182,6 +185,9 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
             best = (_score(v), current, v, {**changes, "stretched_segments": list(changes["stretched_segments"])})
         if v.passed:
             break
+        # Slowing can expose a balance problem (resampled frames between a foot's lift-off
+        # and touch-down): rebalance from the next round on.
+        balance_issue = balance_issue or _has(v.reasons, "CoM", "ZMP", "fell", "no foot")
         mask_new = _offending_frames(v, fps, settings)
         if not mask_new.any():
             continue
