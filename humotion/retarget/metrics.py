@@ -15,7 +15,7 @@ import mink
 import mujoco
 import numpy as np
 
-from humotion.retarget.ik import FLOOR_GEOM, robot_collision_geoms, self_collision_pairs
+from humotion.retarget.limits import FLOOR_GEOM, robot_collision_geoms, self_collision_pairs
 from humotion.retarget.robots import Robot
 from humotion.retarget.targets import Targets
 

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from humotion.errors import ConfigError, RobotConfigMismatch
-from humotion.retarget.robot_config import RobotConfig, load_robot_config, parse_robot_config
+from humotion.retarget.robot_config import RobotConfig, load_robot_config
 
 ROBOTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "robots"
 KNOWN_ROBOTS = ("humo20", "op3", "g1")
@@ -222,4 +222,4 @@ def check_config_against_model(robot: Robot) -> None:
         fail(f"keyframe `{cfg.posture_keyframe}`", "posture_keyframe")
 
 
-__all__ = ["Robot", "load_robot", "KNOWN_ROBOTS", "parse_robot_config", "robot_config_path"]
+__all__ = ["Robot", "load_robot", "KNOWN_ROBOTS", "robot_config_path"]

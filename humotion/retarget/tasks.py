@@ -10,7 +10,6 @@ FrameTask's to first order (for the small per-frame corrections of warm-started 
 
 from __future__ import annotations
 
-import mink
 from mink.tasks.task import BaseTask, Objective
 import mujoco
 import numpy as np
