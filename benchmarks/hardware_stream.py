@@ -18,7 +18,6 @@ Targets (issue 5): 125 Hz, p99 jitter <= 1 ms, no drift over 60 s.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -50,10 +49,10 @@ def constructed_motion(servo_map, seconds: float, fps: float = 30.0) -> RobotMot
 class BusProcess:
     """``python -m humotion.hardware.virtual_bus`` in a child process; ``.port`` is its pty."""
 
-    def __init__(self, ids, baud: int):
+    def __init__(self, ids, baud: int, realtime: bool):
         spec = ",".join(str(i) for i in ids)
-        self.proc = subprocess.Popen([sys.executable, "-m", "humotion.hardware.virtual_bus", "--ids", spec,
-                                      "--baud", str(baud)], stdout=subprocess.PIPE, text=True)
+        cmd = [sys.executable, "-m", "humotion.hardware.virtual_bus", "--ids", spec, "--baud", str(baud)]
+        self.proc = subprocess.Popen(cmd + ([] if realtime else ["--no-realtime"]), stdout=subprocess.PIPE, text=True)
         self.port = self.proc.stdout.readline().strip()
         if not self.port:
             raise RuntimeError("virtual bus process did not start")
@@ -90,6 +89,31 @@ def naive_baseline(servo_map, port: str, rate: float, seconds: float) -> dict:
                                                      "slope_ms_per_min": _slope(starts, deadlines)}
 
 
+def fault_drill(servo_map, latency_ms: float, rate: float, baud: int) -> dict:
+    """Drop servo 11's reply mid-stream (virtual bus in this process) and time the stop:
+    from the start of the faulted cycle to the broadcast torque off being sent."""
+    from humotion.errors import HardwareError
+    from humotion.hardware.virtual_bus import VirtualServoBus
+
+    motion = constructed_motion(servo_map, 3.0)
+    with VirtualServoBus(servo_map.ids, baudrate=baud, record=True) as bus:
+        bus.drop_reply(11, after=12 + 150)  # setup replies, then 150 cycles
+        link = ServoLink(servo_map, bus.port, baudrate=baud, latency_timer_ms=latency_ms)
+        try:
+            stream_motion(motion, link, servo_map=servo_map, rate_hz=rate, settle_s=0.1)
+            return {"stopped": "completed (no fault?)"}
+        except HardwareError as e:
+            report = e.report
+        finally:
+            link.close()
+        bus.wait_idle()
+        packets = bus.instructions()
+    last_read = max(i for i, p in enumerate(packets) if p.name == "SYNC_READ")
+    after = [p.name for p in packets[last_read + 1:]]
+    return {"fault_cycle": report.fault_cycle, "fault_to_stop_ms": report.fault_to_stop_ms,
+            "after_fault": after, "message": report.fault}
+
+
 def _slope(starts, deadlines) -> float:
     """Least-squares slope of lateness (start - deadline) over time, ms per minute."""
     starts, deadlines = np.asarray(starts), np.asarray(deadlines)
@@ -111,8 +135,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     servo_map = load_servo_map()
-    bus = BusProcess(servo_map.ids, args.baud)
-    realtime = args.realtime and use_realtime_priority(pid=bus.proc.pid) and use_realtime_priority()
+    bus = BusProcess(servo_map.ids, args.baud, args.realtime)  # the bus asks for SCHED_FIFO itself
+    realtime = args.realtime and use_realtime_priority()
     try:
         motion = constructed_motion(servo_map, args.seconds)
         link = ServoLink(servo_map, bus.port, baudrate=args.baud)
@@ -129,6 +153,7 @@ def main(argv=None) -> int:
         base = naive_baseline(servo_map, bus.port, args.rate, base_s)
     finally:
         bus.close()
+    drills = {lat: fault_drill(servo_map, lat, args.rate, args.baud) for lat in (16.0, 1.0)}
 
     period_ms = 1e3 / args.rate
     bus_min = report.bus_physical_min_ms
@@ -155,6 +180,13 @@ def main(argv=None) -> int:
           f"({base['slope_ms_per_min']:+.1f} ms/min)")
     print(f"  ratio             drift slope ours {slope:+.3f} ms/min vs baseline {base['slope_ms_per_min']:+.1f} ms/min; "
           f"jitter p99 ours/baseline {report.period_jitter_p99_ms / max(base['period_jitter_p99_ms'], 1e-9):.2f}")
+    for lat, d in drills.items():
+        if "fault_to_stop_ms" not in d:
+            print(f"  fault drill       latency {lat:g} ms: {d}")
+            continue
+        print(f"  fault drill       servo 11 reply dropped, latency timer {lat:g} ms: torque off sent "
+              f"{d['fault_to_stop_ms']:.1f} ms after the faulted cycle began "
+              f"({d['fault_to_stop_ms'] / period_ms:.2f} periods); after it the bus got {d['after_fault']}")
     ok = (report.stopped_reason == "completed" and report.period_jitter_p99_ms <= 1.0
           and abs(report.drift_ms) < period_ms and abs(report.achieved_rate_hz - args.rate) < 0.01 * args.rate)
     print(f"  targets           {'met' if ok else 'NOT met'}")
@@ -162,6 +194,7 @@ def main(argv=None) -> int:
         from humotion.fileio import write_json
 
         write_json(args.json, {"report": report.to_dict(), "baseline": base, "wall_s": wall, "realtime": realtime,
+                               "fault_drills": drills,
                                "cpu_fraction": cpu / wall, "drift_slope_ms_per_min": slope, "targets_met": ok})
     return 0
 

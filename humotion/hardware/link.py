@@ -140,6 +140,19 @@ class _PortHandler(sdk.PortHandler):
         self.packet_timeout = self.tx_time_per_byte * packet_length + self.latency_timer_ms * 2.0 + 2.0
 
 
+def adapter_latency_ms(port: str) -> float | None:
+    """The FTDI latency timer (ms) of a USB serial ``port`` such as /dev/ttyUSB0, if Linux
+    exposes it; None otherwise (a pty, another OS)."""
+    import os
+
+    name = os.path.basename(os.path.realpath(port))
+    try:
+        with open(f"/sys/bus/usb-serial/devices/{name}/latency_timer") as f:
+            return float(f.read().strip())
+    except (OSError, ValueError):
+        return None
+
+
 class PacketHandler2(sdk.Protocol2PacketHandler):
     """The SDK's Protocol 2.0 packet handler with its byte stuffing made effective.
 
@@ -162,7 +175,9 @@ class ServoLink(Link):
         servo_map: which servos, with their limits.
         port: device, e.g. ``/dev/ttyUSB0``.
         baudrate: bit/s (default: the map's).
-        latency_timer_ms: USB latency for the status timeout (default: the map's).
+        latency_timer_ms: USB latency for the status timeout (default: the adapter's own
+            latency timer where Linux shows it, /sys/bus/usb-serial/devices/ttyUSB*/latency_timer,
+            else the map's).
     """
 
     name = "servo"
@@ -172,6 +187,8 @@ class ServoLink(Link):
         super().__init__(servo_map)
         self.port_name = port
         self.baudrate = baudrate or servo_map.baudrate
+        if latency_timer_ms is None:
+            latency_timer_ms = adapter_latency_ms(port)
         self.latency_timer_ms = servo_map.latency_timer_ms if latency_timer_ms is None else latency_timer_ms
         self.port: _PortHandler | None = None
         self.ph = PacketHandler2()

@@ -62,7 +62,9 @@ class StreamReport:
 
     ``stopped_reason`` is ``"completed"``, ``"interrupted"`` or ``"fault"`` (then ``fault``
     holds the message and ``fault_cycle`` the 0-based number, in executed order, of the
-    cycle it happened in; it equals ``cycles``, the cycles that completed).
+    cycle it happened in; it equals ``cycles``, the cycles that completed;
+    ``fault_to_stop_ms`` runs from that cycle's start to the stop being sent, so it holds the
+    status timeout).
     """
 
     target: str
@@ -93,6 +95,7 @@ class StreamReport:
     stopped_reason: str = "not started"
     fault: str | None = None
     fault_cycle: int | None = None
+    fault_to_stop_ms: float | None = None
     end_action: str = ""
     realtime: bool = False
     unmapped_joints: list = field(default_factory=list)
@@ -271,7 +274,7 @@ def stream_motion(
     log = CycleLog(servo_map.joints)
     limiter = None
     error: BaseException | None = None
-    cycle = [0]
+    cycle = [0, None]  # [0-based number of the running cycle, its start time]
     report.realtime = bool(realtime) and not isinstance(link, DryRunLink) and use_realtime_priority()
     try:
         link.open()
@@ -296,6 +299,8 @@ def stream_motion(
         error = e
     finally:
         report.end_action = link.safe_stop(on_end)
+        if report.stopped_reason == "fault" and cycle[1] is not None:
+            report.fault_to_stop_ms = (clock.now() - cycle[1]) * 1e3
         cleanup()
         if report.realtime:
             restore_normal_priority()
@@ -356,6 +361,7 @@ def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, repo
         clock.sleep_until(deadline)
         start = clock.now()
         cycle[0] = len(log.starts)  # executed cycles so far: this one's 0-based number
+        cycle[1] = start
         goal = limiter.step(targets[k], speeds[k])
         ticks = limiter.to_ticks(goal)
         link.write_goals(ticks)

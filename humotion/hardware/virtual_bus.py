@@ -324,8 +324,8 @@ class VirtualServoBus:
             self.error = e
 
     def _flush_due(self) -> int:
-        """Write every reply whose time has come; ms until the next one (-1 none, poll forever
-        but woken by data)."""
+        """Write every reply whose time has come; returns the poll timeout in ms: until the
+        next reply is due, at most 50 (the loop also checks for stop)."""
         with self._lock:
             while self._out:
                 due, _, data = self._out[0]

@@ -109,6 +109,7 @@ def test_each_fault_stops_safely_within_one_cycle(servo_map, kind):
     assert names == expected and after[-1].params == bytes([64, 0, 0])
     assert not any(t for i, t in enumerate(torque, start=1) if i != 11 or kind != "missing")
     assert report.end_action == "torque off"
+    assert 0 < report.fault_to_stop_ms < 2000
 
 
 def test_hold_keeps_torque_on_at_the_end(servo_map):
