@@ -81,7 +81,9 @@ class IkSolver:
             groups.append((self_collision_pairs(robot, self.model), robot.config.collision_margin,
                            robot.config.collision_distance, o.collision_gain))
         if o.floor_limit:
-            groups.append(([(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])], o.floor_margin,
+            # Margin 0 for the floor: planted soles are held floor_margin above it, so a slightly
+            # tilting held sole never has to climb against its own height constraint.
+            groups.append(([(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])], 0.0,
                            o.floor_detection_distance, 0.85))
         self._collision_limit = CollisionLimit(self.model, groups) if groups else None
         if groups:
@@ -210,12 +212,20 @@ class IkSolver:
                 active.append(pins[s])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
+                if t == 0:
+                    # Settling into the first frame: large steps (the collision and floor bounds do
+                    # not depend on dt), no speed limit from a previous frame yet.
+                    v = self._step(conf, task, 0.2, damping, limits, active, pinned[t], feet, pinned_cost)
+                    conf.integrate_inplace(v, 0.2)
+                    if it > 2 and np.abs(v).max() * 0.2 < 2e-4:
+                        break
+                    continue
                 v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)
                 step = np.abs(v[6:]).max() * dt if len(v) > 6 else 0.0
-                n = min(int(np.ceil(step / o.max_step)), o.max_substeps) if t > 0 else 1
+                n = min(int(np.ceil(step / o.max_step)), o.max_substeps)
                 if n == 1:
                     conf.integrate_inplace(v, dt)
-                    if t > 0 and self._penetrating(conf):
+                    if self._penetrating(conf):
                         conf.update(q_before)  # the linearised collision limit overshot: redo in sub-steps
                         n = o.max_substeps
                 if n > 1:
@@ -224,8 +234,6 @@ class IkSolver:
                         v = self._step(conf, task, dt / n, damping, limits, active, pinned[t], feet, pinned_cost)
                         conf.integrate_inplace(v, dt / n)
                 task.previous = v * dt
-                if t == 0 and it > 3 and np.abs(v).max() * dt < 1e-4:
-                    break  # the first frame has converged
             if o.floor_limit:
                 self._lift_above_floor(conf)
             qpos[t] = conf.q

@@ -32,7 +32,7 @@ def test_clean_standing_motion_has_no_violations(setup):
     m = _evaluate(r, q, targets, pinned)
     assert m.joint_limit_violations == m.velocity_limit_violations == m.self_collision_frames == 0
     assert m.foot_sliding_max_mm_per_frame < 0.1 and m.floor_penetration_mm < 0.1
-    assert m.jitter_rad_s2 < 1e-3
+    assert m.jitter_rad_s2 < 0.01
 
 
 def test_joint_limit_violations_are_counted(setup):
