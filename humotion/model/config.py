@@ -40,6 +40,7 @@ DEFAULTS: dict = {
         "actions": True,  # False: the model without action labels (no AAM / classifier / label conditioning)
         "cross_attention": True,
         "root_trajectory": True,
+        "root_representation": "velocity",  # velocity | position (pelvis slot; see humotion.model.features)
         "disc_channels": 64,
         "classifier_channels": 16,
     },
@@ -67,7 +68,8 @@ DEFAULTS: dict = {
     },
 }
 
-_CHOICES = {"kind": ("cvae", "classifier"), "device": ("cpu", "cuda", "auto")}
+_CHOICES = {"kind": ("cvae", "classifier"), "device": ("cpu", "cuda", "auto"),
+            "model.root_representation": ("velocity", "position")}
 _POSITIVE = {
     "data.fps", "data.window", "data.stride", "model.channels", "model.latent_channels", "model.heads",
     "model.embed_dim", "model.disc_channels", "model.classifier_channels", "train.batch_size", "train.lr",
@@ -149,3 +151,14 @@ def load_config(path) -> dict:
     if raw is not None and not isinstance(raw, dict):
         raise ConfigError("top level must be a mapping", path=path)
     return validate(raw, path)
+
+
+def root_mode(cfg: dict) -> str:
+    """Pelvis-slot representation of a (validated) config: "velocity", "position" or "none".
+    Classifiers always see root positions; configs older than ``root_representation`` used
+    positions."""
+    if cfg["kind"] == "classifier":
+        return "position"
+    if not cfg["model"]["root_trajectory"]:
+        return "none"
+    return cfg["model"].get("root_representation", "position")

@@ -79,12 +79,13 @@ def action_labels(data_cfg: dict) -> list[str]:
     return sorted({c.action for c in clips if c.split == "train"})
 
 
-def load_windows(data_cfg: dict, split: str, actions: list[str], root_trajectory: bool = True,
+def load_windows(data_cfg: dict, split: str, actions: list[str], root: str = "position",
                  stride: int | None = None) -> WindowSet:
-    """Build (or read from ``data_cfg['cache']``) the windows of ``split``."""
+    """Build (or read from ``data_cfg['cache']``) the windows of ``split``; ``root`` is the
+    pelvis-slot mode of :func:`humotion.model.features.to_features`."""
     stride = stride or data_cfg["stride"]
     key = json.dumps([data_cfg["root"], data_cfg["datasets"], data_cfg["fps"], data_cfg["window"], stride,
-                      data_cfg["min_frames"], data_cfg["max_clips_per_action"], split, actions, root_trajectory])
+                      data_cfg["min_frames"], data_cfg["max_clips_per_action"], split, actions, root])
     cache = None
     if data_cfg.get("cache"):
         cache = Path(data_cfg["cache"]) / f"windows-{hashlib.sha1(key.encode()).hexdigest()[:12]}.npz"
@@ -99,7 +100,7 @@ def load_windows(data_cfg: dict, split: str, actions: list[str], root_trajectory
     for ci, clip in enumerate(clips):
         motion = mdata.load_clip(clip)
         for p, k in clip_windows(motion, data_cfg["fps"], data_cfg["window"], stride, data_cfg["min_frames"]):
-            f, fk = to_features(p, k, anchor(p, k), root=root_trajectory)
+            f, fk = to_features(p, k, anchor(p, k), root=root)
             pos.append(p); known.append(k); feats.append(f); fknown.append(fk)
             acts.append(actions.index(clip.action)); ids.append(ci)
     ws = WindowSet(np.stack(pos), np.stack(known), np.stack(feats), np.stack(fknown),

@@ -57,7 +57,7 @@ class EvalClassifier:
         for s in range(0, len(positions), batch):
             fs, ks = [], []
             for p, k in zip(positions[s:s + batch], known[s:s + batch]):
-                f, kk = to_features(p, k, anchor(p, k), root=True)
+                f, kk = to_features(p, k, anchor(p, k), root="position")
                 fs.append(f); ks.append(kk)
             x, m = to_tensor(np.stack(fs), np.stack(ks), self.norm)
             h = self.net.features(x)
@@ -188,13 +188,13 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     if cl.actions != model.actions:
         raise ModelError("the evaluation classifier and the model know different action labels")
     data_cfg = dict(model.config["data"], cache=None)
-    test = load_windows(data_cfg, "test", model.actions, True, stride=32)
+    test = load_windows(data_cfg, "test", model.actions, "position", stride=32)
     idx = _subset(len(test), max_windows, seed)
     say = print if progress else (lambda *a, **k: None)
     say(f"evaluating on {len(idx)} of {len(test)} test windows ({samples} samples for completion)")
     real_f, real_p = cl(test.positions[idx], test.known[idx])
     real_y = test.actions[idx]
-    train = load_windows(data_cfg, "train", model.actions, True, stride=32)
+    train = load_windows(data_cfg, "train", model.actions, "position", stride=32)
     train_f, _ = cl(train.positions, train.known)
     res: dict = {
         "windows": int(len(idx)), "samples": samples, "gap": GAP, "prefix": PREFIX, "gen_samples": GEN_SAMPLES,

@@ -6,11 +6,14 @@ needs to know where its pelvis travels, so the pelvis slot carries the root traj
 * ``origin``: the pelvis location at a reference frame ``t0`` (the first frame whose pelvis
   is given); ``yaw``: the heading at ``t0`` (from the hip line), so every window starts facing
   +x. Orientation changes *within* the window are kept.
-* joint 0 (pelvis): ``R(-yaw) (p_pelvis(t) - origin)`` -- the trajectory relative to ``t0``
-  (all zeros when the root trajectory is switched off);
+* joint 0 (pelvis), by ``root`` mode:
+  ``"velocity"`` (default): ``R(-yaw) (p_pelvis(t) - p_pelvis(t - 1))``, 0 at t = 0 -- the
+  trajectory relative to ``t0`` is its running sum; ``"position"``:
+  ``R(-yaw) (p_pelvis(t) - origin)``; ``"none"``: all zeros (root trajectory not synthesized);
 * joint j > 0: ``R(-yaw) (p_j(t) - p_pelvis(t))`` -- root-relative locations.
 
-A feature entry is known only where its joint *and* the pelvis of that frame are given.
+A feature entry is known only where its joint *and* the pelvis of that frame are given (a
+root velocity also needs the previous frame's pelvis).
 Shapes: positions ``(..., T, J, 3)`` metres z-up; features the same shape.
 """
 
@@ -29,10 +32,25 @@ R_HIP = CANONICAL_JOINTS.index("r_hip")
 
 @dataclass
 class Frame:
-    """Where a window's features are anchored: ``origin`` (3,) metres and ``yaw`` radians."""
+    """Where a window's features are anchored: ``origin`` (3,) metres, the pelvis at frame
+    ``t0``, and ``yaw`` radians."""
 
     origin: np.ndarray
     yaw: float
+    t0: int = 0
+
+
+ROOT_MODES = ("velocity", "position", "none")
+
+
+def _mode(root) -> str:
+    if root is True:
+        return "position"
+    if root is False or root is None:
+        return "none"
+    if root not in ROOT_MODES:
+        raise ValueError(f"root mode must be one of {ROOT_MODES}, got {root!r}")
+    return root
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -55,48 +73,64 @@ def anchor(positions: np.ndarray, mask: np.ndarray) -> Frame:
     pelvis is anchored at the mean of its given joints (or the world origin).
     """
     pelvis_given = np.flatnonzero(mask[:, PELVIS])
+    t0 = int(pelvis_given[0]) if pelvis_given.size else 0
     if pelvis_given.size:
-        origin = positions[pelvis_given[0], PELVIS].astype(np.float64)
+        origin = positions[t0, PELVIS].astype(np.float64)
     elif mask.any():
         origin = positions[mask].mean(axis=0).astype(np.float64)
     else:
         origin = np.zeros(3)
     hips = np.flatnonzero(mask[:, PELVIS] & mask[:, L_HIP] & mask[:, R_HIP])
     yaw = heading(positions[hips[0]]) if hips.size else 0.0
-    return Frame(origin, yaw)
+    return Frame(origin, yaw, t0)
 
 
-def to_features(positions: np.ndarray, mask: np.ndarray, frame: Frame, root: bool = True):
+def to_features(positions: np.ndarray, mask: np.ndarray, frame: Frame, root="velocity"):
     """World locations -> features.
 
     Args:
         positions: (T, J, 3) metres; mask: (T, J) bool given entries.
-        frame: the window's anchor; root: carry the root trajectory in the pelvis slot.
+        frame: the window's anchor; root: "velocity", "position" or "none" (see above).
     Returns:
         (features (T, J, 3) float32, known (T, J) bool); unknown entries hold 0.
     """
+    mode = _mode(root)
     R = _rot_z(-frame.yaw)
-    p = positions.astype(np.float64)
+    p = np.where(mask[..., None], positions, 0.0).astype(np.float64)
     pelvis = p[:, PELVIS:PELVIS + 1]
     f = p - pelvis
-    f[:, PELVIS] = (pelvis[:, 0] - frame.origin) if root else 0.0
-    f = f @ R.T
     known = mask & mask[:, PELVIS:PELVIS + 1]
-    if not root:
+    if mode == "position":
+        f[:, PELVIS] = pelvis[:, 0] - frame.origin
+    elif mode == "velocity":
+        f[0, PELVIS] = 0.0
+        f[1:, PELVIS] = pelvis[1:, 0] - pelvis[:-1, 0]
+        known[1:, PELVIS] &= mask[:-1, PELVIS]
+    else:
+        f[:, PELVIS] = 0.0
         known[:, PELVIS] = True
+    f = f @ R.T
     f[~known] = 0.0
     return f.astype(np.float32), known
 
 
-def from_features(features: np.ndarray, frame: Frame, root: bool = True, pelvis: np.ndarray | None = None) -> np.ndarray:
+def from_features(features: np.ndarray, frame: Frame, root="velocity", pelvis: np.ndarray | None = None) -> np.ndarray:
     """Features (..., T, J, 3) -> world locations (..., T, J, 3) float32.
 
-    Without the root trajectory, ``pelvis`` (T, 3) world pelvis locations must be given.
+    With root velocities the pelvis path is their running sum, anchored so that frame ``t0``
+    sits at ``origin``. Without the root trajectory, ``pelvis`` (T, 3) world pelvis
+    locations must be given.
     """
+    mode = _mode(root)
     R = _rot_z(frame.yaw)
     f = features.astype(np.float64) @ R.T
-    if root:
+    if mode == "position":
         world_pelvis = f[..., PELVIS:PELVIS + 1, :] + frame.origin
+    elif mode == "velocity":
+        v = f[..., PELVIS:PELVIS + 1, :].copy()
+        v[..., 0, :, :] = 0.0
+        c = np.cumsum(v, axis=-3)
+        world_pelvis = c - c[..., frame.t0:frame.t0 + 1, :, :] + frame.origin
     else:
         if pelvis is None:
             raise ValueError("without the root trajectory the pelvis path must be given")

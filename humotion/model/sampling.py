@@ -18,6 +18,7 @@ import torch
 
 from humotion.errors import InputError, ModelError
 from humotion.model import checkpoint as ckpt
+from humotion.model.config import root_mode
 from humotion.model.data import from_tensor, to_tensor
 from humotion.model.features import anchor, fill_pelvis, from_features, to_features
 from humotion.model.networks import cvae_from_config
@@ -28,6 +29,27 @@ from humotion.motion.motion import Motion
 ASSETS = Path(__file__).resolve().parents[1] / "assets" / "model"
 BUNDLED = ASSETS / "cvae.pt"
 OVERLAP = 16  # frames a chunk shares with the previous one for inputs longer than a window
+
+
+def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Make a synthesized window meet its given locations continuously.
+
+    The decoder reproduces the given frames only approximately, so pasting the given values
+    back (M * X + (1 - M) * X_hat) leaves a jump at the edges of each gap. The residual
+    ``given - pred`` at the given frames of each joint is interpolated linearly across the
+    missing frames (held after the last / before the first given frame) and added.
+
+    pred, given: (T, J, 3); mask: (T, J) bool. Returns (T, J, 3) float32.
+    """
+    out = pred.astype(np.float32).copy()
+    t = np.arange(pred.shape[0])
+    for j in range(pred.shape[1]):
+        g = np.flatnonzero(mask[:, j])
+        if g.size == 0 or g.size == len(t):
+            continue
+        r = given[g, j].astype(np.float64) - pred[g, j]
+        out[:, j] += np.stack([np.interp(t, g, r[:, k]) for k in range(3)], axis=1).astype(np.float32)
+    return out
 
 
 class MotionModel:
@@ -49,7 +71,8 @@ class MotionModel:
         self.config = cfg
         self.actions: list[str] = list(export["actions"])
         self.uses_actions = bool(cfg["model"]["actions"])
-        self.root_trajectory = bool(cfg["model"]["root_trajectory"])
+        self.root_mode = root_mode(cfg)
+        self.root_trajectory = self.root_mode != "none"
         self.fps = float(cfg["data"]["fps"])
         self.window = int(cfg["data"]["window"])
         self.norm = norm_from_dict(export["normalizer"])
@@ -61,6 +84,7 @@ class MotionModel:
         if unexpected or any(not k.startswith("encoder_b.") for k in missing):
             raise ModelError(f"{path}: checkpoint does not match its config ({(unexpected or missing)[0]})")
         self.net.eval()
+        self.blend = True  # residual blending at gap edges (see blend_residuals)
 
     # -- labels -------------------------------------------------------------------------
     def action_code(self, action: str | None) -> torch.Tensor | None:
@@ -90,14 +114,16 @@ class MotionModel:
         frames, feats, known = [], [], []
         for b in range(B):
             fr = anchor(positions[b], mask[b])
-            f, k = to_features(positions[b], mask[b], fr, root=self.root_trajectory)
+            f, k = to_features(positions[b], mask[b], fr, root=self.root_mode)
             frames.append(fr); feats.append(f); known.append(k)
         x, m = to_tensor(np.stack(feats), np.stack(known), self.norm)
-        out = from_tensor(self.net.generate(x, m, codes, generator), self.norm)
+        out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend), self.norm)
         world = np.empty_like(positions, dtype=np.float32)
         for b in range(B):
             pelvis = None if self.root_trajectory else fill_pelvis(positions[b], mask[b])
-            world[b] = from_features(out[b], frames[b], self.root_trajectory, pelvis)
+            world[b] = from_features(out[b], frames[b], self.root_mode, pelvis)
+            if self.blend:
+                world[b] = blend_residuals(world[b], positions[b], mask[b])
         return np.where(mask[..., None], positions.astype(np.float32), world)
 
     # -- public API ---------------------------------------------------------------------

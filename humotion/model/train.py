@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from humotion.errors import ConfigError, ModelError
+from humotion.model.config import root_mode
 from humotion.model import checkpoint as ckpt
 from humotion.model import losses as L
 from humotion.model.data import BatchSampler, action_labels, fit_normalizer, load_windows, to_tensor
@@ -138,7 +139,7 @@ class _Trainer:
         self.quiet = quiet
         torch.manual_seed(cfg["seed"] * 1000 + rank)
         self.actions = action_labels(cfg["data"])
-        self.root = cfg["model"]["root_trajectory"] if cfg["kind"] == "cvae" else True
+        self.root = root_mode(cfg)
         self.train_ws = load_windows(cfg["data"], "train", self.actions, self.root)
         self.norm = fit_normalizer(self.train_ws)
         self.sampler = BatchSampler(self.train_ws, self.norm, len(self.actions), cfg["train"]["batch_size"],
@@ -264,6 +265,9 @@ class _CVAETrainer(_Trainer):
                 raise ConfigError("a CVAE with actions needs train.classifier (a pre-trained classifier checkpoint)",
                                   field="train.classifier")
             c = ckpt.load(cfg["train"]["classifier"])
+            if self.root == "none":
+                raise ConfigError("the classification loss needs the root trajectory (model.root_trajectory)",
+                                  field="loss.lambda_c")
             if c["kind"] != "classifier" or c["actions"] != self.actions:
                 raise ModelError(f"{cfg['train']['classifier']}: not a classifier for these {A} actions")
             self.classifier = classifier_from_config(c["config"]["model"], A)
@@ -275,6 +279,14 @@ class _CVAETrainer(_Trainer):
             self.cl_shift = torch.from_numpy((self.norm.mean - cn.mean) / cn.std)[None, :, None].to(self.device)
 
     def _scores(self, x, valid):
+        """Classifier probabilities of normalised CVAE features (root velocities are summed
+        into the root positions the classifier was trained on)."""
+        if self.root == "velocity":
+            std = torch.from_numpy(self.norm.std)[None, :, None].to(x.device)
+            mean = torch.from_numpy(self.norm.mean)[None, :, None].to(x.device)
+            raw = x * std + mean
+            root = torch.cumsum(raw[:, :3] * valid[:, :3], dim=2) - raw[:, :3, :1] * valid[:, :3, :1]
+            x = torch.cat([(root - mean[:, :3]) / std[:, :3], x[:, 3:]], dim=1)
         xc = (x * self.cl_scale + self.cl_shift) * valid
         return F.softmax(self.classifier(xc), dim=1)
 

@@ -29,16 +29,17 @@ def test_round_trip_is_exact_to_float_precision():
     pos = _walk()
     mask = np.ones(pos.shape[:2], bool)
     fr = anchor(pos, mask)
-    f, known = to_features(pos, mask, fr)
-    assert known.all()
-    assert np.abs(from_features(f, fr) - pos).max() < 1e-5
+    for mode in ("velocity", "position"):
+        f, known = to_features(pos, mask, fr, root=mode)
+        assert known.all()
+        assert np.abs(from_features(f, fr, root=mode) - pos).max() < 1e-5
 
 
 def test_features_do_not_depend_on_world_position_or_heading():
     mask = np.ones((20, 21), bool)
     a, b = _walk(yaw=0.0), _walk(yaw=2.0)
-    fa, _ = to_features(a, mask, anchor(a, mask))
-    fb, _ = to_features(b, mask, anchor(b, mask))
+    fa, _ = to_features(a, mask, anchor(a, mask), root="position")
+    fb, _ = to_features(b, mask, anchor(b, mask), root="position")
     assert np.abs(fa - fb).max() < 0.05  # same up to the noise's rotation
     assert np.allclose(fa[0, PELVIS], 0.0, atol=1e-6)
     assert fa[-1, PELVIS, 0] > 0.7  # walked forward (+x) about 0.76 m
@@ -65,3 +66,16 @@ def test_without_root_the_pelvis_path_is_interpolated():
     assert known[:, PELVIS].all() and np.all(f[:, PELVIS] == 0)
     back = from_features(f, fr, root=False, pelvis=pos[:, PELVIS])
     assert np.abs(back[mask] - pos[mask]).max() < 1e-5
+
+
+def test_root_velocity_mode_round_trip_anchored_at_first_given_pelvis():
+    pos = _walk(T=30)
+    mask = np.ones(pos.shape[:2], bool)
+    mask[:5, PELVIS] = False
+    fr = anchor(pos, mask)
+    assert fr.t0 == 5 and np.allclose(fr.origin, pos[5, PELVIS])
+    f, known = to_features(pos, mask, fr, root="velocity")
+    assert not known[:6, PELVIS].any() and known[6:, PELVIS].all()  # a velocity needs both frames
+    assert abs(f[6:, PELVIS, 0].mean() - 1 / 25) < 0.005  # 1 m/s forward
+    full, _ = to_features(pos, np.ones_like(mask), fr, root="velocity")
+    assert np.abs(from_features(full, fr, root="velocity") - pos).max() < 1e-5

@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+
+from humotion.errors import ModelError
+from humotion.model import load_model
+from humotion.model.sampling import blend_residuals, read_partial
+from humotion.motion.canonical import CANONICAL
+from humotion.motion.datasets import index_clips, load_clip
+from humotion.motion.masks import completion_mask, random_task_mask
+from humotion.motion.motion import Motion
+from humotion.motion.preprocess import resample
+
+
+@pytest.fixture(scope="module")
+def walk(shared_data):
+    clip = next(c for c in index_clips(shared_data, datasets=("bandai2",)) if c.action == "walk")
+    return resample(load_clip(clip), 25.0)
+
+
+def _partial(motion, mask):
+    pos = np.where(mask[..., None], motion.positions, 0.0)
+    return Motion(pos, motion.fps, CANONICAL, action=motion.action, mask=mask)
+
+
+def test_sample_shapes_and_world_frame(tiny_models, walk):
+    model = load_model(tiny_models["cvae"])
+    assert model.fps == 25.0 and "walk" in model.actions
+    m = walk.slice(0, 64)
+    mask = completion_mask(64, 21, 30) & m.mask
+    out = model.sample(_partial(m, mask), n=4, action="walk", seed=0)
+    assert len(out) == 4
+    for s in out:
+        assert s.positions.shape == (64, 21, 3) and s.positions.dtype == np.float32
+        assert s.skeleton == CANONICAL and s.mask.all() and np.isfinite(s.positions).all()
+        assert s.action == "walk"
+    # the synthesized gap stays near the given pelvis path (world frame kept)
+    assert np.linalg.norm(out[0].positions[30, 0] - m.positions[30, 0]) < 1.5
+
+
+@pytest.mark.parametrize("T", [40, 64, 150])
+def test_given_values_are_kept_to_the_bit(tiny_models, walk, T):
+    model = load_model(tiny_models["noaction"])
+    m = walk.slice(0, T)
+    assert m.num_frames == T
+    mask = random_task_mask(np.random.default_rng(T), T, 21) & m.mask
+    partial = _partial(m, mask)
+    for s in model.sample(partial, n=2, seed=1):
+        assert s.positions.shape == (T, 21, 3)
+        assert np.array_equal(s.positions[mask], partial.positions[mask])  # bit for bit
+
+
+def test_save_load_identical_samples_for_a_seed(tiny_models, walk):
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 30) & walk.mask[:64])
+    a = load_model(tiny_models["cvae"]).sample(partial, n=3, action="run", seed=5)
+    b = load_model(tiny_models["cvae"]).sample(partial, n=3, action="run", seed=5)
+    c = load_model(tiny_models["cvae"]).sample(partial, n=3, action="run", seed=6)
+    assert all(np.array_equal(x.positions, y.positions) for x, y in zip(a, b))
+    assert not np.array_equal(a[0].positions, c[0].positions)
+    assert not np.array_equal(a[0].positions, a[1].positions)  # n draws differ
+
+
+def test_action_changes_the_sample(tiny_models, walk):
+    model = load_model(tiny_models["cvae"])
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 54, start=10) & walk.mask[:64])
+    a = model.sample(partial, action="walk", seed=0)[0]
+    b = model.sample(partial, action="wave-left-hand", seed=0)[0]
+    assert not np.array_equal(a.positions, b.positions)
+
+
+def test_clear_errors(tiny_models, walk, tmp_path):
+    model = load_model(tiny_models["cvae"])
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 30) & walk.mask[:64])
+    with pytest.raises(ModelError, match="unknown action label 'moonwalk'"):
+        model.sample(partial, action="moonwalk")
+    bad = partial.copy()
+    bad.mask = np.ones((64, 20), bool)
+    with pytest.raises(ModelError, match="mask has shape"):
+        model.sample(bad)
+    with pytest.raises(ModelError, match="fps"):
+        model.sample(Motion(partial.positions, 30.0, CANONICAL, mask=partial.mask))
+    with pytest.raises(ModelError, match="n must be"):
+        model.sample(partial, n=0)
+    with pytest.raises(ModelError, match="not found"):
+        load_model(tmp_path / "nope.pt")
+    with pytest.raises(ModelError, match="not a CVAE"):
+        load_model(tiny_models["classifier"])
+
+
+def test_blend_residuals_meets_given_frames_continuously():
+    T = 20
+    given = np.zeros((T, 2, 3), np.float32)
+    pred = np.ones((T, 2, 3), np.float32)
+    mask = np.zeros((T, 2), bool)
+    mask[[0, 19], 0] = True
+    out = blend_residuals(pred, given, mask)
+    assert np.allclose(out[:, 0], 0.0, atol=1e-6)  # a constant offset is removed everywhere
+    assert np.array_equal(out[:, 1], pred[:, 1])  # a joint never given is left alone
+
+
+def test_read_partial_npz(tmp_path, walk):
+    m = walk.slice(0, 30)
+    mask = np.zeros((30, 21), bool)
+    mask[:5] = True
+    path = tmp_path / "p.npz"
+    np.savez(path, positions=m.positions, mask=mask, fps=25.0)
+    p = read_partial(path)
+    assert p.num_frames == 30 and np.array_equal(p.mask, mask) and np.all(p.positions[~mask] == 0)
