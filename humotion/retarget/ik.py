@@ -89,6 +89,10 @@ class IkSolver:
         if groups:
             self.base_limits.append(self._collision_limit)
         self._floor = self.model.geom(FLOOR_GEOM).id
+        pairs = np.array(self._collision_limit.geom_id_pairs if self._collision_limit else [], int).reshape(-1, 2)
+        self._self_pairs = pairs[(pairs != self._floor).all(axis=1)]
+        rb = self.model.geom_rbound
+        self._self_rsum2 = (rb[self._self_pairs[:, 0]] + rb[self._self_pairs[:, 1]]) ** 2
         self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
         self._fromto = np.empty(6)
         # Height of each sole frame when its foot's lowest corner sits at the floor margin.
@@ -270,18 +274,15 @@ class IkSolver:
             return None
 
     def _penetrating(self, conf) -> bool:
-        """True when a configured collision pair (self, not floor) overlaps now."""
-        lim = self._collision_limit
-        if lim is None:
+        """True when a configured self-collision pair overlaps now (bounding spheres first)."""
+        if not len(self._self_pairs):
             return False
         d = conf.data
-        m = self.model
-        for idx in lim._broadphase_survivors(d):
-            g1, g2 = lim.geom_id_pairs[idx]
-            if np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2]) > m.geom_rbound[g1] + m.geom_rbound[g2]:
-                continue
-            if g1 != self._floor and g2 != self._floor and \
-                    mujoco.mj_geomDistance(self.model, d, g1, g2, 0.0, self._fromto) < 0.0:
+        g1, g2 = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        diff = d.geom_xpos[g1] - d.geom_xpos[g2]
+        near = np.einsum("ij,ij->i", diff, diff) < self._self_rsum2
+        for a, b in self._self_pairs[near]:
+            if mujoco.mj_geomDistance(self.model, d, int(a), int(b), 0.0, self._fromto) < 0.0:
                 return True
         return False
 

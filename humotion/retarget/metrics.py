@@ -102,32 +102,37 @@ class MetricsEvaluator:
         track_pos = _Positions(m, [(f.name, f.kind) for f in tracked])
         sole_pos = _Positions(m, [(f.name, f.kind) for f in feet])
         track_targets = np.stack([f.pose[:, 4:] for f in tracked], axis=1) if tracked else np.zeros((T, 0, 3))
+        track = np.empty((T, len(tracked), 3))
+        g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
+        rsum = rb[g1] + rb[g2]
+        watch, watch_rb = self.robot_geoms, rb[self.robot_geoms]
         for t in range(T):
             d.qpos[:] = qpos[t]
             mujoco.mj_kinematics(m, d)
-            errors[t] = np.linalg.norm(track_pos(d) - track_targets[t], axis=1)
+            track[t] = track_pos(d)
             soles[t] = sole_pos(d)
+            xpos = d.geom_xpos
             for s in range(2):
                 if contacts[t, s]:
                     g = self.foot_geoms[s]
-                    bottom = d.geom_xpos[g, 2] - rb[g]
+                    bottom = xpos[g, 2] - rb[g]
                     near = g[bottom <= bottom.min() + 0.01]  # only the lowest geoms can be the lowest point
                     foot_gap[t, s] = min(mujoco.mj_geomDistance(m, d, int(k), self.floor, 0.5, fromto) for k in near)
-            if len(self.self_pairs):
-                g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
-                gap = np.linalg.norm(d.geom_xpos[g1] - d.geom_xpos[g2], axis=1) - rb[g1] - rb[g2]
+            if len(g1):
+                diff = xpos[g1] - xpos[g2]
+                gap = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - rsum
+                close = np.flatnonzero(gap < 0.005)  # only pairs whose bounding spheres (nearly) touch can collide
+                if len(close) < len(gap):
+                    min_self = min(min_self, float(np.delete(gap, close).min()))  # a lower bound for the rest
                 hit = False
-                close = gap < 0.005  # only pairs whose bounding spheres (nearly) touch can collide
-                if (~close).any():
-                    min_self = min(min_self, float(gap[~close].min()))  # a lower bound for the rest
-                for i in np.where(close)[0]:
+                for i in close:
                     dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.05, fromto)
                     min_self = min(min_self, dist)
                     hit |= dist < 0.0
                 collide_frames += int(hit)
-            low = self.robot_geoms[d.geom_xpos[self.robot_geoms, 2] - rb[self.robot_geoms] < 0.005]
-            for g in low:
+            for g in watch[xpos[watch, 2] - watch_rb < 0.005]:
                 min_floor = min(min_floor, mujoco.mj_geomDistance(m, d, int(g), self.floor, 0.01, fromto))
+        errors = np.linalg.norm(track - track_targets, axis=2) if tracked else errors
 
         angles = qpos[:, self.qadr]
         lo, hi = self.ranges[:, 0], self.ranges[:, 1]
