@@ -130,6 +130,13 @@ def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 def sole_corners(robot: Robot, foot) -> np.ndarray:
     """(4, 3) lower corners of a foot's geoms' bounding box, in the sole frame (zero pose)."""
+    cache = robot.__dict__.setdefault("_sole_corners", {})
+    if foot.side not in cache:
+        cache[foot.side] = _sole_corners(robot, foot)
+    return cache[foot.side]
+
+
+def _sole_corners(robot: Robot, foot) -> np.ndarray:
     from humotion.retarget.robots import collision_geoms
 
     m = robot.model

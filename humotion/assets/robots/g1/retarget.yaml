@@ -40,8 +40,8 @@ velocity_limits:
   right_ankle_roll_joint: 30.0
 
 collision_pairs:
-  - [[left_thigh_collision, left_shin_collision, left_linkage_brace_collision, left_foot1_collision, left_foot4_collision, left_foot7_collision],
-     [right_thigh_collision, right_shin_collision, right_linkage_brace_collision, right_foot1_collision, right_foot4_collision, right_foot7_collision]]
+  - [[left_thigh_collision, left_shin_collision, left_linkage_brace_collision, left_foot4_collision],
+     [right_thigh_collision, right_shin_collision, right_linkage_brace_collision, right_foot4_collision]]
   - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [torso_collision, pelvis_collision, left_thigh_collision, left_hip_collision]]
   - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
   - [[left_wrist_collision, left_hand_collision], [right_wrist_collision, right_hand_collision]]
