@@ -103,6 +103,7 @@ class RobotConfig:
     scale: dict = field(default_factory=dict)
     posture_weight: float = 0.02
     posture_keyframe: str | None = None
+    posture: dict = field(default_factory=dict)
     joint_ranges: dict = field(default_factory=dict)
     sites: dict = field(default_factory=dict)
     velocity_limits: dict = field(default_factory=dict)
@@ -136,7 +137,7 @@ class RobotConfig:
 
 _TOP_KEYS = {
     "robot", "mjcf", "root_body", "targets", "feet", "scale", "posture_weight", "posture_keyframe",
-    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik", "sites",
+    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik", "sites", "posture",
 }
 
 
@@ -248,6 +249,12 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
             v.fail("must be [lower, upper] in radians with lower < upper", f)
         joint_ranges[joint] = (float(rng[0]), float(rng[1]))
 
+    posture = {}
+    for joint, angle in (raw.get("posture") or {}).items():
+        if not _is_number(angle):
+            v.fail("must be an angle in radians", f"posture.{joint}")
+        posture[joint] = float(angle)
+
     sites = {}
     for site, spec in (raw.get("sites") or {}).items():
         f = f"sites.{site}"
@@ -291,6 +298,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         scale=scale,
         posture_weight=v.number(raw, "posture_weight", None, default=0.02, minimum=0.0),
         posture_keyframe=raw.get("posture_keyframe"),
+        posture=posture,
         joint_ranges=joint_ranges,
         sites=sites,
         velocity_limits=velocity_limits,

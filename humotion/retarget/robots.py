@@ -65,11 +65,13 @@ class Robot:
         return out
 
     def posture(self) -> np.ndarray:
-        """(nq,) reference configuration: the config's keyframe, else qpos0."""
+        """(nq,) reference configuration: the config's keyframe (else qpos0), with the
+        config's ``posture`` joint angles on top."""
         key = self.config.posture_keyframe
-        if key is None:
-            return self.model.qpos0.copy()
-        return self.model.key(key).qpos.copy()
+        q = self.model.qpos0.copy() if key is None else self.model.key(key).qpos.copy()
+        for joint, angle in self.config.posture.items():
+            q[self.model.joint(joint).qposadr[0]] = angle
+        return q
 
     def spec(self) -> mujoco.MjSpec:
         """A fresh MjSpec of the MJCF with the config's joint ranges applied (for building
@@ -218,6 +220,13 @@ def check_config_against_model(robot: Robot) -> None:
     for j in cfg.actuators:
         if j not in joints:
             fail(f"joint `{j}`", f"actuators.joints.{j}")
+    for j, angle in cfg.posture.items():
+        if j not in joints:
+            fail(f"joint `{j}`", f"posture.{j}")
+        lo, hi = robot.joint_range(j)
+        if robot.model.joint(j).limited[0] and not lo <= angle <= hi:
+            raise RobotConfigMismatch(f"posture angle {angle} outside the joint range [{lo}, {hi}]",
+                                      path=cfg.path, field=f"posture.{j}")
     if cfg.posture_keyframe is not None and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, cfg.posture_keyframe) < 0:
         fail(f"keyframe `{cfg.posture_keyframe}`", "posture_keyframe")
 

@@ -97,3 +97,15 @@ def test_malformed_yaml_reports_the_line(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_robot_config(p)
     assert e.value.line is not None
+
+
+def test_posture_angles_are_checked_against_the_mjcf(tmp_path, humo20):
+    raw = _humo20_raw()
+    raw["mjcf"] = str(robot_config_path("humo20").parent / "humo20.xml")
+    raw["posture"] = {"l_knee": 0.5}
+    robot = load_robot("humo20", _write(tmp_path, raw))
+    assert robot.posture()[robot.model.joint("l_knee").qposadr[0]] == 0.5
+    raw["posture"] = {"l_knee": 3.5}
+    with pytest.raises(RobotConfigMismatch) as e:
+        load_robot("humo20", _write(tmp_path, raw))
+    assert e.value.field == "posture.l_knee"

@@ -5,6 +5,17 @@ robot: op3
 mjcf: shared:robots/robotis_op3/op3.xml
 root_body: body_link
 posture_weight: 0.02
+posture:                       # the posture task's reference (Menagerie's OP3 has no keyframe): humo20's stand
+  l_sho_roll: 1.25
+  r_sho_roll: -1.25
+  l_el: -0.35
+  r_el: 0.35
+  l_hip_pitch: -0.35
+  r_hip_pitch: 0.35
+  l_knee: 0.7
+  r_knee: -0.7
+  l_ank_pitch: 0.35
+  r_ank_pitch: -0.35
 
 targets:
   pelvis:     {frame: body_link, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: trunk}
