@@ -5,7 +5,8 @@
     report = stream_motion(robot_motion, "virtual")            # or "dry-run", "/dev/ttyUSB0", a Link
 
 Sequence: ping and identify every mapped servo (nothing moves before), configure them
-(torque off, position mode, return delay, profile), read where they are, torque on, move
+(torque off, position mode, return delay, profile), read where they are, set each goal to
+that position, torque on, move
 slowly to the first frame (``approach_speed``) and settle, stream the motion sampled at the
 control rate (default 125 Hz, the OP3's 8 ms cycle) by linear interpolation of its frames,
 settle on the last frame, then torque off or hold (``on_end``). Each cycle is one SYNC_WRITE of
@@ -284,6 +285,9 @@ def stream_motion(
         present = _present_radians(link)
         _check_start_pose(link.servo_map, present, limiter)
         limiter.reset(present)
+        # Goal = where each horn is (inside the limits) before torque on, so a goal left in a
+        # servo from an earlier session can never make it jump.
+        link.write_goals(limiter.to_ticks(limiter.previous))
         link.torque_on()
         targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
         _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, log, report, cycle)

@@ -53,13 +53,16 @@ def test_long_stream_never_leaves_the_limits_nor_exceeds_the_speed_cap(servo_map
         torque = [v.torque_on for v in bus.servos.values()]
     assert report.stopped_reason == "completed" and report.ok
     assert report.goals_out_of_limits == 0 and report.goals_clamped > 0 and report.goals_speed_capped > 0
-    assert report.cycles == len(goals) and report.motion_cycles + report.skipped_cycles >= 2.5 * RATE
+    assert report.cycles + 1 == len(goals)  # one goal write before torque on, one per cycle
+    assert report.motion_cycles + report.skipped_cycles >= 2.5 * RATE
     ticks = np.array([[g[s.id] for s in servo_map.servos] for g in goals])
     bounds = np.array([s.bounds for s in servo_map.servos])
     assert (ticks >= bounds[:, 0]).all() and (ticks <= bounds[:, 1]).all()
     cap = np.array([s.max_speed / RATE / s.model.rad_per_tick for s in servo_map.servos])
     assert (np.abs(np.diff(ticks, axis=0)) <= np.ceil(cap) + 1).all()
     assert not any(torque)  # on_end torque_off
+    start = start_at_first_frame(servo_map, motion)
+    assert goals[0] == {i: start[i] for i in goals[0]}  # before torque on: goal = where the horn is
     assert report.max_tracking_error_rad > 0 and report.max_tracking_error_joint in servo_map.joints
 
 
@@ -161,7 +164,7 @@ def test_dry_run_prints_the_packets_and_needs_no_port(servo_map):
     assert "SYNC_WRITE goal_position #3" not in text and "torque_enable=0 id 254" in text
     writes = [P.parse_packets(b)[0] for b in dry.sent]
     goals = [w for w in writes if w.instruction == P.SYNC_WRITE]
-    assert len(goals) == report.cycles
+    assert len(goals) == report.cycles + 1  # goal = present before torque on, then one per cycle
     for g in goals:
         body = g.params[4:]
         for k in range(0, len(body), 5):
