@@ -1,1 +1,15 @@
-"""humotion.hardware"""
+"""humotion.hardware: stream a RobotMotion to Dynamixel servos (Protocol 2.0).
+
+Modules, one concept each:
+
+- ``protocol``: packets byte for byte (header, CRC-16 0x8005, byte stuffing, parsing).
+- ``control_table``: XM430-W350 register addresses, sizes, defaults.
+- ``servo_map``: the YAML servo map (joint -> ID, direction, offset, model, limits), validated.
+- ``units``: radians <-> ticks with clamping to every limit.
+- ``link``: ``ServoLink`` on the official dynamixel_sdk, ``DryRunLink`` that opens no port.
+- ``safety``: ``GoalLimiter``, limits and per-cycle speed cap on every goal.
+- ``timing``: drift-free clocks and period statistics.
+- ``stream``: ``stream_motion(robot_motion, target) -> StreamReport``, the API the pipeline calls.
+- ``virtual_bus``: ``VirtualServoBus``, an emulated servo chain on a pty, with fault injection.
+- ``cli``: ``humotion stream``.
+"""

@@ -14,8 +14,8 @@ Dynamixel Protocol 2.0.
 Pings and identifies every servo in the servo map, sets position mode, turns torque on, moves
 slowly to the first frame, streams at the control rate (SYNC_WRITE goals + SYNC_READ present
 positions each cycle), and at the end, on Ctrl-C or on any fault turns torque off or holds.
-A communication fault (timeout, CRC error, missing servo, hardware error) stops within one
-cycle and exits with code 3.
+A communication fault (timeout, CRC error, missing servo, hardware error) stops in the cycle
+it is found (no further goal; the next bus action is the stop) and exits with code 3.
 
   humotion stream walk.npz --dry-run                 # opens no port, prints the packets
   humotion stream walk.npz --virtual --report r.json # against the emulated servo chain

@@ -26,3 +26,18 @@ def link(bus, servo_map):
     lk.open()
     yield lk
     lk.close()
+
+
+@pytest.fixture(autouse=True)
+def _no_hang():
+    """Fail a test that runs over 60 s instead of hanging the suite (pty reads, threads)."""
+    import signal
+
+    def expired(signum, frame):
+        raise TimeoutError("hardware test ran over 60 s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(60)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
