@@ -76,6 +76,8 @@ class Link:
         """End the stream: ``"torque_off"`` (broadcast, needs no reply) or ``"hold"``.
 
         Returns a note of what was done; never raises (it runs on the error path)."""
+        if not self.is_open:
+            return "nothing sent (the port never opened)"
         if on_end == "hold":
             return "holding the last goal"
         try:
@@ -83,6 +85,10 @@ class Link:
             return "torque off"
         except Exception as e:  # the bus itself may be what failed
             return f"torque off failed: {e}"
+
+    @property
+    def is_open(self) -> bool:
+        return True
 
     # -- shared helpers --------------------------------------------------------------
     def __enter__(self):
@@ -221,6 +227,10 @@ class ServoLink(Link):
                 self.port.closePort()
             finally:
                 self.port = None
+
+    @property
+    def is_open(self) -> bool:
+        return self.port is not None
 
     def _require_open(self) -> _PortHandler:
         if self.port is None:

@@ -69,7 +69,8 @@ def test_rate_can_follow_the_motion(motion_file, tmp_path):
 
 def test_cannot_open_port_exits_3(motion_file, capsys):
     assert main(["stream", motion_file, "--port", "/dev/does-not-exist"]) == 3
-    assert "cannot open /dev/does-not-exist" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "cannot open /dev/does-not-exist" in err and "nothing sent (the port never opened)" in err
 
 
 def test_exactly_one_target_is_required(motion_file):
