@@ -10,6 +10,7 @@ Modules, one concept each:
 - ``safety``: ``GoalLimiter``, limits and per-cycle speed cap on every goal.
 - ``timing``: drift-free clocks and period statistics.
 - ``stream``: ``stream_motion(robot_motion, target) -> StreamReport``, the API the pipeline calls.
-- ``virtual_bus``: ``VirtualServoBus``, an emulated servo chain on a pty, with fault injection.
+- ``virtual_servo``: ``VirtualServo``, one emulated XM430 (control table, motor model).
+- ``virtual_bus``: ``VirtualServoBus``, a chain of them on a pty, with fault injection.
 - ``cli``: ``humotion stream``.
 """

@@ -8,7 +8,7 @@ import pytest
 from humotion.hardware import protocol as P
 from humotion.hardware.control_table import XM430_W350 as T
 from humotion.hardware.link import PacketHandler2
-from humotion.hardware.virtual_bus import VirtualServo, VirtualServoBus
+from humotion.hardware.virtual_bus import VirtualServoBus
 
 
 class _Port(sdk.PortHandler):
@@ -177,25 +177,6 @@ def test_wire_timing_is_at_least_the_physical_time():
         per_read = (time.perf_counter() - t) / 5
         port.closePort()
     assert per_read >= (14 + 15) * 10 / 57600  # READ instruction + 15-byte status
-
-
-def test_servo_motion_is_first_order_and_speed_limited():
-    now = [0.0]
-    s = VirtualServo(1, clock=lambda: now[0])
-    s.write(T["torque_enable"].address, b"\x01")
-    s.write(T["profile_velocity"].address, P.le(50, 4))  # 50 x 0.229 rpm
-    s.write(T["goal_position"].address, P.le(3048, 4))
-    v = s.speed_limit_ticks()
-    now[0] = 0.5
-    s.advance()
-    assert s.get("present_position") == pytest.approx(2048 + v * 0.5, abs=1)  # saturated: constant speed
-    now[0] = 10.0
-    s.advance()
-    assert s.get("present_position") == 3048
-    s.write(T["torque_enable"].address, b"\x00")
-    s.set_present_position(1000)  # moved by hand, torque off: it stays
-    now[0] = 11.0
-    assert s.read(T["present_position"].address, 4)[0] == P.le(1000, 4)
 
 
 def test_unknown_instruction_gets_an_instruction_error(chain):
