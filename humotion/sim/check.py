@@ -63,11 +63,6 @@ class Validation:
         """True when the robot did not fall in physics."""
         return self.fell_at_s is None and self.playback is not None
 
-    @property
-    def balance_failed(self) -> bool:
-        """True when a CoM/ZMP margin check failed or the robot fell."""
-        return any(r.startswith(("CoM", "ZMP", "fell", "no foot")) for r in self.reasons)
-
     def to_dict(self) -> dict:
         keys = ("passed", "reasons", "min_margin_m", "min_zmp_margin_m", "max_torque_ratio",
                 "max_speed_ratio", "fell_at_s", "first_failure_s", "tracking", "margins",

@@ -134,7 +134,7 @@ def write_mp4(frames, path, fps: float) -> Path:
 
 
 def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, width: int = 320, height: int = 240,
-                 human=None, human_mode: str = "beside") -> Path:
+                 human=None, human_mode: str = "beside", human_time: np.ndarray | None = None) -> Path:
     """MP4 with the panels (each (T_i, nq) qpos) side by side; shorter panels hold their last frame.
 
     Args:
@@ -144,6 +144,8 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
         path: output .mp4.
         width, height: size of one panel in pixels (multiples of 8).
         human: optional human Motion drawn in every panel, ``human_mode`` "beside" or "overlay".
+        human_time: (T,) seconds into ``human`` to show at each video frame (default t / fps;
+            a repaired, slowed plan carries its own in ``meta["source_time_s"]``).
     """
     if not panels:
         raise InputError("nothing to render", field="panels")
@@ -157,6 +159,8 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
         from humotion.motion.canonical import CANONICAL
 
         parents = CANONICAL.parents
+    if human_time is None:
+        human_time = np.arange(T) / fps
     fr = FrameRenderer(sim, width, height)
     lookat = None
 
@@ -167,7 +171,7 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
                 q = p[min(t, len(p) - 1)]
                 s = None
                 if skel is not None:
-                    k = min(int(round(t / fps * human.fps)), len(skel) - 1)
+                    k = min(int(round(human_time[min(t, len(human_time) - 1)] * human.fps)), len(skel) - 1)
                     s = skel[k]
                 row.append(fr.render(q, s, parents, lookat))
             yield np.concatenate(row, axis=1)
@@ -189,7 +193,9 @@ def render_motion(robot_motion, robot, path, human=None, side_by_side: bool = Fa
     if side_by_side:
         pb = simulate(sim, q, robot_motion.fps, settings, stop_on_fall=False)
         panels.append(pb.qpos)
-    return render_video(sim, panels, robot_motion.fps, path, width, height, human, human_mode)
+    src_t = robot_motion.meta.get("source_time_s")
+    human_time = np.asarray(src_t, float) if src_t is not None and len(src_t) == len(q) else None
+    return render_video(sim, panels, robot_motion.fps, path, width, height, human, human_mode, human_time)
 
 
 def view(robot_motion, robot, loop: bool = False) -> None:

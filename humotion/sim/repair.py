@@ -23,7 +23,7 @@ import numpy as np
 from humotion.sim.check import Validation, check_qpos
 from humotion.sim.derivatives import smooth
 from humotion.sim.ik import BalanceIK
-from humotion.sim.retime import segment_factors, stretch
+from humotion.sim.retime import segment_factors, source_times, stretch
 from humotion.sim.scene import SIDES, SimRobot, build_sim_robot
 from humotion.sim.settings import Settings, default_settings
 from humotion.sim.support import shrink_target
@@ -182,7 +182,8 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
         v = check_qpos(sim, current, fps, settings)
         changes["duration_after_s"] = len(current) / fps
         if _score(v) > best[0]:
-            best = (_score(v), current, v, {**changes, "stretched_segments": list(changes["stretched_segments"])})
+            best = (_score(v), current, v, {**changes, "stretched_segments": list(changes["stretched_segments"]),
+                                             "_source_times": source_times(factors, fps, len(current))})
         if v.passed:
             break
         # Slowing can expose a balance problem (resampled frames between a foot's lift-off
@@ -215,7 +216,11 @@ def repair(robot_motion, robot, settings: Settings | None = None, before: Valida
     q0 = sim.model_qpos(robot_motion)
     q, before, after, changes = repair_qpos(sim, q0, robot_motion.fps, settings, before)
     if changes["rounds"] == 0 or q is q0:  # passed as planned, or no attempt did better
+        changes.pop("_source_times", None)
         return Repair(after.passed, robot_motion, before, after, changes)
+    src_t = changes.pop("_source_times", None)
     meta = dict(robot_motion.meta, repaired=after.passed, repair_changes=changes)
+    if src_t is not None and changes["duration_after_s"] > changes["duration_before_s"]:
+        meta["source_time_s"] = np.round(src_t, 5).tolist()  # original-plan time of each frame
     motion = sim.robot_motion(q, robot_motion.fps, meta=meta)
     return Repair(after.passed, motion, before, after, changes)

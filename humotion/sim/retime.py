@@ -48,3 +48,15 @@ def stretch(model: mujoco.MjModel, qpos: np.ndarray, fps: float, factors: np.nda
         mujoco.mj_integratePos(model, q, dq, u)
         out[k] = q
     return out
+
+
+def source_times(factors: np.ndarray, fps: float, n_new: int) -> np.ndarray:
+    """(n_new,) time in the original plan (s) of each frame of the stretched plan."""
+    factors = np.asarray(factors, float)
+    if len(factors) == 0:
+        return np.zeros(n_new)
+    t_src = np.concatenate([[0.0], np.cumsum(factors)])
+    k = np.arange(n_new)
+    i = np.clip(np.searchsorted(t_src, k, side="right") - 1, 0, len(factors) - 1)
+    u = np.clip((k - t_src[i]) / factors[i], 0.0, 1.0)
+    return (i + u) / fps

@@ -31,3 +31,27 @@ def test_unrepairable_is_never_passed(sim):
     assert r.repaired == r.after.passed
     if not r.repaired:
         assert r.after.reasons and "UNREPAIRABLE" in r.summary()
+
+
+def test_planned_hop_is_held_on_the_floor(sim, standing):
+    """A plan that lifts the whole robot off the floor for a moment (a hop the servos cannot
+    do) fails; the repair keeps the feet where they last stood."""
+    q = sim.model_qpos(standing).copy()
+    T = len(q)
+    t = np.arange(T) / standing.fps
+    q[:, 2] += 0.03 * np.clip(np.sin(np.pi * (t - 0.4) / 0.5), 0, None) * (t > 0.4) * (t < 0.9)  # 0.5 s bump
+    hop = sim.robot_motion(q, standing.fps)
+    r = repair(hop, sim)
+    assert any(x.startswith("no foot") for x in r.before.reasons)
+    assert r.repaired, r.after.reasons
+    b = analyse_balance(sim, sim.model_qpos(r.motion), r.motion.fps)
+    assert all(s.feet for s in b.supports)
+
+
+def test_slowed_plan_records_original_times(sim):
+    fast = scenarios.gesture(sim, seconds=1.5, amplitude=1.2, frequency=3.0)
+    r = repair(fast, sim)
+    assert r.changes["duration_after_s"] > r.changes["duration_before_s"]
+    src = np.asarray(r.motion.meta["source_time_s"])
+    assert len(src) == r.motion.num_frames and src[0] == 0.0
+    assert np.all(np.diff(src) >= 0) and src[-1] <= fast.duration

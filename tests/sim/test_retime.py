@@ -21,3 +21,11 @@ def test_uniform_stretch_of_two_doubles_frames(sim, standing):
     q = sim.model_qpos(standing)
     out = stretch(sim.model, q, standing.fps, np.full(len(q) - 1, 2.0))
     assert len(out) == 2 * (len(q) - 1) + 1
+
+
+def test_source_times_map_back_to_the_original():
+    from humotion.sim.retime import source_times
+
+    f = np.array([1.0, 2.0, 1.0])  # 4 frames -> new frames at 0..4
+    t = source_times(f, 10.0, 5)
+    assert np.allclose(t, [0.0, 0.1, 0.15, 0.2, 0.3])
