@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from humotion.retarget.limits import (
-    FLOOR_GEOM, CollisionLimit, floor_pair_geoms, ik_model, robot_collision_geoms, self_collision_pairs,
+    FLOOR_GEOM, CollisionLimit, floor_pair_geoms, ik_model, self_collision_pairs,
 )
 from humotion.retarget.pins import FootPinTask
 from humotion.retarget.robots import Robot, collision_geoms
@@ -93,7 +93,8 @@ class IkSolver:
         self._self_pairs = pairs[(pairs != self._floor).all(axis=1)]
         rb = self.model.geom_rbound
         self._self_rsum2 = (rb[self._self_pairs[:, 0]] + rb[self._self_pairs[:, 1]]) ** 2
-        self._floor_geoms = np.array(robot_collision_geoms(self.model), int)
+        # Watched for the below-the-floor fix-up: sole corners stand in for the foot geoms.
+        self._floor_geoms = np.array(floor_pair_geoms(robot, self.model), int)
         self._fromto = np.empty(6)
         # Height of each sole frame when its foot's lowest corner sits at the floor margin.
         self._sole_z = [o.floor_margin - sole_corners(robot, f)[:, 2].min() for f in robot.config.feet]
