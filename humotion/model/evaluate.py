@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -70,9 +71,13 @@ def fid(a: np.ndarray, b: np.ndarray) -> float:
     """Frechet distance between Gaussians fitted to feature sets a (N, C) and b (M, C)."""
     mu1, mu2 = a.mean(0), b.mean(0)
     s1, s2 = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
-    eps = 1e-6 * np.eye(len(mu1))
-    covmean, _ = linalg.sqrtm((s1 + eps) @ (s2 + eps), disp=False)
-    covmean = covmean.real
+    with warnings.catch_warnings():  # few samples per class give singular covariances
+        warnings.simplefilter("ignore")
+        covmean = linalg.sqrtm(s1 @ s2)
+        if not np.isfinite(covmean).all():  # regularise (as pytorch-fid does)
+            eps = 1e-6 * np.eye(len(mu1))
+            covmean = linalg.sqrtm((s1 + eps) @ (s2 + eps))
+    covmean = np.real(covmean)
     return float(((mu1 - mu2) ** 2).sum() + np.trace(s1 + s2 - 2.0 * covmean))
 
 

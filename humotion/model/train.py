@@ -67,11 +67,11 @@ def _setup_distributed(device_name: str):
     return rank, world, device
 
 
-def _wrap(module: nn.Module, world: int, device: torch.device) -> nn.Module:
+def _wrap(module: nn.Module, world: int, device: torch.device, find_unused: bool = False) -> nn.Module:
     if world == 1:
         return module
     ids = [device.index] if device.type == "cuda" else None
-    return nn.parallel.DistributedDataParallel(module, device_ids=ids)
+    return nn.parallel.DistributedDataParallel(module, device_ids=ids, find_unused_parameters=find_unused)
 
 
 def _bare(module: nn.Module) -> nn.Module:
@@ -172,7 +172,7 @@ class _Trainer:
         ckpt.save({
             "kind": self.kind, "config": self.cfg, "actions": self.actions, "step": self.step,
             "elapsed": self.elapsed, "state": self.state(), "sampler": self.sampler.state(),
-            "torch_rng": torch.get_rng_state(), "normalizer": _norm_dict(self.norm),
+            "torch_rng": torch.get_rng_state(), "normalizer": _norm_dict(self.norm), "world_size": self.world,
         }, self.last)
 
     def run(self) -> Path:
@@ -255,7 +255,8 @@ class _CVAETrainer(_Trainer):
         self.gen = cvae_from_config(cfg["model"], A).to(self.device)
         self.disc = _Discriminators(63, cfg["model"]["disc_channels"], A if self.use_actions else 0).to(self.device)
         self.g = _wrap(self.gen, self.world, self.device)
-        self.d = _wrap(self.disc, self.world, self.device)
+        # the generator step uses D_B's features, not its score head
+        self.d = _wrap(self.disc, self.world, self.device, find_unused=True)
         betas = tuple(cfg["train"]["betas"])
         self.opt_g = torch.optim.Adam(self.gen.parameters(), lr=cfg["train"]["lr"], betas=betas)
         self.opt_d = torch.optim.Adam(self.disc.parameters(), lr=cfg["train"]["lr"], betas=betas)
