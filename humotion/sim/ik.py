@@ -8,10 +8,9 @@ all within joint limits. The repair and the constructed test motions both use it
 from __future__ import annotations
 
 import mink
-import mujoco
 import numpy as np
 
-from humotion.sim.scene import SIDES, SimRobot
+from humotion.sim.scene import SimRobot
 from humotion.sim.settings import RepairSettings, default_settings
 
 

@@ -163,8 +163,7 @@ def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | N
     wall = time.perf_counter() - t0
     F = len(rec_q)
     sim_q = np.array(rec_q)
-    sim_q_for_err = sim_q.copy()
-    joint_err = sim_q_for_err[:, sim.qpos_adr] - qpos[:F, sim.qpos_adr]
+    joint_err = sim_q[:, sim.qpos_adr] - qpos[:F, sim.qpos_adr]
     # Body positions in physics, for per-keypoint tracking error.
     pos = np.zeros((F, m.nbody, 3))
     dk = mujoco.MjData(m)

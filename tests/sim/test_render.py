@@ -1,5 +1,4 @@
 import imageio.v3 as iio
-import numpy as np
 
 from humotion.sim import scenarios
 from humotion.sim.render import render_motion, render_video
