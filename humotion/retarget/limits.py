@@ -144,5 +144,6 @@ def robot_collision_geoms(model: mujoco.MjModel) -> list[int]:
 
 def floor_pair_geoms(robot: Robot, model: mujoco.MjModel) -> list[int]:
     """Geoms the floor limit watches: the sole corners and every non-foot collision geom."""
-    feet = {g for f in robot.config.feet for n in f.geoms for g in collision_geoms(model, n)}
+    feet = {g for f in robot.config.feet for n in f.geoms for g in collision_geoms(model, n)
+            if not (model.geom(g).name or "").startswith(SOLE_CORNER)}  # a body name also covers its corners
     return [g for g in robot_collision_geoms(model) if g not in feet]
