@@ -104,6 +104,7 @@ def register(sub) -> None:
 def run_record_keys(args) -> int:
     from humotion.hardware.link import ServoLink
     from humotion.hardware.servo_map import default_servo_map_path, load_servo_map
+    from humotion.hardware.stream import VIRTUAL_LATENCY_MS
     from humotion.hardware.virtual_bus import VirtualServoBus
 
     if args.spacing <= 0:
@@ -112,7 +113,7 @@ def run_record_keys(args) -> int:
     out = Path(args.out)
     if args.virtual:
         with VirtualServoBus(servo_map.ids, baudrate=servo_map.baudrate) as bus:
-            link = ServoLink(servo_map, bus.port)
+            link = ServoLink(servo_map, bus.port, latency_timer_ms=VIRTUAL_LATENCY_MS)
             poses = record_keys(link, args.robot, out, next_key=enter_pressed(), spacing_s=args.spacing, action=args.action)
     else:
         link = ServoLink(servo_map, args.port, baudrate=args.baud)
