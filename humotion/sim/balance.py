@@ -48,7 +48,8 @@ def zmp_from_com(com: np.ndarray, angmom: np.ndarray, mass: float, fps: float,
     L = smooth(angmom, fps, smoothing_s)
     acc = accelerations(np.gradient(c, 1.0 / fps, axis=0), fps) if len(c) > 2 else np.zeros_like(c)
     dL = np.gradient(L, 1.0 / fps, axis=0) if len(L) > 1 else np.zeros_like(L)
-    denom = np.maximum(acc[:, 2] + gravity, 1e-3)
+    # z'' + g near 0 is free fall, where the ZMP is undefined: keep it finite (far outside).
+    denom = np.maximum(acc[:, 2] + gravity, 0.1 * gravity)
     x = c[:, 0] - c[:, 2] * acc[:, 0] / denom - dL[:, 1] / (mass * denom)
     y = c[:, 1] - c[:, 2] * acc[:, 1] / denom + dL[:, 0] / (mass * denom)
     return np.stack([x, y], 1)
