@@ -39,6 +39,8 @@ class IkOptions:
         smoothing: cost (1/rad) on changing a joint's step from the previous frame's (less jitter).
         max_step, max_substeps: a frame whose largest joint step exceeds max_step (rad) is
             re-solved in up to max_substeps sub-steps (collision limits re-linearised).
+        limit_safety: the QP's speed limits sit this fraction inside the robot's (solver tolerance).
+        range_safety: the QP's joint ranges sit this far (rad) inside the robot's.
         collision_gain: fraction of a collision pair's gap (beyond the config's margin) one step may close.
     """
 
@@ -58,6 +60,8 @@ class IkOptions:
     max_step: float = 0.25
     smoothing: float = 0.0
     max_substeps: int = 4
+    limit_safety: float = 1e-3
+    range_safety: float = 1e-5
     base_angular_speed: float = 2.0
 
 
@@ -75,7 +79,7 @@ class IkSolver:
         self.velocity_limits = robot.velocity_limits()
         self._joint_velocity_limit = None
         o = self.options
-        self.base_limits = [mink.ConfigurationLimit(self.model)]
+        self.base_limits = [mink.ConfigurationLimit(self.model, min_distance_from_limits=o.range_safety)]
         groups = []
         if o.collision_limit and robot.config.collision_pairs:
             groups.append((self_collision_pairs(robot, self.model), robot.config.collision_margin,
@@ -112,7 +116,9 @@ class IkSolver:
         top = float(np.linalg.norm(np.diff(root, axis=0), axis=1).max() * fps) if len(root) > 1 else 0.0
         linear = max(o.base_linear_speed, o.base_speed_headroom * top)
         if self._joint_velocity_limit is None:
-            self._joint_velocity_limit = mink.VelocityLimit(self.model, self.velocity_limits)
+            # 0.1 % inside the servo's limit, so the QP solver's tolerance never shows as a violation.
+            self._joint_velocity_limit = mink.VelocityLimit(
+                self.model, {j: v * (1.0 - o.limit_safety) for j, v in self.velocity_limits.items()})
         base = mink.FreeJointVelocityLimit(self.model, max_linear_velocity=linear,
                                            max_angular_velocity=o.base_angular_speed)
         return self.base_limits + [self._joint_velocity_limit, base]
