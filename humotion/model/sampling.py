@@ -31,25 +31,48 @@ BUNDLED = ASSETS / "cvae.pt"
 OVERLAP = 16  # frames a chunk shares with the previous one for inputs longer than a window
 
 
+def interpolation_weights(mask: np.ndarray) -> np.ndarray:
+    """Linear-interpolation operator of each joint's given frames.
+
+    mask: (T, J) bool. Returns W (J, T, T) float32 with ``(W[j] @ v)[t]`` the value at frame t
+    of the piecewise-linear curve through ``v`` at the frames where joint j is given (held
+    before the first and after the last); all zeros for a joint never given.
+    """
+    T, J = mask.shape
+    W = np.zeros((J, T, T), np.float32)
+    t = np.arange(T)
+    for j in range(J):
+        g = np.flatnonzero(mask[:, j])
+        if g.size == 0:
+            continue
+        i = np.searchsorted(g, t)
+        right = g[np.minimum(i, g.size - 1)]
+        left = g[np.maximum(np.minimum(i, g.size) - 1, 0)]
+        left = np.where(t <= g[0], right, left)
+        span = np.maximum(right - left, 1)
+        w = np.where(right > left, (t - left) / span, 0.0)
+        np.add.at(W[j], (t, left), 1.0 - w)
+        np.add.at(W[j], (t, right), w)
+    return W
+
+
 def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Make a synthesized window meet its given locations continuously.
+    """Make synthesized windows meet their given locations continuously.
 
     The decoder reproduces the given frames only approximately, so pasting the given values
-    back (M * X + (1 - M) * X_hat) leaves a jump at the edges of each gap. The residual
+    back (M * X + (1 - M) * X_hat) would leave a jump at the edges of each gap. The residual
     ``given - pred`` at the given frames of each joint is interpolated linearly across the
     missing frames (held after the last / before the first given frame) and added.
 
-    pred, given: (T, J, 3); mask: (T, J) bool. Returns (T, J, 3) float32.
+    pred: (..., T, J, 3) (windows sharing one mask); given: (T, J, 3) or like pred;
+    mask: (T, J) bool. Returns float32 like pred.
     """
-    out = pred.astype(np.float32).copy()
-    t = np.arange(pred.shape[0])
-    for j in range(pred.shape[1]):
-        g = np.flatnonzero(mask[:, j])
-        if g.size == 0 or g.size == len(t):
-            continue
-        r = given[g, j].astype(np.float64) - pred[g, j]
-        out[:, j] += np.stack([np.interp(t, g, r[:, k]) for k in range(3)], axis=1).astype(np.float32)
-    return out
+    W = interpolation_weights(mask)
+    r = np.where(mask[..., None], given - pred, 0.0).astype(np.float32)
+    lead, (T, J, _) = pred.shape[:-3], pred.shape[-3:]
+    r = np.moveaxis(r.reshape(-1, T, J, 3), 2, 0).reshape(J, -1, T, 3)  # (J, N, T, 3)
+    fix = np.matmul(W[:, None], r)  # (J, N, T, 3)
+    return (pred + np.moveaxis(fix, 0, 2).reshape(*lead, T, J, 3)).astype(np.float32)
 
 
 class MotionModel:
@@ -110,21 +133,29 @@ class MotionModel:
         Returns:
             (B, W, J, 3) float32 world locations; given entries equal the input bit for bit.
         """
+        positions = np.where(mask[..., None], positions, 0.0).astype(np.float32)
+        groups = _identical_groups(positions, mask)  # n draws from one input share the geometry
         B = positions.shape[0]
-        frames, feats, known = [], [], []
-        for b in range(B):
+        frames = [None] * B
+        feats = np.empty_like(positions)
+        known = np.empty_like(mask)
+        for rows in groups:
+            b = rows[0]
             fr = anchor(positions[b], mask[b])
             f, k = to_features(positions[b], mask[b], fr, root=self.root_mode)
-            frames.append(fr); feats.append(f); known.append(k)
-        x, m = to_tensor(np.stack(feats), np.stack(known), self.norm)
+            for r in rows:
+                frames[r] = fr
+            feats[rows], known[rows] = f, k
+        x, m = to_tensor(feats, known, self.norm)
         out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend), self.norm)
-        world = np.empty_like(positions, dtype=np.float32)
-        for b in range(B):
+        world = np.empty_like(positions)
+        for rows in groups:
+            b = rows[0]
             pelvis = None if self.root_trajectory else fill_pelvis(positions[b], mask[b])
-            world[b] = from_features(out[b], frames[b], self.root_mode, pelvis)
+            world[rows] = from_features(out[rows], frames[b], self.root_mode, pelvis)
             if self.blend:
-                world[b] = blend_residuals(world[b], positions[b], mask[b])
-        return np.where(mask[..., None], positions.astype(np.float32), world)
+                world[rows] = blend_residuals(world[rows], positions[b], mask[b])
+        return np.where(mask[..., None], positions, world)
 
     # -- public API ---------------------------------------------------------------------
     def sample(self, partial: Motion, n: int = 1, action: str | None = None, seed: int | None = None) -> list[Motion]:
@@ -194,6 +225,14 @@ class MotionModel:
         if T < 1:
             raise ModelError("partial motion has no frames")
         return partial
+
+
+def _identical_groups(positions: np.ndarray, mask: np.ndarray) -> list[list[int]]:
+    """Indices of the batch grouped by identical (positions, mask) windows, in order."""
+    groups: dict[bytes, list[int]] = {}
+    for b in range(positions.shape[0]):
+        groups.setdefault(positions[b].tobytes() + mask[b].tobytes(), []).append(b)
+    return list(groups.values())
 
 
 def load_model(path=None) -> MotionModel:

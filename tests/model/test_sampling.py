@@ -105,3 +105,19 @@ def test_read_partial_npz(tmp_path, walk):
     np.savez(path, positions=m.positions, mask=mask, fps=25.0)
     p = read_partial(path)
     assert p.num_frames == 30 and np.array_equal(p.mask, mask) and np.all(p.positions[~mask] == 0)
+
+
+def test_blend_residuals_equals_per_joint_interpolation():
+    rng = np.random.default_rng(0)
+    T, J = 30, 4
+    pred, given = rng.standard_normal((2, T, J, 3)).astype(np.float32), rng.standard_normal((T, J, 3)).astype(np.float32)
+    mask = rng.random((T, J)) < 0.3
+    mask[:, 3] = False
+    out = blend_residuals(pred, given, mask)
+    t = np.arange(T)
+    for j in range(3):
+        g = np.flatnonzero(mask[:, j])
+        for k in range(3):
+            ref = pred[1, :, j, k] + np.interp(t, g, given[g, j, k] - pred[1, g, j, k])
+            assert np.allclose(out[1, :, j, k], ref, atol=1e-5)
+    assert np.allclose(out[:, :, 3], pred[:, :, 3])

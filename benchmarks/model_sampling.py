@@ -1,0 +1,84 @@
+"""Time the CVAE: checkpoint load, and 50 samples x 64 frames from one partial motion, against
+per-joint linear interpolation of the same 50 windows in the same process.
+
+    python benchmarks/model_sampling.py [--checkpoint PATH] [--reps 10] [--threads 1]
+
+Target (issue 3): 50 x 64 frames in <= 0.3 s on this machine's CPU; load < 1 s.
+"""
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+
+from humotion.model.evaluate import linear_interpolation
+from humotion.model.sampling import BUNDLED, load_model
+from humotion.motion.canonical import CANONICAL
+from humotion.motion.masks import completion_mask
+from humotion.motion.motion import Motion
+
+
+def _partial(T=64):
+    """A real test window when ../shared is here, else the canonical rest pose."""
+    from humotion.motion.datasets import index_clips, load_clip, shared_data_root
+    from humotion.motion.preprocess import resample
+
+    mask = completion_mask(T, 21, 30)
+    if shared_data_root() is not None:
+        clip = next(c for c in index_clips(datasets=("bandai2",)) if c.split == "test" and c.action == "walk")
+        m = resample(load_clip(clip), 25.0).slice(0, T)
+        mask &= m.mask
+        pos = np.where(mask[..., None], m.positions, 0.0)
+        return Motion(pos, 25.0, CANONICAL, action="walk", mask=mask), clip.name
+    rest = np.zeros((21, 3), np.float32)
+    for j, p in enumerate(CANONICAL.parents):
+        rest[j] = CANONICAL.offsets[j] + (rest[p] if p >= 0 else 0)
+    pos = np.where(mask[..., None], np.repeat(rest[None], T, 0), 0.0)
+    return Motion(pos, 25.0, CANONICAL, mask=mask), "rest pose"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--checkpoint", default=None)
+    ap.add_argument("--reps", type=int, default=10)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("-n", type=int, default=50)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    path = args.checkpoint or BUNDLED
+    if not __import__("pathlib").Path(path).is_file():
+        print(f"skip: no checkpoint at {path}")
+        return 0
+    t0 = time.perf_counter()
+    model = load_model(path)
+    load_s = time.perf_counter() - t0
+    partial, what = _partial()
+    model.sample(partial, n=args.n, seed=0)  # warm-up
+    t_model = []
+    for r in range(args.reps):
+        t0 = time.perf_counter()
+        model.sample(partial, n=args.n, seed=r)
+        t_model.append(time.perf_counter() - t0)
+    t_lin = []
+    for _ in range(args.reps):
+        t0 = time.perf_counter()
+        for _ in range(args.n):
+            linear_interpolation(partial.positions, partial.mask)
+        t_lin.append(time.perf_counter() - t0)
+    m, lin = statistics.median(t_model), statistics.median(t_lin)
+    params = sum(p.numel() for p in model.net.parameters() if p.requires_grad)
+    size_mb = __import__("os").path.getsize(path) / 1e6
+    print(f"checkpoint {path} ({size_mb:.1f} MB, {params / 1e6:.2f} M parameters), input: {what}")
+    print(f"load:                       {load_s:.3f} s   (target < 1 s)")
+    print(f"CVAE {args.n} x 64 frames:       {m:.3f} s   median of {args.reps}, {args.threads} thread(s)  (target <= 0.3 s)")
+    print(f"linear interpolation x {args.n}:  {lin:.3f} s   same windows, same process")
+    print(f"ratio CVAE / linear:        {m / lin:.1f}x")
+    print(f"per sample:                 {1000 * m / args.n:.2f} ms")
+    return 0 if m <= 0.3 and load_s < 1.0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
