@@ -1,0 +1,149 @@
+"""Copy trained exports into ``humotion/assets/model/`` with their config and a model card.
+
+    python -m humotion.model.bundle --cvae runs/cvae/model.pt --noaction runs/cvae_noaction/model.pt \\
+        --classifier runs/classifier/model.pt --classifier-eval runs/classifier_eval/model.pt \\
+        [--metrics eval.json]
+
+Writes ``cvae.pt``, ``cvae_noaction.pt``, ``classifier_loss.pt``, ``classifier_eval.pt``,
+``config.yaml`` (the bundled CVAE's training config as validated) and ``MODEL_CARD.md``
+(data, training, file sizes and SHA-256 hashes, licence, metrics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from humotion.fileio import atomic_write, write_text
+from humotion.model import checkpoint as ckpt
+from humotion.model.sampling import ASSETS
+
+FILES = {"cvae": "cvae.pt", "noaction": "cvae_noaction.pt", "classifier": "classifier_loss.pt",
+         "classifier_eval": "classifier_eval.pt"}
+
+
+def _data_summary(cfg: dict, actions: list[str]) -> list[str]:
+    from humotion.model.data import load_windows
+    from humotion.motion.datasets import index_clips
+
+    clips = index_clips(cfg["data"]["root"], datasets=tuple(cfg["data"]["datasets"]))
+    lines = ["| split | clips | 64-frame windows (stride 16 train / 32 test) |", "|---|---|---|"]
+    for split, stride in (("train", cfg["data"]["stride"]), ("test", 32)):
+        n = sum(c.split == split and c.action in actions for c in clips)
+        ws = load_windows(dict(cfg["data"], cache=None), split, actions, "position", stride=stride)
+        lines.append(f"| {split} | {n} | {len(ws)} |")
+    per_set = {}
+    for c in clips:
+        per_set.setdefault(c.dataset, set()).add(c.action)
+    lines.append("")
+    for ds, acts in sorted(per_set.items()):
+        lines.append(f"- `{ds}`: {', '.join(sorted(acts))}")
+    return lines
+
+
+def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], metrics: dict | None) -> str:
+    cv = exports["cvae"]
+    cfg = cv["config"]
+    m = cfg["model"]
+    out = [
+        "# Bundled motion model: unified CVAE (Cai et al., ICCV 2021)",
+        "",
+        "Unified conditional VAE for motion prediction, completion, interpolation and spatial-temporal",
+        "recovery on the 21-joint canonical skeleton of `humotion.motion.canonical`, with Action-Adaptive",
+        "Modulation, per-scale self- and cross-attention (4 heads), D_A / D_B discriminators and an",
+        "ST-GCN classification loss. The root (pelvis) trajectory is synthesized as per-frame pelvis",
+        f"velocity ({m.get('root_representation', 'position')}), so steps and weight shifts reach retargeting.",
+        "",
+        "## Data",
+        "",
+        "Bandai Namco Research Motion Datasets 1 and 2 (BVH, 30 fps) and the CMU-Mocap benchmark split",
+        "(exp-map, 120 fps), read from `../shared/data` by `humotion.motion.datasets`, mapped to the",
+        f"canonical skeleton, resampled to {cfg['data']['fps']:g} fps, cut into {cfg['data']['window']}-frame windows;",
+        "clips shorter than a window (>= 24 frames) are padded by holding the last pose. Split: the data",
+        "layer's (`humotion.motion.datasets`: CMU's own train/test folders with held-out tails where a",
+        "class lacks one; Bandai every 5th file per content label). The Bandai sets have no hand joints:",
+        "those entries are left out of every loss and metric.",
+        "",
+        *_data_summary(cfg, cv["actions"]),
+        "",
+        f"Action labels ({len(cv['actions'])}): {', '.join(cv['actions'])}.",
+        "",
+        "## Training",
+        "",
+        "| model | steps | minutes (CPU, 1 thread, shared machine) |",
+        "|---|---|---|",
+    ]
+    for key in ("classifier", "classifier_eval", "cvae", "noaction"):
+        if key in exports:
+            e = exports[key]
+            out.append(f"| `{FILES[key]}` | {e['step']} | {e['elapsed'] / 60:.1f} |")
+    lt = cfg["train"]
+    out += [
+        "",
+        f"CVAE: Adam lr {lt['lr']:g} (the paper's 1e-4 raised for the short CPU schedule), betas {tuple(lt['betas'])},",
+        f"batch {lt['batch_size']}, stopped after {lt['max_minutes']} minutes; lambda_KL {cfg['loss']['lambda_kl']:g},",
+        f"lambda_ad {cfg['loss']['lambda_ad']:g}, lambda_m {cfg['loss']['lambda_m']:g}, lambda_c {cfg['loss']['lambda_c']:g},",
+        f"mu {cfg['loss']['mu']:g}, sigma(m) = {cfg['loss']['sigma_min']:g} + (1 - {cfg['loss']['sigma_min']:g}) * missing ratio.",
+        f"Width {m['channels']}, latent {m['latent_channels']} x T/{2 ** m['levels']}, seed {cfg['seed']}.",
+        "Config: `config.yaml` (as validated at training time). Reproduce: `humotion train --config",
+        "humotion/model/configs/classifier.yaml`, then `cvae.yaml`, `cvae_noaction.yaml`, `classifier_eval.yaml`.",
+        "",
+        "## Files",
+        "",
+        "| file | bytes | sha256 |",
+        "|---|---|---|",
+    ]
+    for name, (size, digest) in hashes.items():
+        out.append(f"| `{name}` | {size} | `{digest}` |")
+    out += [
+        "",
+        "## Licence",
+        "",
+        "The Bandai Namco Research Motion Datasets are licensed CC BY-NC 4.0 (Bandai Namco Research Inc.);",
+        "these checkpoints are trained on them and are therefore for **non-commercial use only**, with",
+        "credit to Bandai Namco Research. The CMU Graphics Lab Motion Capture Database is free for all uses.",
+    ]
+    if metrics:
+        from humotion.model.evaluate import format_table
+
+        out += ["", "## Evaluation (`humotion evaluate`)", "", format_table(metrics)]
+    return "\n".join(out) + "\n"
+
+
+def bundle(paths: dict[str, str], metrics_path=None, dest: Path = ASSETS) -> Path:
+    dest.mkdir(parents=True, exist_ok=True)
+    exports = {k: ckpt.load(p) for k, p in paths.items() if p}
+    hashes = {}
+    for key, obj in exports.items():
+        target = dest / FILES[key]
+        atomic_write(target, lambda f, src=paths[key]: f.write(Path(src).read_bytes()))
+        hashes[FILES[key]] = (target.stat().st_size, ckpt.sha256(target))
+    write_text(dest / "config.yaml", "# Training config of cvae.pt, as validated when it was trained.\n"
+               + yaml.safe_dump(exports["cvae"]["config"], sort_keys=False))
+    metrics = json.loads(Path(metrics_path).read_text()) if metrics_path else None
+    write_text(dest / "MODEL_CARD.md", model_card(exports, hashes, metrics))
+    return dest
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cvae", required=True)
+    ap.add_argument("--noaction")
+    ap.add_argument("--classifier")
+    ap.add_argument("--classifier-eval")
+    ap.add_argument("--metrics")
+    ap.add_argument("--dest", default=str(ASSETS))
+    a = ap.parse_args(argv)
+    dest = bundle({"cvae": a.cvae, "noaction": a.noaction, "classifier": a.classifier,
+                   "classifier_eval": a.classifier_eval}, a.metrics, Path(a.dest))
+    print(f"bundled into {dest}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
