@@ -19,8 +19,10 @@ def register(sub) -> None:
 
     p = sub.add_parser("sample", help="synthesize full motions from a partial one",
                        description="Fill the frames/joints a partial motion leaves out (its mask) with the CVAE.")
-    p.add_argument("input", help="partial motion (.npz Motion file or any file humotion.motion.io reads)")
-    p.add_argument("-o", "--output", required=True, help="output .npz (samples stacked) or folder")
+    p.add_argument("input", nargs="?", help="partial motion (.npz with positions (T,21,3), mask (T,21), fps; "
+                   "or any file humotion.motion.io reads)")
+    p.add_argument("-o", "--output", help="output .npz: positions (n, T, 21, 3), mask, fps, joints, action")
+    p.add_argument("--list-actions", action="store_true", help="print the model's action labels and exit")
     p.add_argument("-n", type=int, default=1, help="number of samples")
     p.add_argument("--action", help="action label (see `humotion sample --list-actions`)")
     p.add_argument("--seed", type=int)
@@ -66,7 +68,14 @@ def run_sample(args) -> int:
     from humotion.fileio import atomic_write
     from humotion.model.sampling import load_model, read_partial
 
+    from humotion.errors import InputError
+
     model = load_model(args.checkpoint)
+    if args.list_actions:
+        print("\n".join(model.actions) if model.uses_actions else "(this model takes no action labels)")
+        return 0
+    if not args.input or not args.output:
+        raise InputError("sample needs an input motion and -o OUTPUT (or --list-actions)")
     partial = read_partial(args.input)
     samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed)
     out = Path(args.output)

@@ -39,3 +39,9 @@ def test_train_cli_overrides(tmp_path, shared_data):
     path.write_text(yaml.safe_dump(cfg))
     assert main(["train", "--config", str(path), "--max-steps", "2", "--out-dir", str(tmp_path / "o")]) == 0
     assert (tmp_path / "o" / "model.pt").is_file()
+
+
+def test_sample_cli_lists_actions(tiny_models, capsys):
+    assert main(["sample", "--list-actions", "--checkpoint", str(tiny_models["cvae"])]) == 0
+    assert "walk" in capsys.readouterr().out.split()
+    assert main(["sample", "--checkpoint", str(tiny_models["cvae"])]) == EXIT_BAD_INPUT

@@ -121,3 +121,10 @@ def test_blend_residuals_equals_per_joint_interpolation():
             ref = pred[1, :, j, k] + np.interp(t, g, given[g, j, k] - pred[1, g, j, k])
             assert np.allclose(out[1, :, j, k], ref, atol=1e-5)
     assert np.allclose(out[:, :, 3], pred[:, :, 3])
+
+
+def test_unconditional_sampling_with_nothing_given(tiny_models):
+    model = load_model(tiny_models["cvae"])
+    empty = Motion(np.zeros((64, 21, 3), np.float32), 25.0, CANONICAL, mask=np.zeros((64, 21), bool))
+    out = model.sample(empty, n=2, action="run", seed=0)
+    assert out[0].positions.shape == (64, 21, 3) and np.isfinite(out[0].positions).all()
