@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from humotion.fileio import atomic_write, write_text
+from humotion.fileio import write_text
 from humotion.model import checkpoint as ckpt
 from humotion.model.sampling import ASSETS
 
@@ -114,13 +114,26 @@ def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], met
     return "\n".join(out) + "\n"
 
 
+def export_from_training(state: dict) -> dict:
+    """The inference export of a training checkpoint (``last.pt``): for a CVAE, encoder A and
+    the decoder only."""
+    net = state["state"]["gen"] if state["kind"] == "cvae" else state["state"]["net"]
+    if state["kind"] == "cvae":
+        net = {k: v for k, v in net.items() if not k.startswith("encoder_b.")}
+    keep = ("kind", "config", "actions", "normalizer", "step", "elapsed")
+    return {"format": ckpt.FORMAT, **{k: state[k] for k in keep}, "state": net}
+
+
 def bundle(paths: dict[str, str], metrics_path=None, dest: Path = ASSETS) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     exports = {k: ckpt.load(p) for k, p in paths.items() if p}
+    for key, obj in list(exports.items()):  # a training checkpoint is exported on the fly
+        if "gen" in obj["state"] or "net" in obj["state"]:
+            exports[key] = export_from_training(obj)
     hashes = {}
     for key, obj in exports.items():
         target = dest / FILES[key]
-        atomic_write(target, lambda f, src=paths[key]: f.write(Path(src).read_bytes()))
+        ckpt.save(obj, target)
         hashes[FILES[key]] = (target.stat().st_size, ckpt.sha256(target))
     write_text(dest / "config.yaml", "# Training config of cvae.pt, as validated when it was trained.\n"
                + yaml.safe_dump(exports["cvae"]["config"], sort_keys=False))
