@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from humotion.retarget.limits import (
-    FLOOR_GEOM, CollisionLimit, floor_pair_geoms, ik_model, self_collision_pairs,
+    FLOOR_GEOM, SOLE_CORNER, CollisionLimit, floor_pair_geoms, ik_model, self_collision_pairs,
 )
 from humotion.retarget.pins import FootPinTask
 from humotion.retarget.robots import Robot, collision_geoms
@@ -54,7 +54,7 @@ class IkOptions:
     touchdown_height: float = 0.004
     collision_gain: float = 0.5
     floor_margin: float = 0.001
-    floor_detection_distance: float = 0.03
+    floor_detection_distance: float = 0.02
     base_linear_speed: float = 1.0
     base_speed_headroom: float = 1.5
     max_step: float = 0.25
@@ -102,6 +102,9 @@ class IkSolver:
         self._fromto = np.empty(6)
         # Height of each sole frame when its foot's lowest corner sits at the floor margin.
         self._sole_z = [o.floor_margin - sole_corners(robot, f)[:, 2].min() for f in robot.config.feet]
+        self._corners = [[g for g in range(self.model.ngeom)
+                          if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
+                         for f in robot.config.feet]
         self._foot_geoms = {}
         for f in robot.config.feet:
             self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
@@ -221,6 +224,10 @@ class IkSolver:
                     hold[s] = float(pins[s]._pose(conf.data)[0][2])  # hold it where it settled
                 pins[s].height = hold[s]
                 active.append(pins[s])
+            if self._collision_limit is not None:
+                # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
+                self._collision_limit.skip_geoms(
+                    [g for s in range(2) if pinned[t, s] and hold[s] is not None for g in self._corners[s]])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
                 if t == 0:

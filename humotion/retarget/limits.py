@@ -92,11 +92,19 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         super().__init__(model, [], collision_detection_distance=max(detect, default=0.01))
         self.pair_gain = np.array(gains)
         self.last_active: list[int] = []  # pairs that got a row in the last evaluation
+        self.skip = np.zeros(len(pairs), bool)  # pairs left out for now (see skip_geoms)
+        self._pair_array = np.array(pairs, int).reshape(-1, 2)
         self.geom_id_pairs = pairs
         self.max_num_contacts = len(pairs)
         self.pair_min_distance = np.array(min_dist)
         self.pair_detection = np.array(detect)
         self._init_broadphase(model)
+
+    def skip_geoms(self, geoms) -> None:
+        """Leave out, until the next call, every pair involving one of ``geoms`` (e.g. the sole
+        corners of a foot whose height an equality constraint holds already)."""
+        self.skip = np.isin(self._pair_array, list(geoms)).any(axis=1) if len(geoms) else \
+            np.zeros(len(self._pair_array), bool)
 
     @staticmethod
     def _pairs_of(model, geom_pairs) -> list[tuple[int, int]]:
@@ -109,7 +117,10 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         indices = self._broadphase_survivors(data) if self.max_num_contacts else []
         rows, bounds = [], []
         self.last_active = []
+        skip = self.skip
         for idx in indices:
+            if skip[idx]:
+                continue
             g1, g2 = self.geom_id_pairs[idx]
             distmax = self.pair_detection[idx]
             dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
