@@ -105,6 +105,10 @@ class IkSolver:
         self._corners = [[g for g in range(self.model.ngeom)
                           if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
                          for f in robot.config.feet]
+        lim = self._collision_limit
+        if lim is not None:
+            left, right = (lim.pairs_with(c) for c in self._corners)
+            self._corner_pairs = {(): np.zeros_like(left), (0,): left, (1,): right, (0, 1): left | right}
         self._foot_geoms = {}
         for f in robot.config.feet:
             self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
@@ -226,8 +230,8 @@ class IkSolver:
                 active.append(pins[s])
             if self._collision_limit is not None:
                 # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
-                self._collision_limit.skip_geoms(
-                    [g for s in range(2) if pinned[t, s] and hold[s] is not None for g in self._corners[s]])
+                held = [s for s in range(2) if pinned[t, s] and hold[s] is not None]
+                self._collision_limit.skip = self._corner_pairs[tuple(held)]
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
                 if t == 0:

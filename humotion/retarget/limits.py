@@ -92,7 +92,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         super().__init__(model, [], collision_detection_distance=max(detect, default=0.01))
         self.pair_gain = np.array(gains)
         self.last_active: list[int] = []  # pairs that got a row in the last evaluation
-        self.skip = np.zeros(len(pairs), bool)  # pairs left out for now (see skip_geoms)
+        self.skip = np.zeros(len(pairs), bool)  # pairs left out of the next evaluations
         self._pair_array = np.array(pairs, int).reshape(-1, 2)
         self.geom_id_pairs = pairs
         self.max_num_contacts = len(pairs)
@@ -100,11 +100,9 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self.pair_detection = np.array(detect)
         self._init_broadphase(model)
 
-    def skip_geoms(self, geoms) -> None:
-        """Leave out, until the next call, every pair involving one of ``geoms`` (e.g. the sole
-        corners of a foot whose height an equality constraint holds already)."""
-        self.skip = np.isin(self._pair_array, list(geoms)).any(axis=1) if len(geoms) else \
-            np.zeros(len(self._pair_array), bool)
+    def pairs_with(self, geoms) -> np.ndarray:
+        """(n_pairs,) bool mask of the pairs involving any of ``geoms`` (for :attr:`skip`)."""
+        return np.isin(self._pair_array, list(geoms)).any(axis=1)
 
     @staticmethod
     def _pairs_of(model, geom_pairs) -> list[tuple[int, int]]:
