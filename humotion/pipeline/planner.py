@@ -37,8 +37,7 @@ class Candidate:
     validation: object
 
     def score(self) -> tuple:
-        v = self.validation
-        return (bool(v.passed), v.fell_at_s is None, float(v.min_margin_m), -float(v.max_torque_ratio))
+        return validation_key(self.validation)
 
     def row(self) -> dict:
         v = self.validation
@@ -48,7 +47,7 @@ class Candidate:
             "min_margin_m": round(float(v.min_margin_m), 4),
             "max_torque_ratio": round(float(v.max_torque_ratio), 3),
             "fell_at_s": v.fell_at_s,
-            "hand_error_mm": self.metrics.get("mean_hand_error_mm"),
+            "hand_error_mm": self.metrics.get("hand_error_mean_mm"),
             "reasons": "; ".join(v.reasons[:2]),
         }
 
@@ -85,6 +84,7 @@ def plan(
     out=None,
     render: bool = True,
     repair: bool = True,
+    max_repairs: int = 3,
     model=None,
     progress: bool = True,
 ) -> Plan:
@@ -99,6 +99,7 @@ def plan(
         out: output folder for plan.npz, plan.json, report.html (None: write nothing).
         render: render the MP4 and plots for the report.
         repair: try to repair when no candidate passes.
+        max_repairs: how many of the best candidates to try repairing, in order.
         model: a loaded MotionModel (default: the bundled checkpoint).
     Returns:
         The Plan; ``plan.passed`` says whether it is safe to play.
@@ -130,17 +131,22 @@ def plan(
         candidates.append(Candidate(i, human, result.motion, _metrics_dict(result.metrics), validation))
     timings["retarget_check_s"] = time.perf_counter() - t
 
-    best = max(candidates, key=Candidate.score)
+    ranked = sorted(candidates, key=Candidate.score, reverse=True)
+    best = ranked[0]
     chosen_rm, chosen_v, repaired, repair_info = best.robot_motion, best.validation, False, None
     if not best.validation.passed and repair:
         from humotion.sim.repair import repair as repair_motion
 
         t = time.perf_counter()
-        fixed = repair_motion(best.robot_motion, rob)
+        # Repair the best candidates in turn until one passes; keep the best attempt.
+        for cand in ranked[:max_repairs]:
+            fixed = repair_motion(cand.robot_motion, rob)
+            if validation_key(fixed.validation) > validation_key(chosen_v):
+                best, chosen_rm, chosen_v, repaired = cand, fixed.robot_motion, fixed.validation, True
+                repair_info = fixed.summary() if hasattr(fixed, "summary") else None
+            if chosen_v.passed:
+                break
         timings["repair_s"] = time.perf_counter() - t
-        repair_info = fixed.summary() if hasattr(fixed, "summary") else None
-        if fixed.validation.passed or fixed.validation.min_margin_m > best.validation.min_margin_m:
-            chosen_rm, chosen_v, repaired = fixed.robot_motion, fixed.validation, True
     timings["total_s"] = time.perf_counter() - t0
 
     meta = {
@@ -168,6 +174,12 @@ def plan(
     if out is not None:
         write_plan(result, out, rob, validation=chosen_v, render=render)
     return result
+
+
+def validation_key(v) -> tuple:
+    """Sort key of a Validation, best last: passing first, then staying up in physics, then the
+    stability margin, then the least torque use."""
+    return bool(v.passed), v.fell_at_s is None, float(v.min_margin_m), -float(v.max_torque_ratio)
 
 
 def _metrics_dict(metrics) -> dict:

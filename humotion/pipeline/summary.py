@@ -28,7 +28,7 @@ def print_table(summary: dict, out: Path | None = None, extra: dict | None = Non
         ("fell at (s)", summary.get("fell_at_s")),
     ]
     rt = summary.get("retarget") or {}
-    for key in ("mean_hand_error_mm", "foot_sliding_mm_per_frame", "joint_limit_violations", "frames_per_second"):
+    for key in ("hand_error_mean_mm", "foot_sliding_mean_mm_per_frame", "joint_limit_violations", "frames_per_second"):
         if key in rt:
             rows.append((f"retarget {key}", rt[key]))
     rows += list((extra or {}).items())
