@@ -47,6 +47,8 @@ def register(subparsers) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="run the control loop under SCHED_FIFO (root or CAP_SYS_NICE); steadier timing under load")
     p.add_argument("--verbose", action="store_true", help="dry run: print every packet")
+    p.add_argument("--force", action="store_true",
+                   help="stream a plan that failed its physics check to a real port (refused otherwise)")
     p.set_defaults(func=run)
 
 
@@ -62,7 +64,15 @@ def _rate(text: str):
 def run(args) -> int:
     from humotion.hardware.stream import load_stream_input, stream_motion
 
+    from humotion.errors import InputError
+    from humotion.pipeline.plan_file import plan_verdict
+
     motion = load_stream_input(args.file)
+    if plan_verdict(args.file) is False:
+        if args.port and not args.force:
+            raise InputError("this plan failed its physics check: it may topple the robot or overload a servo; "
+                             "see its report.html, or pass --force to stream it anyway", path=args.file)
+        print(f"warning: {args.file} failed its physics check", file=sys.stderr)
     servo_map = load_servo_map(args.servo_map, mjcf=args.mjcf)
     target = "dry-run" if args.dry_run else "virtual" if args.virtual else args.port
     try:

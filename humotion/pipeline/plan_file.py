@@ -150,3 +150,14 @@ def load_robot_motion(path) -> RobotMotion:
     except (ValueError, OSError) as e:
         raise InputError(f"not an .npz file ({e})", path=path) from None
     return Plan.load(path).robot_motion if is_plan else RobotMotion.load(path)
+
+
+def plan_verdict(path) -> bool | None:
+    """The ``passed`` verdict stored in a ``plan.npz``; None for a file that is not a plan."""
+    try:
+        with np.load(Path(path), allow_pickle=False) as z:
+            if "schema" not in z or str(z["schema"]) != SCHEMA:
+                return None
+            return bool(json.loads(str(z["validation_json"])).get("passed", False))
+    except (OSError, ValueError, KeyError):
+        return None

@@ -86,3 +86,14 @@ def test_cli_bad_input_exit_2(tmp_path):
     assert r.returncode == 2 and "missing.yaml" in r.stderr
     r = _cli("plan", str(KEYFRAMES_DIR / "wave.yaml"), "--robot", "no-such-robot", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "no-such-robot" in r.stderr
+
+
+def test_stream_refuses_a_failed_plan_on_a_real_port(wave_plan, tmp_path):
+    result, _, _ = wave_plan
+    failed = Plan(result.human, result.robot_motion, {**result.validation, "passed": False, "reasons": ["constructed"]},
+                  key_mask=result.key_mask, meta=result.meta)
+    path = failed.save(tmp_path / "failed.npz")
+    r = _cli("stream", str(path), "--port", "/dev/ttyUSB-humotion-test")
+    assert r.returncode == 2 and "failed its physics check" in r.stderr
+    r = _cli("stream", str(path), "--dry-run")
+    assert r.returncode == 0 and "warning" in r.stderr
