@@ -120,33 +120,30 @@ def plan(
     humans, synth = synthesize(kf, samples, action, seed, model=model)
     timings["synthesize_s"] = time.perf_counter() - t
 
-    candidates: list[Candidate] = []
     t = time.perf_counter()
     retarget = Retargeter(rob)
-    bar = tqdm(humans, desc="retarget + check", unit="candidate", disable=not progress, leave=False)
-    for i, human in enumerate(bar):
+
+    def evaluate(i: int, human: Motion) -> Candidate:
         human.action = action
         result = retarget(human)
-        validation = check(result.motion, rob)
-        candidates.append(Candidate(i, human, result.motion, _metrics_dict(result.metrics), validation))
+        return Candidate(i, human, result.motion, _metrics_dict(result.metrics), check(result.motion, rob))
+
+    bar = tqdm(humans, desc="retarget + check", unit="candidate", disable=not progress, leave=False)
+    candidates = [evaluate(i, human) for i, human in enumerate(bar)]
     timings["retarget_check_s"] = time.perf_counter() - t
 
-    ranked = sorted(candidates, key=Candidate.score, reverse=True)
-    best = ranked[0]
-    chosen_rm, chosen_v, repaired, repair_info = best.robot_motion, best.validation, False, None
-    if not best.validation.passed and repair:
-        from humotion.sim.repair import repair as repair_motion
-
-        t = time.perf_counter()
-        # Repair the best candidates in turn until one passes; keep the best attempt.
-        for cand in ranked[:max_repairs]:
-            fixed = repair_motion(cand.robot_motion, rob)
-            if validation_key(fixed.validation) > validation_key(chosen_v):
-                best, chosen_rm, chosen_v, repaired = cand, fixed.robot_motion, fixed.validation, True
-                repair_info = fixed.summary() if hasattr(fixed, "summary") else None
-            if chosen_v.passed:
-                break
-        timings["repair_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    best, chosen_rm, chosen_v, repair_info = _choose(candidates, rob, max_repairs if repair else 0)
+    if not chosen_v.passed and synth == "model":
+        # Last resort: the keyframe interpolation, the smoothest motion through the keys.
+        fallback = evaluate(len(candidates), interpolate_missing(partial))
+        candidates.append(fallback)
+        alt = _choose([fallback], rob, 1 if repair else 0)
+        if validation_key(alt[2]) > validation_key(chosen_v):
+            best, chosen_rm, chosen_v, repair_info = alt
+            synth = "interpolation (no model candidate passed)"
+    repaired = repair_info is not None
+    timings["choose_repair_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - t0
 
     meta = {
@@ -174,6 +171,26 @@ def plan(
     if out is not None:
         write_plan(result, out, rob, validation=chosen_v, render=render)
     return result
+
+
+def _choose(candidates: list[Candidate], robot, max_repairs: int):
+    """(candidate, robot motion, validation, repair summary or None) of the best candidate;
+    when none passes, the best ``max_repairs`` are repaired in turn until one passes, keeping
+    the best attempt."""
+    ranked = sorted(candidates, key=Candidate.score, reverse=True)
+    best = ranked[0]
+    chosen = (best, best.robot_motion, best.validation, None)
+    if best.validation.passed or max_repairs < 1:
+        return chosen
+    from humotion.sim.repair import repair as repair_motion
+
+    for cand in ranked[:max_repairs]:
+        fixed = repair_motion(cand.robot_motion, robot)
+        if validation_key(fixed.validation) > validation_key(chosen[2]):
+            chosen = (cand, fixed.robot_motion, fixed.validation, fixed.summary() if hasattr(fixed, "summary") else "repaired")
+        if chosen[2].passed:
+            break
+    return chosen
 
 
 def validation_key(v) -> tuple:
