@@ -40,6 +40,7 @@ def register(sub) -> None:
     p.add_argument("--samples", type=int, default=50, help="samples per window for best-of-N MPJPE")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", help="write the numbers to this JSON file")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.set_defaults(func=run_evaluate)
 
 
@@ -92,8 +93,11 @@ def run_sample(args) -> int:
 
 
 def run_evaluate(args) -> int:
+    import torch
+
     from humotion.model.evaluate import evaluate, format_table
 
+    torch.set_num_threads(max(1, args.threads))
     results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
                        max_windows=args.max_windows, samples=args.samples, seed=args.seed)
     print(format_table(results))
