@@ -87,6 +87,7 @@ class FrameRenderer:
         _ensure_headless_gl()
         self.sim = sim
         self.renderer = mujoco.Renderer(sim.model, height=height, width=width)
+        self.options = mujoco.MjvOption()
         self.data = mujoco.MjData(sim.model)
         self.camera = mujoco.MjvCamera()
         self.camera.type = int(mujoco.mjtCamera.mjCAMERA_FREE)
@@ -105,7 +106,10 @@ class FrameRenderer:
         centre = d.xpos[self.sim.root_body].copy() if lookat is None else lookat
         cam.lookat[:] = [centre[0], centre[1], 0.45 * self.height]
         cam.distance = 2.6 * self.height * (1.5 if skeleton is not None else 1.0)
-        self.renderer.update_scene(d, camera=cam)
+        self.renderer.update_scene(d, camera=cam, scene_option=self.options)
+        # Shadows and reflections cost most of a frame in software GL (headless EGL on a CPU).
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         if skeleton is not None:
             _add_skeleton(self.renderer.scene, skeleton, parents, radius=0.012 * self.height / 0.3)
         return self.renderer.render().copy()
