@@ -69,7 +69,7 @@ def main() -> int:
             linear_interpolation(partial.positions, partial.mask)
         t_lin.append(time.perf_counter() - t0)
     m, lin = statistics.median(t_model), statistics.median(t_lin)
-    params = sum(p.numel() for p in model.net.parameters() if p.requires_grad)
+    params = sum(p.numel() for n, p in model.net.named_parameters() if not n.startswith("encoder_b."))  # inference part
     size_mb = __import__("os").path.getsize(path) / 1e6
     print(f"checkpoint {path} ({size_mb:.1f} MB, {params / 1e6:.2f} M parameters), input: {what}")
     print(f"load:                       {load_s:.3f} s   (target < 1 s)")
