@@ -82,18 +82,9 @@ def retarget(motion: Motion, robot: Robot | str, options: IkOptions | None = Non
 
 
 def stand_motion(frames: int = 30, fps: float = 30.0) -> Motion:
-    """A human standing still in the canonical rest pose (feet on the floor), for smoke tests."""
+    """A human standing still in the bundled ``stand`` pose (feet on the floor), for smoke tests."""
     from humotion.motion.canonical import CANONICAL
+    from humotion.motion.poses import pose
 
-    sk = CANONICAL
-    rest = np.zeros((sk.num_joints, 3), np.float32)
-    for j in range(sk.num_joints):
-        p = sk.parents[j]
-        rest[j] = sk.offsets[j] + (rest[p] if p >= 0 else 0)
-    # Arms down rather than the T-pose offsets.
-    for side in ("l", "r"):
-        sh = sk.index(f"{side}_shoulder")
-        for k, name in enumerate((f"{side}_elbow", f"{side}_wrist", f"{side}_hand")):
-            rest[sk.index(name)] = rest[sh] + np.array([0, 0, -(0.28, 0.53, 0.61)[k]], np.float32)
-    pos = np.repeat(rest[None], frames, axis=0)
-    return Motion(pos, fps, sk, action="stand", source="stand")
+    pos = np.repeat(pose("stand")[None], frames, axis=0)
+    return Motion(pos, fps, CANONICAL, action="stand", source="stand")
