@@ -51,12 +51,34 @@ def load_yaml(path):
         text = path.read_text()
     except FileNotFoundError:
         raise ConfigError("no such file", path=path) from None
+    return parse_yaml(text, path=path)
+
+
+def line_index(node, key: tuple = (), lines: dict | None = None) -> dict[tuple, int]:
+    """{(key, path, ...) tuple: 1-based line} for every mapping key under ``node`` (keys as str)."""
+    lines = {} if lines is None else lines
+    if isinstance(node, LineDict):
+        if node.line is not None:
+            lines.setdefault(key, node.line)
+        for k, v in node.items():
+            sub = key + (str(k),)
+            if node.line_of(k) is not None:
+                lines[sub] = node.line_of(k)
+            line_index(v, sub, lines)
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            line_index(v, key + (str(i),), lines)
+    return lines
+
+
+def parse_yaml(text: str, path=None):
+    """Parse YAML ``text`` (mappings become LineDicts); errors name ``path`` and the line."""
     try:
         return yaml.load(text, Loader=_Loader)
     except ConfigError as e:
         raise ConfigError(e.reason, path=path, line=e.line, field=e.field) from None
     except yaml.MarkedYAMLError as e:
         line = e.problem_mark.line + 1 if e.problem_mark else None
-        raise ConfigError(f"invalid YAML: {e.problem}", path=path, line=line) from None
+        raise ConfigError(f"not valid YAML ({e.problem})", path=path, line=line) from None
     except yaml.YAMLError as e:
-        raise ConfigError(f"invalid YAML: {e}", path=path) from None
+        raise ConfigError(f"not valid YAML ({e})", path=path) from None

@@ -27,6 +27,7 @@ import yaml
 from humotion.errors import ConfigError
 from humotion.hardware import units
 from humotion.hardware.control_table import MODELS, ServoModel
+from humotion.yamlfile import line_index, parse_yaml
 
 SCHEMA_PATH = Path(__file__).with_name("servo_map.schema.yaml")
 ASSETS = Path(__file__).resolve().parents[1] / "assets" / "robots"
@@ -202,16 +203,10 @@ def load_servo_map(path=None, *, mjcf=None) -> ServoMap:
 
 def parse_servo_map(text: str, *, path=None) -> ServoMap:
     """Validate servo-map YAML ``text``; errors name ``path``, the line and the field."""
-    try:
-        root = yaml.compose(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        raise ConfigError(f"not valid YAML ({getattr(e, 'problem', e)})", path=path,
-                          line=None if mark is None else mark.line + 1) from None
-    if root is None or not isinstance(root, yaml.MappingNode):
+    data = parse_yaml(text, path=path)
+    if not isinstance(data, dict):
         raise ConfigError("a servo map must be a YAML mapping", path=path)
-    lines = {}
-    data = _to_python(root, (), lines)
+    lines = line_index(data)
     schema = _schema()
 
     def fail(msg, key):
@@ -255,22 +250,6 @@ def parse_servo_map(text: str, *, path=None) -> ServoMap:
         approach_speed=top["approach_speed"], on_end=top["on_end"],
         path=None if path is None else str(path),
     )
-
-
-def _to_python(node, key: tuple, lines: dict):
-    """Plain Python data from a composed YAML node, recording each key's 1-based line."""
-    lines[key] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        out = {}
-        for k_node, v_node in node.value:
-            k = str(yaml.safe_load(yaml.serialize(k_node)))
-            lines[key + (k,)] = k_node.start_mark.line + 1
-            out[k] = _to_python(v_node, key + (k,), lines)
-            lines[key + (k,)] = k_node.start_mark.line + 1
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_to_python(v, key + (str(i),), lines) for i, v in enumerate(node.value)]
-    return yaml.safe_load(yaml.serialize(node))
 
 
 _TYPES = {"str": str, "int": int, "float": float, "map": dict}

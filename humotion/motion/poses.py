@@ -10,10 +10,9 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-import yaml
-
 from humotion.errors import ConfigError, InputError
 from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
+from humotion.yamlfile import load_yaml
 
 POSES_FILE = Path(__file__).with_name("poses.yaml")
 _FIELDS = {"trunk_pitch", "head_pitch", "knee_bend", "l_upper", "l_fore", "r_upper", "r_fore"}
@@ -91,10 +90,7 @@ def build_pose(spec: dict, name: str = "?") -> np.ndarray:
 
 @lru_cache(maxsize=1)
 def _library() -> dict[str, np.ndarray]:
-    try:
-        raw = yaml.safe_load(POSES_FILE.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise ConfigError(f"invalid YAML ({e})", path=POSES_FILE) from None
+    raw = load_yaml(POSES_FILE) or {}
     if not isinstance(raw, dict):
         raise ConfigError("expected a mapping of pose name -> spec", path=POSES_FILE)
     return {str(k): build_pose(v or {}, str(k)) for k, v in raw.items()}
