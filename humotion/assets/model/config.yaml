@@ -40,7 +40,7 @@ train:
   - 0.5
   - 0.999
   max_steps: 100000
-  max_minutes: 75
+  max_minutes: 97
   checkpoint_every: 200
   log_every: 10
   out_dir: /work/runs/cvae
