@@ -28,7 +28,7 @@ from humotion.errors import ConfigError, ModelError
 from humotion.model.config import root_mode
 from humotion.model import checkpoint as ckpt
 from humotion.model import losses as L
-from humotion.model.data import BatchSampler, action_labels, fit_normalizer, load_windows, to_tensor
+from humotion.model.data import BatchSampler, action_labels, fit_normalizer, load_windows
 from humotion.model.networks import MotionDiscriminator, classifier_from_config, cvae_from_config
 from humotion.motion.preprocess import Normalizer
 
