@@ -42,12 +42,13 @@ TARGETS = {  # the issue's targets: (metric, comparison, bound)
     "velocity_limit_violations": ("==", 0),
     "self_collision_frames": ("==", 0),
     "contact_height_mean_mm": ("<=", 5.0),
+    "contact_height_max_mm": ("<=", 5.0),
     "foot_sliding_mean_mm_per_frame": ("<=", 1.0),
     "floor_penetration_mm": ("<=", 2.0),
     "hand_error_mean_mm": ("<=", 30.0),
 }
 SHOWN = ("hand_error_mean_mm", "keypoint_error_mean_mm", "joint_limit_violations", "velocity_limit_violations",
-         "max_velocity_ratio", "self_collision_frames", "contact_height_mean_mm", "contact_height_max_mm",
+         "max_velocity_ratio", "self_collision_frames", "contact_coverage", "contact_height_mean_mm", "contact_height_max_mm",
          "foot_sliding_mean_mm_per_frame", "floor_penetration_mm", "jitter_rad_s2")
 
 

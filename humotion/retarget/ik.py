@@ -16,8 +16,9 @@ import mink
 import mujoco
 import numpy as np
 
+from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import (
-    FLOOR_GEOM, SOLE_CORNER, CollisionLimit, floor_pair_geoms, ik_model, self_collision_pairs,
+    FLOOR_GEOM, SOLE_CORNER, CollisionLimit, JointBoxLimit, floor_pair_geoms, ik_model, self_collision_pairs,
 )
 from humotion.retarget.pins import FootPinTask
 from humotion.retarget.robots import Robot, collision_geoms
@@ -42,6 +43,10 @@ class IkOptions:
         limit_safety: the QP's speed limits sit this fraction inside the robot's (solver tolerance).
         range_safety: the QP's joint ranges sit this far (rad) inside the robot's.
         collision_gain: fraction of a collision pair's gap (beyond the config's margin) one step may close.
+        touchdown_height, touchdown_tilt: a landing foot is pinned once its lowest sole corner is
+            within touchdown_height (m) of the floor and its highest within touchdown_tilt more.
+        release_height: a pinned foot whose lowest point ends a frame higher than this (m) has
+            left the floor (the leg could not hold it down): it is unpinned and lands again.
     """
 
     velocity_limit: bool = True
@@ -52,6 +57,8 @@ class IkOptions:
     pinned_feet: bool = True
     hard_pins: bool = True
     touchdown_height: float = 0.004
+    touchdown_tilt: float = 0.004
+    release_height: float = 0.0045
     collision_gain: float = 0.5
     floor_margin: float = 0.001
     floor_detection_distance: float = 0.02
@@ -77,7 +84,7 @@ class IkSolver:
         self.posture_task = mink.PostureTask(self.model, cost=robot.config.posture_weight)
         self.posture_task.set_target(self.posture_q)
         self.velocity_limits = robot.velocity_limits()
-        self._joint_velocity_limit = None
+        self._box_limit = None
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model, min_distance_from_limits=o.range_safety)]
         groups = []
@@ -109,9 +116,8 @@ class IkSolver:
         if lim is not None:
             left, right = (lim.pairs_with(c) for c in self._corners)
             self._corner_pairs = {(): np.zeros_like(left), (0,): left, (1,): right, (0, 1): left | right}
-        self._foot_geoms = {}
-        for f in robot.config.feet:
-            self._foot_geoms[f.frame] = [g for n in f.geoms for g in collision_geoms(self.model, n)]
+        self._foot_floor = [FloorClearance(self.model, [g for n in f.geoms for g in collision_geoms(self.model, n)],
+                                           self._floor) for f in robot.config.feet]
 
     def limits(self, targets: Targets, fps: float) -> list:
         """The QP limits for a clip: joint ranges, collisions, servo speeds, and a base speed
@@ -121,14 +127,15 @@ class IkSolver:
         o = self.options
         root = targets.frames[0].pose[:, 4:]
         top = float(np.linalg.norm(np.diff(root, axis=0), axis=1).max() * fps) if len(root) > 1 else 0.0
-        linear = max(o.base_linear_speed, o.base_speed_headroom * top)
-        if self._joint_velocity_limit is None:
-            # 0.1 % inside the servo's limit, so the QP solver's tolerance never shows as a violation.
-            self._joint_velocity_limit = mink.VelocityLimit(
-                self.model, {j: v * (1.0 - o.limit_safety) for j, v in self.velocity_limits.items()})
-        base = mink.FreeJointVelocityLimit(self.model, max_linear_velocity=linear,
-                                           max_angular_velocity=o.base_angular_speed)
-        return self.base_limits + [self._joint_velocity_limit, base]
+        if self._box_limit is None:
+            # Ranges, servo speeds (0.1 % inside the servo's limit, so the QP solver's tolerance
+            # never shows as a violation) and the base speed, as one set of QP rows.
+            self._box_limit = JointBoxLimit(
+                self.model, {j: v * (1.0 - o.limit_safety) for j, v in self.velocity_limits.items()},
+                base_linear=o.base_linear_speed, base_angular=o.base_angular_speed,
+                min_distance_from_limits=o.range_safety)
+        self._box_limit.base_linear = max(o.base_linear_speed, o.base_speed_headroom * top)
+        return [self._box_limit] + self.base_limits[1:]
 
     def make_tasks(self, targets: Targets) -> list[mink.FrameTask]:
         tasks = []
@@ -211,8 +218,8 @@ class IkSolver:
                     continue
                 if pin[s] is None:
                     pose = self._flat_on_floor(task, k, rot[t, k], conf)
-                    if t > 0 and self._sole_height(foot_frames[s], conf) > o.touchdown_height:
-                        # Still in the air (the robot lags the human): come down level, here.
+                    if t > 0 and not self._touched_down(conf, s):
+                        # Still in the air or tilted (the robot lags the human): come down level, here.
                         task.pos_target[k], task.rot_target[k] = pose
                         task.cost[k] = landing_cost[s]
                         continue
@@ -258,6 +265,12 @@ class IkSolver:
                 task.previous = v * dt
             if o.floor_limit:
                 self._lift_above_floor(conf)
+            for s in range(2):
+                if pinned[t, s] and pins[s].height is None and self._foot_floor[s](conf.data).min() > o.release_height:
+                    # Its height was not held (not settled yet, or the leg could not hold it down,
+                    # e.g. at full stretch) and it has left the floor: it lands again, flat.
+                    pinned[t, s] = False
+                    pin[s] = hold[s] = None
             qpos[t] = conf.q
         return qpos, pinned
 
@@ -304,11 +317,14 @@ class IkSolver:
                 return True
         return False
 
-    def _sole_height(self, frame, conf) -> float:
-        """Height (m) of the lowest foot geom above the floor."""
-        d = conf.data
-        return float(min(mujoco.mj_geomDistance(self.model, d, g, self._floor, 0.2, self._fromto)
-                         for g in self._foot_geoms[frame.name]))
+    def _touched_down(self, conf, side: int) -> bool:
+        """True when a foot has come down flat: its lowest sole corner within touchdown_height
+        of the floor and its highest within touchdown_tilt more (a heel or toe strike first
+        levels out, free to move, before it is pinned)."""
+        corners = self._corners[side]
+        z = conf.data.geom_xpos[corners, 2] - self.model.geom_size[corners, 0]
+        o = self.options
+        return z.min() <= o.touchdown_height and z.max() <= o.touchdown_height + o.touchdown_tilt
 
     def _lift_above_floor(self, conf: mink.Configuration) -> None:
         """Raise the base by the depth of any geom below the floor (the linearised floor limit

@@ -10,9 +10,9 @@ from __future__ import annotations
 import mink
 import mujoco
 import numpy as np
-from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.limits.limit import Constraint
 
+from humotion.retarget.jacobians import PointJacobians
 from humotion.retarget.robots import Robot, collision_geoms
 
 FLOOR_GEOM = "humotion_ik_floor"
@@ -99,6 +99,19 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self.pair_min_distance = np.array(min_dist)
         self.pair_detection = np.array(detect)
         self._init_broadphase(model)
+        self._ss_bound2 = (self._ss_rsum + self.pair_detection[self._ss_idx]) ** 2
+        self._pg_bound = self._pg_rother + self.pair_detection[self._pg_idx]
+        self._detect_list = self.pair_detection.tolist()
+        planes = np.unique(self._pg_plane)
+        self._static_plane = None
+        if len(planes) == 1 and model.body_weldid[model.geom_bodyid[planes[0]]] == 0:
+            d = mujoco.MjData(model)
+            mujoco.mj_kinematics(model, d)
+            self._static_plane = (d.geom_xpos[planes[0]].copy(), d.geom_xmat[planes[0]][[2, 5, 8]].copy())
+        self._fromto_all = np.zeros((len(pairs), 6))
+        self._dist_all = np.zeros(len(pairs))
+        self._pair_bodies = model.geom_bodyid[self._pair_array]
+        self._point_jacobians = PointJacobians(model)
 
     def pairs_with(self, geoms) -> np.ndarray:
         """(n_pairs,) bool mask of the pairs involving any of ``geoms`` (for :attr:`skip`)."""
@@ -109,30 +122,139 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         probe = mink.CollisionAvoidanceLimit(model, geom_pairs, broadphase=False)
         return sorted(probe.geom_id_pairs)
 
+    def _fallback_normal(self, data: mujoco.MjData, idx: int) -> np.ndarray:
+        """Direction from geom 1 to geom 2 of a pair that touches exactly: a plane's normal
+        (towards the other geom), else the line between the geom centres."""
+        g1, g2 = self.geom_id_pairs[idx]
+        plane = mujoco.mjtGeom.mjGEOM_PLANE
+        if self.model.geom_type[g1] == plane:
+            return data.geom_xmat[g1][[2, 5, 8]].copy()
+        if self.model.geom_type[g2] == plane:
+            return -data.geom_xmat[g2][[2, 5, 8]]
+        v = data.geom_xpos[g2] - data.geom_xpos[g1]
+        return v / max(np.linalg.norm(v), 1e-12)
+
+    def _survivors(self, data: mujoco.MjData) -> np.ndarray:
+        """Pairs not in :attr:`skip` whose bounding spheres (or, against a plane, the geom's
+        bounding sphere) come within the pair's own detection distance."""
+        xpos = data.geom_xpos
+        diff = xpos[self._ss_g1] - xpos[self._ss_g2]
+        near = self._ss_idx[(diff * diff).sum(axis=1) <= self._ss_bound2]
+        if self._static_plane is not None:  # one plane fixed to the world (the IK floor)
+            point, up = self._static_plane
+            signed = (xpos[self._pg_other] - point) @ up
+        else:
+            up = data.geom_xmat[self._pg_plane][:, [2, 5, 8]]
+            signed = np.einsum("ij,ij->i", up, xpos[self._pg_other] - xpos[self._pg_plane])
+        out = np.concatenate([self._keep_idx, near, self._pg_idx[signed <= self._pg_bound]])
+        return out[~self.skip[out]]
+
     def compute_qp_inequalities(self, configuration, dt):
         del dt
         model, data = self.model, configuration.data
-        indices = self._broadphase_survivors(data) if self.max_num_contacts else []
-        rows, bounds = [], []
-        self.last_active = []
-        skip = self.skip
-        for idx in indices:
-            if skip[idx]:
-                continue
-            g1, g2 = self.geom_id_pairs[idx]
-            distmax = self.pair_detection[idx]
-            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
-            if dist >= distmax - 1e-12:
-                continue
-            row = compute_contact_normal_jacobian(
-                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
-            # Inside the margin the bound turns negative: the pair must move apart again.
-            bounds.append(self.pair_gain[idx] * (dist - self.pair_min_distance[idx]))
-            self.last_active.append(idx)
-            rows.append(-row if dist >= 0 else row)
-        if not rows:
+        indices = self._survivors(data) if self.max_num_contacts else []
+        ft, dist = self._fromto_all, self._dist_all
+        active = []
+        pairs, detect, distance = self.geom_id_pairs, self._detect_list, mujoco.mj_geomDistance
+        for idx in indices.tolist() if len(indices) else []:
+            g1, g2 = pairs[idx]
+            d = distance(model, data, g1, g2, detect[idx], ft[idx])
+            if d < detect[idx] - 1e-12:
+                dist[idx] = d
+                active.append(idx)
+        self.last_active = active
+        if not active:
             return Constraint()
-        return Constraint(G=np.array(rows), h=np.array(bounds))
+        act = np.array(active)
+        d = dist[act]
+        fa = ft[act]
+        # Contact normal from geom 1 to geom 2; the from-to vector flips inside a penetration.
+        n = fa[:, 3:] - fa[:, :3]
+        norm = np.sqrt((n * n).sum(axis=1))
+        touching = norm <= 1e-12
+        n *= (np.where(d >= 0, 1.0, -1.0) / np.where(touching, 1.0, norm))[:, None]
+        if touching.any():  # touching exactly: no from-to direction
+            for k in np.flatnonzero(touching):
+                n[k] = self._fallback_normal(data, act[k])
+        # Separation rate n . (J2 - J1) dq at the witness points; the row bounds its decrease.
+        bodies = self._pair_bodies[act]
+        rows = self._point_jacobians.along(data, np.concatenate([bodies[:, 0], bodies[:, 1]]),
+                                           np.concatenate([fa[:, :3], fa[:, 3:]]), np.concatenate([n, -n]))
+        G = rows[: len(act)] + rows[len(act):]
+        return Constraint(G=G, h=self.pair_gain[act] * (d - self.pair_min_distance[act]))
+
+
+class JointBoxLimit(mink.ConfigurationLimit):
+    """mink's ConfigurationLimit, VelocityLimit and FreeJointVelocityLimit as one set of rows.
+
+    Each of the three bounds the per-step displacement of a dof from above and below; for a
+    dof bounded by both its range and its speed only the tighter bound can be active, so this
+    limit emits one upper and one lower row per dof, ``max(-gain * (q - lower), -v_max * dt)
+    <= dq <= min(gain * (upper - q), v_max * dt)``, plus the free joint's body-frame linear
+    rows. The feasible set is the intersection of the three limits' (identical QP solutions),
+    with half the rows for the QP solver.
+
+    Args:
+        model: MuJoCo model (hinge, slide and one free joint; limited ball joints are refused).
+        velocities: {joint name: max speed (rad/s or m/s)}; joints not named have no speed limit.
+        base_linear, base_angular: free joint speed limits (m/s, rad/s, body frame), or None.
+        gain, min_distance_from_limits: as for :class:`mink.ConfigurationLimit`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, velocities: dict[str, float] | None = None,
+                 base_linear: float | None = None, base_angular: float | None = None,
+                 gain: float = 0.95, min_distance_from_limits: float = 0.0):
+        super().__init__(model, gain=gain, min_distance_from_limits=min_distance_from_limits)
+        if len(self._ball_qposadr):
+            raise ValueError("JointBoxLimit does not handle limited ball joints")
+        nv = model.nv
+        vmax = np.full(nv, np.inf)
+        qadr = np.full(nv, -1)
+        for j in range(model.njnt):
+            if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                qadr[model.jnt_dofadr[j]] = model.jnt_qposadr[j]
+        for name, v in (velocities or {}).items():
+            vmax[model.jnt_dofadr[model.joint(name).id]] = v
+        self._lin_dofs = None
+        free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
+        if free and base_angular is not None:
+            vmax[model.jnt_dofadr[free[0]] + 3:model.jnt_dofadr[free[0]] + 6] = base_angular
+        if free and base_linear is not None:
+            self._lin_dofs = model.jnt_dofadr[free[0]] + np.arange(3)
+            self._base_body = int(model.jnt_bodyid[free[0]])
+            self.base_linear = float(base_linear)
+        ranged = np.zeros(nv, bool)
+        if len(self.indices):
+            ranged[self.indices] = True
+        self._dofs = np.flatnonzero(ranged | np.isfinite(vmax))
+        self._vmax = vmax[self._dofs]
+        self._ranged = ranged[self._dofs]
+        self._qadr = qadr[self._dofs][self._ranged]
+        n = len(self._dofs)
+        n_lin = 0 if self._lin_dofs is None else 3
+        self._G = np.zeros((2 * (n + n_lin), nv))
+        self._G[np.arange(n), self._dofs] = 1.0
+        self._G[n + np.arange(n), self._dofs] = -1.0
+        self._h = np.empty(2 * (n + n_lin))
+        self._n = n
+
+    def compute_qp_inequalities(self, configuration, dt):
+        q = configuration.q
+        n, h = self._n, self._h
+        step = self._vmax * dt
+        upper, lower = step.copy(), step.copy()
+        qa = self._qadr
+        r = self._ranged
+        upper[r] = np.minimum(step[r], self.gain * (self.upper[qa] - q[qa]))
+        lower[r] = np.minimum(step[r], self.gain * (q[qa] - self.lower[qa]))
+        h[:n] = upper
+        h[n:2 * n] = lower
+        if self._lin_dofs is not None:
+            R = configuration.data.xmat[self._base_body].reshape(3, 3)
+            self._G[2 * n:2 * n + 3, self._lin_dofs] = R.T
+            self._G[2 * n + 3:, self._lin_dofs] = -R.T
+            h[2 * n:] = self.base_linear * dt
+        return Constraint(G=self._G, h=h)
 
 
 def self_collision_pairs(robot: Robot, model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]:

@@ -3,7 +3,8 @@
 Every retarget reports them (``retarget_metrics.json``): keypoint and hand errors against the
 scaled targets (mm), joint-limit and velocity-limit violations (counts; must be 0),
 self-collision frames (configured pairs penetrating), foot sliding while in contact (mm/frame),
-height of the foot's lowest point above the floor in contact frames, the sole
+the share of the human's foot-contact frames in which the robot's foot is held on the floor
+(``contact_coverage``), height of the foot's lowest point above the floor in contact frames, the sole
 frame's mean height there, and floor penetration (mm), and jitter (mean |joint acceleration|, rad/s^2).
 """
 
@@ -15,6 +16,7 @@ import mink
 import mujoco
 import numpy as np
 
+from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import FLOOR_GEOM, robot_collision_geoms, self_collision_pairs
 from humotion.retarget.robots import Robot
 from humotion.retarget.targets import Targets
@@ -40,6 +42,7 @@ class RetargetMetrics:
     self_collision_frames: int
     min_self_distance_mm: float
     contact_frames: int
+    contact_coverage: float
     contact_height_mean_mm: float
     contact_height_max_mm: float
     sole_height_mean_mm: float
@@ -58,6 +61,8 @@ class MetricsEvaluator:
     """Computes :class:`RetargetMetrics`; build once per robot (geom pairs are resolved once)."""
 
     def __init__(self, robot: Robot, model: mujoco.MjModel):
+        from humotion.retarget.robots import collision_geoms
+
         self.robot = robot
         self.model = model  # the IK model (robot + floor plane)
         self.data = mujoco.MjData(model)
@@ -66,10 +71,9 @@ class MetricsEvaluator:
             mink.CollisionAvoidanceLimit(model, pairs).geom_id_pairs if pairs else np.zeros((0, 2)), int
         ).reshape(-1, 2)
         self.floor = model.geom(FLOOR_GEOM).id
-        self.robot_geoms = np.array(robot_collision_geoms(model), int)
-        from humotion.retarget.robots import collision_geoms
-
-        self.foot_geoms = [np.array([g for n in f.geoms for g in collision_geoms(model, n)], int)
+        robot_geoms = np.array(robot_collision_geoms(model), int)
+        self.robot_floor = FloorClearance(model, robot_geoms, self.floor)
+        self.foot_floor = [FloorClearance(model, [g for n in f.geoms for g in collision_geoms(model, n)], self.floor)
                            for f in robot.config.feet]
         joints = robot.joint_names
         self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
@@ -88,51 +92,66 @@ class MetricsEvaluator:
         """
         m, d = self.model, self.data
         T = len(qpos)
-        contacts = targets.contacts if pinned is None else pinned
+        human = targets.contacts
+        contacts = human if pinned is None else pinned
         tracked = [f for f in targets.frames if f.position_weight > 0]
-        errors = np.zeros((T, len(tracked)))
-        soles = np.zeros((T, 2, 3))
-        foot_gap = np.zeros((T, 2))  # lowest point of each foot above the floor, in contact frames
         feet = targets.feet
-        min_self = np.inf
-        collide_frames = 0
-        min_floor = np.inf
-        rb = m.geom_rbound
-        fromto = np.empty(6)
-        track_pos = _Positions(m, [(f.name, f.kind) for f in tracked])
-        sole_pos = _Positions(m, [(f.name, f.kind) for f in feet])
-        track_targets = np.stack([f.pose[:, 4:] for f in tracked], axis=1) if tracked else np.zeros((T, 0, 3))
-        track = np.empty((T, len(tracked), 3))
-        g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
-        rsum = rb[g1] + rb[g2]
-        watch, watch_rb = self.robot_geoms, rb[self.robot_geoms]
+        # One forward-kinematics pass; everything else works on the stored poses.
+        xpos = np.empty((T, m.nbody, 3))
+        site_xpos = np.empty((T, m.nsite, 3))
+        geom_xpos = np.empty((T, m.ngeom, 3))
+        geom_xmat = np.empty((T, m.ngeom, 9))
         for t in range(T):
             d.qpos[:] = qpos[t]
             mujoco.mj_kinematics(m, d)
-            track[t] = track_pos(d)
-            soles[t] = sole_pos(d)
-            xpos = d.geom_xpos
-            for s in range(2):
-                if contacts[t, s]:
-                    g = self.foot_geoms[s]
-                    bottom = xpos[g, 2] - rb[g]
-                    near = g[bottom <= bottom.min() + 0.01]  # only the lowest geoms can be the lowest point
-                    foot_gap[t, s] = min(mujoco.mj_geomDistance(m, d, int(k), self.floor, 0.5, fromto) for k in near)
-            if len(g1):
-                diff = xpos[g1] - xpos[g2]
-                gap = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - rsum
-                close = np.flatnonzero(gap < 0.005)  # only pairs whose bounding spheres (nearly) touch can collide
-                if len(close) < len(gap):
-                    min_self = min(min_self, float(np.delete(gap, close).min()))  # a lower bound for the rest
-                hit = False
-                for i in close:
+            xpos[t], site_xpos[t] = d.xpos, d.site_xpos
+            geom_xpos[t], geom_xmat[t] = d.geom_xpos, d.geom_xmat
+        poses = {"body": xpos, "site": site_xpos, "geom": geom_xpos}
+        track = _positions(m, tracked, poses)  # (T, K, 3)
+        soles = _positions(m, feet, poses)  # (T, 2, 3)
+        track_targets = np.stack([f.pose[:, 4:] for f in tracked], axis=1) if tracked else np.zeros((T, 0, 3))
+        errors = np.linalg.norm(track - track_targets, axis=2) if tracked else np.zeros((T, 0))
+
+        def restore(t):  # what mj_geomDistance reads, for frame t
+            d.geom_xpos[:], d.geom_xmat[:] = geom_xpos[t], geom_xmat[t]
+
+        # Lowest point of each foot above the floor, in contact frames.
+        foot_gap = np.zeros((T, 2))
+        for s, fc in enumerate(self.foot_floor):
+            g = fc.geoms
+            z = fc.closed_form(geom_xpos[:, g], geom_xmat[:, g])
+            for t in np.flatnonzero(contacts[:, s]) if len(fc.other) else []:
+                restore(t)
+                z[t, fc.other] = [fc.distance(d, i, 0.5) for i in fc.other]
+            foot_gap[:, s] = z.min(axis=1)
+        # Floor penetration: the lowest robot geom over the clip.
+        rf = self.robot_floor
+        z = rf.closed_form(geom_xpos[:, rf.geoms], geom_xmat[:, rf.geoms])
+        if len(rf.other):
+            low = rf.lower_bound(geom_xpos[:, rf.geoms[rf.other]], rf.other) < 0.005
+            for t, k in zip(*np.nonzero(low)):
+                restore(t)
+                z[t, rf.other[k]] = rf.distance(d, rf.other[k], 0.01)
+            z[:, rf.other] = np.where(low, z[:, rf.other], np.inf)
+        min_floor = float(np.nanmin(z)) if z.size else np.inf
+        # Self-collision: exact distances only where the bounding spheres (nearly) touch.
+        min_self, collide_frames = np.inf, 0
+        g1, g2 = self.self_pairs[:, 0], self.self_pairs[:, 1]
+        if len(g1):
+            rb = m.geom_rbound
+            gap = np.linalg.norm(geom_xpos[:, g1] - geom_xpos[:, g2], axis=2) - (rb[g1] + rb[g2])  # (T, P)
+            close = gap < 0.005
+            if (~close).any():
+                min_self = float(gap[~close].min())  # a lower bound for the pairs not computed
+            fromto = np.empty(6)
+            hit = np.zeros(T, bool)
+            for t in np.flatnonzero(close.any(axis=1)):
+                restore(t)
+                for i in np.flatnonzero(close[t]):
                     dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.05, fromto)
                     min_self = min(min_self, dist)
-                    hit |= dist < 0.0
-                collide_frames += int(hit)
-            for g in watch[xpos[watch, 2] - watch_rb < 0.005]:
-                min_floor = min(min_floor, mujoco.mj_geomDistance(m, d, int(g), self.floor, 0.01, fromto))
-        errors = np.linalg.norm(track - track_targets, axis=2) if tracked else errors
+                    hit[t] |= dist < 0.0
+            collide_frames = int(hit.sum())
 
         angles = qpos[:, self.qadr]
         lo, hi = self.ranges[:, 0], self.ranges[:, 1]
@@ -169,6 +188,7 @@ class MetricsEvaluator:
             self_collision_frames=collide_frames,
             min_self_distance_mm=_mm(min_self) if np.isfinite(min_self) else 1000.0,
             contact_frames=int(contacts.any(axis=1).sum()),
+            contact_coverage=float((contacts & human).sum() / human.sum()) if human.any() else 1.0,
             contact_height_mean_mm=_mm(c_heights.mean()) if c_heights.size else 0.0,
             contact_height_max_mm=_mm(c_heights.max()) if c_heights.size else 0.0,
             sole_height_mean_mm=_mm(sole_heights.mean()) if sole_heights.size else 0.0,
@@ -182,24 +202,15 @@ class MetricsEvaluator:
         return metrics, residuals
 
 
-class _Positions:
-    """Gathers the world positions of named sites / bodies / geoms from MjData in one go."""
-
-    def __init__(self, model, frames):
-        obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}
-        self.groups = []
-        for kind, attr in (("site", "site_xpos"), ("body", "xpos"), ("geom", "geom_xpos")):
-            rows = [k for k, (_, kd) in enumerate(frames) if kd == kind]
-            ids = [mujoco.mj_name2id(model, obj[kind], frames[k][0]) for k in rows]
-            if rows:
-                self.groups.append((np.array(rows), np.array(ids), attr))
-        self.n = len(frames)
-
-    def __call__(self, data) -> np.ndarray:
-        out = np.empty((self.n, 3))
-        for rows, ids, attr in self.groups:
-            out[rows] = getattr(data, attr)[ids]
-        return out
+def _positions(model: mujoco.MjModel, frames, poses: dict) -> np.ndarray:
+    """(T, len(frames), 3) world positions of named sites / bodies / geoms, from stored poses
+    ``{"site": (T, nsite, 3), "body": (T, nbody, 3), "geom": (T, ngeom, 3)}``."""
+    obj = {"site": mujoco.mjtObj.mjOBJ_SITE, "body": mujoco.mjtObj.mjOBJ_BODY, "geom": mujoco.mjtObj.mjOBJ_GEOM}
+    T = len(poses["body"])
+    out = np.empty((T, len(frames), 3))
+    for k, f in enumerate(frames):
+        out[:, k] = poses[f.kind][:, mujoco.mj_name2id(model, obj[f.kind], f.name)]
+    return out
 
 
 def _mm(x) -> float:

@@ -111,7 +111,13 @@ def leg_length(lengths, zero, mapped) -> tuple[float, float]:
 
 def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """World position (3,) and rotation (3, 3) of every configured frame with all hinges at 0
-    and the base at the origin, identity orientation."""
+    and the base at the origin, identity orientation (computed once per robot; read-only)."""
+    if "_zero_pose_frames" not in robot.__dict__:
+        robot.__dict__["_zero_pose_frames"] = _zero_pose_frames(robot)
+    return robot.__dict__["_zero_pose_frames"]
+
+
+def _zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     m = robot.model
     d = mujoco.MjData(m)
     q = m.qpos0.copy()
@@ -124,7 +130,10 @@ def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     names = [(t.frame, t.frame_type) for t in cfg.targets] + [(f.frame, f.frame_type) for f in cfg.feet]
     for name, kind in names:
         kind = frame_type_of(m, name, kind)
-        out[name] = frame_pose(m, d, name, kind)
+        pos, rot = frame_pose(m, d, name, kind)
+        pos.setflags(write=False)
+        rot.setflags(write=False)
+        out[name] = (pos, rot)
     return out
 
 

@@ -17,13 +17,17 @@ import numpy as np
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
     """(K, 3) rotation vectors of (K, 3, 3) rotation matrices."""
-    tr = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) * 0.5, -1.0, 1.0)
+    tr = np.clip((R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0) * 0.5, -1.0, 1.0)
     angle = np.arccos(tr)
-    w = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)
+    w = np.empty((len(R), 3))
+    w[:, 0] = R[:, 2, 1] - R[:, 1, 2]
+    w[:, 1] = R[:, 0, 2] - R[:, 2, 0]
+    w[:, 2] = R[:, 1, 0] - R[:, 0, 1]
     s = np.sin(angle)
     small = s < 1e-6
     scale = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, s)))
-    return w * scale[:, None]
+    w *= scale[:, None]
+    return w
 
 
 class StackedFrameTask(BaseTask):
@@ -55,8 +59,10 @@ class StackedFrameTask(BaseTask):
         self.previous = np.zeros(model.nv)
         self.posture_qadr = np.asarray(posture_qadr, int)
         self._jac = np.zeros((K, 6, model.nv))
-        self._jp = np.zeros((3, model.nv))
-        self._jr = np.zeros((3, model.nv))
+        self._e = np.zeros((K, 6))
+        n_rows = 6 * K + 2 * len(self.posture_dofs)
+        self._W = np.zeros((n_rows, model.nv))
+        self._err = np.zeros(n_rows)
         self._posture_rows = np.zeros((len(self.posture_dofs), model.nv))
         self._posture_rows[np.arange(len(self.posture_dofs)), self.posture_dofs] = 1.0
         for kind in ("site", "body", "geom"):
@@ -79,44 +85,48 @@ class StackedFrameTask(BaseTask):
     def errors(self, data: mujoco.MjData) -> np.ndarray:
         """(K, 6) current - target: position (m) and rotation vector (rad), world frame
         (rotation rows only where an orientation cost is set, else 0)."""
+        return self._errors(data).copy()
+
+    def _errors(self, data: mujoco.MjData) -> np.ndarray:
+        """:meth:`errors` into a buffer reused by every call."""
         pos, rot = self.frame_poses(data)
-        e = np.zeros((len(self.ids), 6))
+        e = self._e
         e[:, :3] = pos - self.pos_target
-        o = np.where(self.cost[:, 3:].any(axis=1))[0]
-        if len(o):
-            e[o, 3:] = rotation_log(rot[o] @ np.transpose(self.rot_target[o], (0, 2, 1)))
+        e[:, 3:] = rotation_log(rot @ np.transpose(self.rot_target, (0, 2, 1)))
+        e[:, 3:] *= self.cost[:, 3:] > 0
         return e
 
     def _jacobians(self, data: mujoco.MjData) -> np.ndarray:
-        m, jp, jr = self.model, self._jp, self._jr
+        m, jac = self.model, self._jac
         for k, (i, kind) in enumerate(zip(self.ids, self.kinds)):
             if kind == "site":
-                mujoco.mj_jacSite(m, data, jp, jr, i)
+                mujoco.mj_jacSite(m, data, jac[k, :3], jac[k, 3:], i)
             elif kind == "body":
-                mujoco.mj_jacBody(m, data, jp, jr, i)
+                mujoco.mj_jacBody(m, data, jac[k, :3], jac[k, 3:], i)
             else:
-                mujoco.mj_jacGeom(m, data, jp, jr, i)
-            self._jac[k, :3] = jp
-            self._jac[k, 3:] = jr
-        return self._jac
+                mujoco.mj_jacGeom(m, data, jac[k, :3], jac[k, 3:], i)
+        return jac
 
     def compute_qp_residual(self, configuration):
+        # Rows with zero cost stay in as zero rows: cheaper than selecting the others.
         data = configuration.data
-        e = self.errors(data).reshape(-1)
-        J = self._jacobians(data).reshape(-1, self.model.nv)
+        K6 = 6 * len(self.ids)
         c = self.cost.reshape(-1)
-        keep = c > 0
-        W = J[keep] * c[keep, None]
-        err = -c[keep] * e[keep]
-        if self.posture_cost > 0 and len(self.posture_dofs):
-            q = configuration.data.qpos
-            pe = q[self.posture_qadr] - self.posture_target[self.posture_qadr]
-            W = np.vstack([W, self.posture_cost * self._posture_rows])
-            err = np.concatenate([err, -self.posture_cost * pe])
-        if self.smooth_cost > 0:
-            W = np.vstack([W, self.smooth_cost * self._posture_rows])
-            err = np.concatenate([err, self.smooth_cost * self.previous[self.posture_dofs]])
-        return W, err, 0.0
+        W, err = self._W, self._err
+        np.multiply(self._jacobians(data).reshape(K6, -1), c[:, None], out=W[:K6])
+        np.multiply(self._errors(data).reshape(-1), -c, out=err[:K6])
+        P = len(self.posture_dofs)
+        rows = K6
+        if self.posture_cost > 0 and P:
+            q = data.qpos
+            W[rows:rows + P] = self.posture_cost * self._posture_rows
+            err[rows:rows + P] = -self.posture_cost * (q[self.posture_qadr] - self.posture_target[self.posture_qadr])
+            rows += P
+        if self.smooth_cost > 0 and P:
+            W[rows:rows + P] = self.smooth_cost * self._posture_rows
+            err[rows:rows + P] = self.smooth_cost * self.previous[self.posture_dofs]
+            rows += P
+        return W[:rows], err[:rows], 0.0
 
     def compute_qp_objective(self, configuration):
         W, err, _ = self.compute_qp_residual(configuration)

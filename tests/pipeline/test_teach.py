@@ -1,13 +1,10 @@
 """Teach-in on the virtual servo bus: positions set by the test, as a person would by hand."""
 
-import numpy as np
-import pytest
 
 from humotion.hardware.link import ServoLink
 from humotion.hardware.servo_map import default_servo_map_path, load_servo_map
 from humotion.hardware.units import radians_to_ticks
 from humotion.hardware.virtual_bus import VirtualServoBus
-from humotion.pipeline.keyframes import load_keyframes
 from humotion.pipeline.teach import record_keys
 from humotion.yamlfile import load_yaml
 

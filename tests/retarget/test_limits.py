@@ -1,11 +1,13 @@
-"""CollisionLimit and the IK model: the displacement bound, push-out, the floor and sole corners."""
+"""CollisionLimit, JointBoxLimit and the IK model: the displacement bound, push-out, the floor
+and sole corners, and the merged range / speed rows."""
 
 import mink
 import mujoco
 import numpy as np
 import pytest
 
-from humotion.retarget.limits import FLOOR_GEOM, SOLE_CORNER, CollisionLimit, ik_model
+from humotion.retarget.ik import SOLVER
+from humotion.retarget.limits import FLOOR_GEOM, SOLE_CORNER, CollisionLimit, JointBoxLimit, ik_model
 
 
 @pytest.fixture(scope="module")
@@ -52,3 +54,56 @@ def test_far_pairs_add_no_rows(model, humo20):
     conf = mink.Configuration(model, humo20.posture())
     lim = CollisionLimit(model, [([(["head"], ["l_foot_wide"])], 0.01, 0.05, 0.5)])
     assert lim.compute_qp_inequalities(conf, 1 / 30).inactive
+
+
+def test_joint_box_limit_solves_like_minks_three_limits(model, humo20):
+    """Same QP solution as ConfigurationLimit + VelocityLimit + FreeJointVelocityLimit, with
+    fewer rows, for poses near and at the joint ranges and targets that drive into them."""
+    speeds = humo20.velocity_limits()
+    box = JointBoxLimit(model, speeds, base_linear=0.5, base_angular=2.0)
+    mink_limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, speeds),
+                   mink.FreeJointVelocityLimit(model, max_linear_velocity=0.5, max_angular_velocity=2.0)]
+    rng = np.random.default_rng(0)
+    lo, hi = model.jnt_range[1:, 0], model.jnt_range[1:, 1]
+    task = mink.PostureTask(model, cost=1.0)
+    hits = 0
+    for _ in range(30):
+        q = humo20.posture().copy()
+        q[7:] = np.clip(q[7:] + rng.normal(size=model.nq - 7), lo, hi)  # some joints at their range
+        conf = mink.Configuration(model, q)
+        target = q.copy()
+        target[:3] += rng.normal(size=3)
+        target[7:] += rng.normal(size=model.nq - 7) * 2.0
+        task.set_target(target)
+        a = mink.solve_ik(conf, [task], 1 / 30, SOLVER, damping=1e-6, limits=mink_limits)
+        b = mink.solve_ik(conf, [task], 1 / 30, SOLVER, damping=1e-6, limits=[box])
+        np.testing.assert_allclose(b, a, atol=1e-6)
+        hits += int(np.isclose(np.abs(a[6:]), np.array([speeds[n] for n in humo20.joint_names])).any())
+    assert hits > 20  # the speed bound was active, not just the ranges
+    rows = sum(len(lim.compute_qp_inequalities(conf, 1 / 30).h) for lim in mink_limits)
+    assert len(box.compute_qp_inequalities(conf, 1 / 30).h) < 0.6 * rows
+
+
+def test_joint_box_limit_refuses_limited_ball_joints():
+    m = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint type="ball" range="0 1" limited="true"/><geom size="0.1"/>'
+        "</body></worldbody></mujoco>")
+    with pytest.raises(ValueError, match="ball"):
+        JointBoxLimit(m)
+
+
+def test_a_sole_corner_exactly_on_the_floor_is_held_up_not_sideways(model, humo20):
+    """At zero distance mj_geomDistance gives no from-to direction: the floor's normal is used."""
+    corners = [g for g in range(model.ngeom) if model.geom(g).name.startswith(SOLE_CORNER)]
+    lim = CollisionLimit(model, [([(corners, [FLOOR_GEOM])], 0.0, 0.02, 0.85)])
+    conf = mink.Configuration(model, humo20.posture())
+    corner = corners[0]
+    q = conf.q.copy()
+    q[2] -= conf.data.geom_xpos[corner, 2] - model.geom_size[corner, 0]  # that corner at z = 0 exactly
+    conf.update(q)
+    c = lim.compute_qp_inequalities(conf, 1 / 30)
+    row = c.G[lim.last_active.index(next(i for i in lim.last_active if corner in lim.geom_id_pairs[i]))]
+    jac = np.zeros((3, model.nv))
+    p = conf.data.geom_xpos[corner] - [0, 0, model.geom_size[corner, 0]]
+    mujoco.mj_jac(model, conf.data, jac, None, p, model.geom_bodyid[corner])
+    np.testing.assert_allclose(row, -jac[2], atol=1e-9)  # -dz <= 0: the corner may not go down

@@ -1,6 +1,5 @@
 """Each quality metric on hand-made robot trajectories with a known answer."""
 
-import mujoco
 import numpy as np
 import pytest
 

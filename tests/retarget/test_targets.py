@@ -5,7 +5,7 @@ import pytest
 
 from humotion.retarget.targets import build_targets, frame_from_axes, orientation_rule, zero_pose_frames
 
-from rt_helpers import J, standing
+from rt_helpers import standing
 
 
 def _targets(robot, p):
