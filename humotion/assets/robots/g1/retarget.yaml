@@ -46,23 +46,39 @@ collision_pairs:
   - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
   - [[left_wrist_collision, left_hand_collision], [right_wrist_collision, right_hand_collision]]
 
-actuators:                     # position servos the physics check adds (the MJCF has none)
-  default: {kp: 40.0, damping: 2.0, force: 88.0}
+# Position servos the physics check adds (the MJCF has none): kp N m/rad, damping (kv) N m s/rad,
+# force = torque clamp N m. Forces are the G1's published peak torques (29-DoF URDF effort limits).
+# Playback has no balance controller, so the leg and waist servos alone hold the 33 kg body on its
+# plan: kp > m g h / 2 ~ 110 per ankle just not to topple (the old kp 30 fell after 1.6 s standing),
+# and servo give still tipped plans with 3-5 cm CoM margin below kp ~800. kp 1000 sits above that
+# knee (360 of the 383 Bandai gestures stay up, benchmarks/sim_gestures.py --robot g1 --no-repair;
+# none with the old gains); the torque clamp, not kp, bounds what a servo does. kv = 0.05 kp
+# (damping ratio ~0.3 for an ankle in stance, 0.8-1 for a swinging hip); arms and wrists lightly
+# damped (0.35-0.65) so a wave does not lag. Stable at the check's 2 ms step.
+actuators:
+  default: {kp: 200.0, damping: 4.0, force: 25.0}          # shoulders, elbows
   joints:
-    left_hip_pitch_joint: {kp: 100.0, damping: 2.0, force: 139.0}
-    right_hip_pitch_joint: {kp: 100.0, damping: 2.0, force: 139.0}
-    left_knee_joint: {kp: 100.0, damping: 2.0, force: 139.0}
-    right_knee_joint: {kp: 100.0, damping: 2.0, force: 139.0}
-    left_ankle_pitch_joint: {kp: 30.0, damping: 1.0, force: 50.0}
-    right_ankle_pitch_joint: {kp: 30.0, damping: 1.0, force: 50.0}
-    left_ankle_roll_joint: {kp: 30.0, damping: 1.0, force: 50.0}
-    right_ankle_roll_joint: {kp: 30.0, damping: 1.0, force: 50.0}
-    left_wrist_roll_joint: {kp: 15.0, damping: 0.5, force: 25.0}
-    right_wrist_roll_joint: {kp: 15.0, damping: 0.5, force: 25.0}
-    left_wrist_pitch_joint: {kp: 5.0, damping: 0.2, force: 5.0}
-    right_wrist_pitch_joint: {kp: 5.0, damping: 0.2, force: 5.0}
-    left_wrist_yaw_joint: {kp: 5.0, damping: 0.2, force: 5.0}
-    right_wrist_yaw_joint: {kp: 5.0, damping: 0.2, force: 5.0}
+    left_hip_pitch_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    right_hip_pitch_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    left_hip_roll_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    right_hip_roll_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    left_hip_yaw_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    right_hip_yaw_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    left_knee_joint: {kp: 1000.0, damping: 50.0, force: 139.0}
+    right_knee_joint: {kp: 1000.0, damping: 50.0, force: 139.0}
+    left_ankle_pitch_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    right_ankle_pitch_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    left_ankle_roll_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    right_ankle_roll_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    waist_yaw_joint: {kp: 1000.0, damping: 50.0, force: 88.0}
+    waist_roll_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    waist_pitch_joint: {kp: 1000.0, damping: 50.0, force: 50.0}
+    left_wrist_roll_joint: {kp: 40.0, damping: 1.0, force: 25.0}
+    right_wrist_roll_joint: {kp: 40.0, damping: 1.0, force: 25.0}
+    left_wrist_pitch_joint: {kp: 20.0, damping: 0.5, force: 5.0}
+    right_wrist_pitch_joint: {kp: 20.0, damping: 0.5, force: 5.0}
+    left_wrist_yaw_joint: {kp: 20.0, damping: 0.5, force: 5.0}
+    right_wrist_yaw_joint: {kp: 20.0, damping: 0.5, force: 5.0}
 
 # The G1's fast motors move a leg several cm per frame: watch collision pairs from 10 cm.
 ik: {damping: 0.01, collision_distance: 0.10, collision_margin: 0.02}
