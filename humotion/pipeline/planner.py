@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from humotion import __version__
 from humotion.errors import ModelError
+from humotion.motion.feet import plant_feet, planted_intervals
 from humotion.motion.interpolate import interpolate_missing
 from humotion.motion.motion import Motion
 from humotion.motion.preprocess import resample
@@ -70,7 +71,9 @@ def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None)
     samples = model.sample(kf.to_partial_motion(model.fps), n=n, action=action, seed=seed)
     if abs(model.fps - kf.fps) > 1e-9:
         samples = [resample(s, kf.fps) for s in samples]
-    return samples, "model"
+    # The model's feet drift between keys that hold them still: plant them.
+    planted = planted_intervals(kf.to_partial_motion())
+    return [plant_feet(s, planted) for s in samples], "model"
 
 
 def plan(
@@ -103,6 +106,7 @@ def plan(
     Returns:
         The Plan; ``plan.passed`` says whether it is safe to play.
     """
+    from humotion.retarget.ik import IkOptions
     from humotion.retarget.retarget import Retargeter
     from humotion.retarget.robots import load_robot
     from humotion.sim.check import check
@@ -120,7 +124,7 @@ def plan(
     timings["synthesize_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    retarget = Retargeter(rob)
+    retarget = Retargeter(rob, IkOptions(playback=True))  # the robot will play it: torque-aware limits
 
     def evaluate(i: int, human: Motion) -> Candidate:
         human.action = action

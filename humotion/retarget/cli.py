@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--config", default=None, help="robot config YAML (default: the bundled one for a known name)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--workers", type=int, default=None, help="worker processes for a folder (default: CPU count)")
+    p.add_argument("--playback", action="store_true",
+                   help="for a motion the robot will play: the config's playback speed and acceleration limits "
+                        "(torque left to move the load; humotion plan uses them) instead of the servo's speeds")
     p.set_defaults(func=run_retarget)
 
     p = sub.add_parser(
@@ -50,11 +53,12 @@ def _clips(folder: Path) -> list[Path]:
 _WORKER = {}
 
 
-def _init_worker(robot, config):
+def _init_worker(robot, config, playback):
+    from humotion.retarget.ik import IkOptions
     from humotion.retarget.retarget import Retargeter
     from humotion.retarget.robots import load_robot
 
-    _WORKER["r"] = Retargeter(load_robot(robot, config))
+    _WORKER["r"] = Retargeter(load_robot(robot, config), IkOptions(playback=playback))
 
 
 def _run_one(job):
@@ -72,6 +76,7 @@ def _run_one(job):
 
 def run_retarget(args) -> int:
     from humotion.motion.io import load_motion
+    from humotion.retarget.ik import IkOptions
     from humotion.retarget.output import write_result
     from humotion.retarget.retarget import Retargeter
     from humotion.retarget.robots import load_robot
@@ -81,7 +86,7 @@ def run_retarget(args) -> int:
         raise InputError("no such file or folder", path=src)
     robot = load_robot(args.robot, args.config)  # fail early on a bad robot/config
     if src.is_file():
-        result = Retargeter(robot)(load_motion(src))
+        result = Retargeter(robot, IkOptions(playback=args.playback))(load_motion(src))
         metrics = write_result(result, args.out)
         print(f"{src.name}: {metrics['frames']} frames onto {robot.name} at {metrics['frames_per_second']:.0f} frames/s; "
               f"hand error {metrics['hand_error_mean_mm']:.1f} mm, limit violations {metrics['joint_limit_violations']}, "
@@ -100,7 +105,7 @@ def run_retarget(args) -> int:
     jobs = [(c, out / c.relative_to(src).with_suffix("")) for c in clips]
     workers = max(1, min(args.workers or os.cpu_count() or 1, len(jobs)))
     failed = []
-    with get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(args.robot, args.config)) as pool:
+    with get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(args.robot, args.config, args.playback)) as pool:
         for path, err in tqdm(pool.imap_unordered(_run_one, jobs), total=len(jobs), desc=f"retarget -> {robot.name}",
                               unit="clip"):
             if err:

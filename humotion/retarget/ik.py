@@ -26,6 +26,7 @@ from humotion.retarget.targets import Targets, sole_corners
 from humotion.retarget.tasks import StackedFrameTask
 
 SOLVER = "daqp"
+FIRST_DT = 0.2
 
 
 @dataclass
@@ -34,6 +35,8 @@ class IkOptions:
 
     Attributes:
         velocity_limit, collision_limit, floor_limit: turn the limits on/off (benchmarks).
+        playback: a motion the robot will play: the config's ``playback:`` speed and
+            acceleration limits (torque left to move the load) instead of the servo's speeds.
         iterations: solves per frame (1 = one warm-started step per frame).
         first_frame_iterations: solves to converge the first frame from the posture.
         pinned_feet: pin planted feet (else they just track the human foot).
@@ -50,6 +53,7 @@ class IkOptions:
     """
 
     velocity_limit: bool = True
+    playback: bool = False
     collision_limit: bool = True
     floor_limit: bool = True
     iterations: int = 1
@@ -83,8 +87,11 @@ class IkSolver:
         self.posture_q = robot.posture()
         self.posture_task = mink.PostureTask(self.model, cost=robot.config.posture_weight)
         self.posture_task.set_target(self.posture_q)
-        self.velocity_limits = robot.velocity_limits()
+        self.velocity_limits = robot.velocity_limits(playback=self.options.playback)
         self._box_limit = None
+        hinges = [j for j in range(self.model.njnt) if int(self.model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)]
+        self._hinge_dofs = self.model.jnt_dofadr[hinges]
+        self._hinge_qadr = self.model.jnt_qposadr[hinges]
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model, min_distance_from_limits=o.range_safety)]
         groups = []
@@ -133,7 +140,8 @@ class IkSolver:
             self._box_limit = JointBoxLimit(
                 self.model, {j: v * (1.0 - o.limit_safety) for j, v in self.velocity_limits.items()},
                 base_linear=o.base_linear_speed, base_angular=o.base_angular_speed,
-                min_distance_from_limits=o.range_safety)
+                min_distance_from_limits=o.range_safety,
+                accelerations=self.robot.acceleration_limits() if o.playback else None)
         self._box_limit.base_linear = max(o.base_linear_speed, o.base_speed_headroom * top)
         return [self._box_limit] + self.base_limits[1:]
 
@@ -239,14 +247,17 @@ class IkSolver:
                 # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
                 held = [s for s in range(2) if pinned[t, s] and hold[s] is not None]
                 self._collision_limit.skip = self._corner_pairs[tuple(held)]
+            box = self._box_limit
+            if box is not None:
+                box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
                 if t == 0:
                     # Settling into the first frame: large steps (the collision and floor bounds do
                     # not depend on dt), no speed limit from a previous frame yet.
-                    v = self._step(conf, task, 0.2, damping, limits, active, pinned[t], feet, pinned_cost)
-                    conf.integrate_inplace(v, 0.2)
-                    if it > 2 and np.abs(v).max() * 0.2 < 2e-4:
+                    v = self._step(conf, task, FIRST_DT, damping, limits, active, pinned[t], feet, pinned_cost)
+                    conf.integrate_inplace(v, FIRST_DT)
+                    if it > 2 and np.abs(v).max() * FIRST_DT < 2e-4:
                         break
                     continue
                 v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)
@@ -258,7 +269,10 @@ class IkSolver:
                         conf.update(q_before)  # the linearised collision limit overshot: redo in sub-steps
                         n = o.max_substeps
                 if n > 1:
-                    # Sub-steps re-linearise the collision limits; together they stay within v_max * dt.
+                    # Sub-steps re-linearise the collision limits; together they stay within v_max * dt
+                    # (the acceleration bound, per frame, is not applied to them).
+                    if box is not None:
+                        box.previous = None
                     for _ in range(n):
                         v = self._step(conf, task, dt / n, damping, limits, active, pinned[t], feet, pinned_cost)
                         conf.integrate_inplace(v, dt / n)
@@ -266,16 +280,27 @@ class IkSolver:
             if o.floor_limit:
                 self._lift_above_floor(conf)
             for s in range(2):
-                if pinned[t, s] and pins[s].height is None and self._foot_floor[s](conf.data).min() > o.release_height:
-                    # Its height was not held (not settled yet, or the leg could not hold it down,
-                    # e.g. at full stretch) and it has left the floor: it lands again, flat.
+                if pinned[t, s] and self._foot_floor[s](conf.data).min() > o.release_height:
+                    # The leg could not hold it down (e.g. at full stretch, or a held sole tilting
+                    # onto an edge): it has left the floor and lands again, flat.
                     pinned[t, s] = False
                     pin[s] = hold[s] = None
             qpos[t] = conf.q
         return qpos, pinned
 
     def _step(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
-        """One solve (velocity, tangent space); pins fall back to soft costs when infeasible."""
+        """One solve (velocity, tangent space); pins fall back to soft costs when infeasible,
+        and the acceleration bound is let go when it conflicts with a collision, floor or pin row."""
+        try:
+            return self._step_once(conf, task, dt, damping, limits, active, pinned, feet, pinned_cost)
+        except mink.NoSolutionFound:
+            box = self._box_limit
+            if box is None or box.previous is None:
+                raise
+            box.previous = None
+            return self._step_once(conf, task, dt, damping, limits, active, pinned, feet, pinned_cost)
+
+    def _step_once(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
         v = self._solve_pinned(conf, [task], dt, damping, limits, active)
         if v is None:
             # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
@@ -284,6 +309,12 @@ class IkSolver:
                     task.cost[feet[s]] = pinned_cost[s]
             v = mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
         return v
+
+    def _displacement(self, q1: np.ndarray, q0: np.ndarray) -> np.ndarray:
+        """(nv,) tangent-space step from q0 to q1 (hinge dofs; the base's is left at 0)."""
+        out = np.zeros(self.model.nv)
+        out[self._hinge_dofs] = q1[self._hinge_qadr] - q0[self._hinge_qadr]
+        return out
 
     @staticmethod
     def _solve_pinned(conf, tasks, dt, damping, limits, pins):

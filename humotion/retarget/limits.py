@@ -102,6 +102,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self._ss_bound2 = (self._ss_rsum + self.pair_detection[self._ss_idx]) ** 2
         self._pg_bound = self._pg_rother + self.pair_detection[self._pg_idx]
         self._detect_list = self.pair_detection.tolist()
+
         planes = np.unique(self._pg_plane)
         self._static_plane = None
         if len(planes) == 1 and model.body_weldid[model.geom_bodyid[planes[0]]] == 0:
@@ -185,7 +186,8 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
 
 
 class JointBoxLimit(mink.ConfigurationLimit):
-    """mink's ConfigurationLimit, VelocityLimit and FreeJointVelocityLimit as one set of rows.
+    """mink's ConfigurationLimit, VelocityLimit and FreeJointVelocityLimit as one set of rows,
+    with optional joint acceleration limits.
 
     Each of the three bounds the per-step displacement of a dof from above and below; for a
     dof bounded by both its range and its speed only the tighter bound can be active, so this
@@ -194,16 +196,23 @@ class JointBoxLimit(mink.ConfigurationLimit):
     rows. The feasible set is the intersection of the three limits' (identical QP solutions),
     with half the rows for the QP solver.
 
+    With ``accelerations`` and :attr:`previous` (the last step's displacement) set, each
+    accelerated dof's displacement also stays within ``a_max * dt^2`` of the previous one (a
+    servo reverses only as fast as its torque can turn its rotor); where that would leave the
+    range and speed box, the range and speed win.
+
     Args:
         model: MuJoCo model (hinge, slide and one free joint; limited ball joints are refused).
         velocities: {joint name: max speed (rad/s or m/s)}; joints not named have no speed limit.
         base_linear, base_angular: free joint speed limits (m/s, rad/s, body frame), or None.
         gain, min_distance_from_limits: as for :class:`mink.ConfigurationLimit`.
+        accelerations: {joint name: max acceleration (rad/s^2)}.
     """
 
     def __init__(self, model: mujoco.MjModel, velocities: dict[str, float] | None = None,
                  base_linear: float | None = None, base_angular: float | None = None,
-                 gain: float = 0.95, min_distance_from_limits: float = 0.0):
+                 gain: float = 0.95, min_distance_from_limits: float = 0.0,
+                 accelerations: dict[str, float] | None = None):
         super().__init__(model, gain=gain, min_distance_from_limits=min_distance_from_limits)
         if len(self._ball_qposadr):
             raise ValueError("JointBoxLimit does not handle limited ball joints")
@@ -213,8 +222,10 @@ class JointBoxLimit(mink.ConfigurationLimit):
         for j in range(model.njnt):
             if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
                 qadr[model.jnt_dofadr[j]] = model.jnt_qposadr[j]
-        for name, v in (velocities or {}).items():
-            vmax[model.jnt_dofadr[model.joint(name).id]] = v
+        amax = np.full(nv, np.inf)
+        for limits, out in ((velocities, vmax), (accelerations, amax)):
+            for name, v in (limits or {}).items():
+                out[model.jnt_dofadr[model.joint(name).id]] = v
         self._lin_dofs = None
         free = [j for j in range(model.njnt) if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
         if free and base_angular is not None:
@@ -226,8 +237,11 @@ class JointBoxLimit(mink.ConfigurationLimit):
         ranged = np.zeros(nv, bool)
         if len(self.indices):
             ranged[self.indices] = True
-        self._dofs = np.flatnonzero(ranged | np.isfinite(vmax))
+        self._dofs = np.flatnonzero(ranged | np.isfinite(vmax) | np.isfinite(amax))
         self._vmax = vmax[self._dofs]
+        self._amax = amax[self._dofs]
+        self._accelerated = np.isfinite(self._amax)
+        self.previous = None  # (nv,) the last frame's displacement: the acceleration bounds follow it
         self._ranged = ranged[self._dofs]
         self._qadr = qadr[self._dofs][self._ranged]
         n = len(self._dofs)
@@ -247,6 +261,23 @@ class JointBoxLimit(mink.ConfigurationLimit):
         r = self._ranged
         upper[r] = np.minimum(step[r], self.gain * (self.upper[qa] - q[qa]))
         lower[r] = np.minimum(step[r], self.gain * (q[qa] - self.lower[qa]))
+        if self._accelerated.any():
+            # Brake before a range end: a step s leaves room to stop, s + (s - d) + (s - 2 d) + ...
+            # within the distance left, d = a_max dt^2 per step.
+            acc = self._accelerated & r
+            qa_acc = self._qadr[acc[r]]
+            d = self._amax[acc] * dt * dt
+            for bound, room in ((upper, self.upper[qa_acc] - q[qa_acc]), (lower, q[qa_acc] - self.lower[qa_acc])):
+                bound[acc] = np.minimum(bound[acc], d * (np.sqrt(0.25 + 2.0 * np.maximum(self.gain * room, 0.0) / d) - 0.5))
+        if self.previous is not None and self._accelerated.any():
+            # |dq - previous| <= a_max dt^2, unless that leaves the range / speed box (the range wins).
+            prev = self.previous[self._dofs]
+            change = self._amax * dt * dt
+            up = np.minimum(upper, prev + change)
+            low = np.minimum(lower, change - prev)
+            ok = up + low >= 0.0
+            upper = np.where(ok, up, upper)
+            lower = np.where(ok, low, lower)
         h[:n] = upper
         h[n:2 * n] = lower
         if self._lin_dofs is not None:

@@ -58,9 +58,10 @@ class RetargetMetrics:
 
 
 class MetricsEvaluator:
-    """Computes :class:`RetargetMetrics`; build once per robot (geom pairs are resolved once)."""
+    """Computes :class:`RetargetMetrics`; build once per robot (geom pairs are resolved once).
+    Speeds are measured against ``velocity_limits`` (default: the robot's servo speeds)."""
 
-    def __init__(self, robot: Robot, model: mujoco.MjModel):
+    def __init__(self, robot: Robot, model: mujoco.MjModel, velocity_limits: dict[str, float] | None = None):
         from humotion.retarget.robots import collision_geoms
 
         self.robot = robot
@@ -79,7 +80,7 @@ class MetricsEvaluator:
         self.qadr = np.array([model.joint(j).qposadr[0] for j in joints])
         self.ranges = np.array([model.joint(j).range for j in joints])
         self.limited = np.array([bool(model.joint(j).limited[0]) for j in joints])
-        vl = robot.velocity_limits()
+        vl = robot.velocity_limits() if velocity_limits is None else velocity_limits
         self.vel_limit = np.array([vl.get(j, np.inf) for j in joints])
 
     def evaluate(self, qpos: np.ndarray, fps: float, targets: Targets, pinned: np.ndarray | None = None):

@@ -43,7 +43,7 @@ class Retargeter:
     def __init__(self, robot: Robot | str, options: IkOptions | None = None):
         self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
         self.solver = IkSolver(self.robot, options)
-        self.evaluator = MetricsEvaluator(self.robot, self.solver.model)
+        self.evaluator = MetricsEvaluator(self.robot, self.solver.model, self.solver.velocity_limits)
 
     def __call__(self, motion: Motion) -> RetargetResult:
         start = time.perf_counter()

@@ -19,6 +19,9 @@ Example (``humotion/assets/robots/humo20/retarget.yaml`` is a complete one)::
       left: {frame: l_foot, ankle: l_ankle, toe: l_toe, geoms: [l_foot_long, l_foot_wide]}
     scale: {torso: auto, arms: auto, legs: auto, head: auto}
     velocity_limits: {default: 4.8}
+    playback:                         # optional: limits for motions the robot will play
+      velocity_limits: {default: 3.0}
+      acceleration_limits: {default: 20.0}
     collision_pairs:
       - [[l_thigh, l_shin], [r_thigh, r_shin]]
 
@@ -107,6 +110,8 @@ class RobotConfig:
     joint_ranges: dict = field(default_factory=dict)
     sites: dict = field(default_factory=dict)
     velocity_limits: dict = field(default_factory=dict)
+    playback_velocity_limits: dict = field(default_factory=dict)
+    playback_acceleration_limits: dict = field(default_factory=dict)
     collision_pairs: tuple = ()
     actuators_default: ActuatorSpec | None = None
     actuators: dict = field(default_factory=dict)
@@ -123,10 +128,15 @@ class RobotConfig:
                 return t
         return None
 
-    def velocity_limit(self, joint: str) -> float | None:
-        """Speed limit of hinge ``joint`` in rad/s (the per-joint value, else ``default``)."""
-        v = self.velocity_limits.get(joint, self.velocity_limits.get("default"))
-        return None if v is None else float(v)
+    def velocity_limit(self, joint: str, playback: bool = False) -> float | None:
+        """Speed limit of hinge ``joint`` in rad/s (the per-joint value, else ``default``); with
+        ``playback``, the ``playback:`` section's where it gives one."""
+        v = _lookup(self.playback_velocity_limits, joint) if playback else None
+        return v if v is not None else _lookup(self.velocity_limits, joint)
+
+    def acceleration_limit(self, joint: str) -> float | None:
+        """The ``playback:`` acceleration limit of hinge ``joint`` in rad/s^2, or None."""
+        return _lookup(self.playback_acceleration_limits, joint)
 
     def actuator(self, joint: str) -> ActuatorSpec | None:
         """Servo model of ``joint`` (the per-joint entry, else the default), None when unset."""
@@ -137,7 +147,7 @@ class RobotConfig:
 
 _TOP_KEYS = {
     "robot", "mjcf", "root_body", "targets", "feet", "scale", "posture_weight", "posture_keyframe",
-    "joint_ranges", "velocity_limits", "collision_pairs", "actuators", "contact", "ik", "sites", "posture",
+    "joint_ranges", "velocity_limits", "playback", "collision_pairs", "actuators", "contact", "ik", "sites", "posture",
 }
 
 
@@ -264,11 +274,12 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
             v.fail("must be [x, y, z] in metres", f + ".pos")
         sites[site] = (v.string(spec, "body", f), tuple(float(x) for x in pos))
 
-    velocity_limits = {}
-    for joint, lim in (raw.get("velocity_limits") or {}).items():
-        if not (_is_number(lim) and lim > 0):
-            v.fail("must be a positive speed in rad/s", f"velocity_limits.{joint}")
-        velocity_limits[joint] = float(lim)
+    velocity_limits = _per_joint_limits(v, raw, "velocity_limits", "a positive speed in rad/s")
+    playback = raw.get("playback") or {}
+    v.keys(playback, {"velocity_limits", "acceleration_limits"}, "playback")
+    playback_velocity = _per_joint_limits(v, playback, "velocity_limits", "a positive speed in rad/s", "playback.")
+    playback_acceleration = _per_joint_limits(v, playback, "acceleration_limits", "a positive acceleration in rad/s^2",
+                                              "playback.")
 
     pairs = []
     for i, pair in enumerate(raw.get("collision_pairs") or []):
@@ -302,6 +313,8 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         joint_ranges=joint_ranges,
         sites=sites,
         velocity_limits=velocity_limits,
+        playback_velocity_limits=playback_velocity,
+        playback_acceleration_limits=playback_acceleration,
         collision_pairs=tuple(pairs),
         actuators_default=default_act,
         actuators=actuators,
@@ -371,3 +384,18 @@ class _Validator:
             damping=self.number(a, "damping", prefix, default=0.0, minimum=0.0),
             force=self.number(a, "force", prefix, default=None, minimum=0.0) if "force" in a else self.fail("missing", prefix + ".force"),
         )
+
+
+def _per_joint_limits(v, raw: dict, key: str, what: str, prefix: str = "") -> dict[str, float]:
+    """``{joint or "default": limit}`` from a ``key: {joint: number}`` mapping."""
+    out = {}
+    for joint, lim in (raw.get(key) or {}).items():
+        if not (_is_number(lim) and lim > 0):
+            v.fail(f"must be {what}", f"{prefix}{key}.{joint}")
+        out[joint] = float(lim)
+    return out
+
+
+def _lookup(limits: dict, joint: str) -> float | None:
+    value = limits.get(joint, limits.get("default"))
+    return None if value is None else float(value)

@@ -55,14 +55,17 @@ class Robot:
     def joint_range(self, joint: str) -> tuple[float, float]:
         return tuple(float(x) for x in self.model.joint(joint).range)
 
-    def velocity_limits(self) -> dict[str, float]:
-        """Joint name -> speed limit in rad/s, for the joints the config limits."""
-        out = {}
-        for j in self.joint_names:
-            v = self.config.velocity_limit(j)
-            if v is not None:
-                out[j] = v
-        return out
+    def velocity_limits(self, playback: bool = False) -> dict[str, float]:
+        """Joint name -> speed limit in rad/s, for the joints the config limits (``playback``:
+        the limits for motions the robot will play, where the config gives them)."""
+        return self._limits(lambda j: self.config.velocity_limit(j, playback))
+
+    def acceleration_limits(self) -> dict[str, float]:
+        """Joint name -> playback acceleration limit in rad/s^2, for the joints the config limits."""
+        return self._limits(self.config.acceleration_limit)
+
+    def _limits(self, of) -> dict[str, float]:
+        return {j: of(j) for j in self.joint_names if of(j) is not None}
 
     def posture(self) -> np.ndarray:
         """(nq,) reference configuration: the config's keyframe (else qpos0), with the
@@ -214,9 +217,12 @@ def check_config_against_model(robot: Robot) -> None:
                 if collision_geoms(m, g) is None:
                     fail(f"geom or body `{g}`", f"collision_pairs[{i}]")
     joints = set(robot.joint_names)
-    for j in cfg.velocity_limits:
-        if j != "default" and j not in joints:
-            fail(f"joint `{j}`", f"velocity_limits.{j}")
+    for key, limits in (("velocity_limits", cfg.velocity_limits),
+                        ("playback.velocity_limits", cfg.playback_velocity_limits),
+                        ("playback.acceleration_limits", cfg.playback_acceleration_limits)):
+        for j in limits:
+            if j != "default" and j not in joints:
+                fail(f"joint `{j}`", f"{key}.{j}")
     for j in cfg.actuators:
         if j not in joints:
             fail(f"joint `{j}`", f"actuators.joints.{j}")

@@ -370,7 +370,13 @@ def _finish(model: mujoco.MjModel, facts: dict, mjcf, name: str, settings: Setti
 
 
 def _velocity_limits(model, names, given, settings: Settings) -> np.ndarray:
-    fallback = _custom_numeric(model, "servo_max_velocity") or settings.default_velocity_limit
+    """Servo speed limits (J,) rad/s: the MJCF's ``servo_max_velocity`` (the servo's own), else
+    the retarget config's velocity limits (``given``; planning limits, at or below the servo's),
+    else the settings' default."""
+    servo = _custom_numeric(model, "servo_max_velocity")
+    if servo:
+        return np.full(len(names), float(servo))
+    fallback = settings.default_velocity_limit
     if given is None:
         return np.full(len(names), fallback)
     if isinstance(given, Mapping):

@@ -48,6 +48,9 @@ def test_plan_files_and_schema(wave_plan):
 def test_bundled_wave_passes_and_streams_on_the_virtual_bus(wave_plan):
     result, out, robot = wave_plan
     assert result.passed, result.validation.get("reasons")
+    # a model candidate passes as planned: not repaired, not slowed, not the interpolation fallback
+    assert result.meta["synthesizer"] == "model" and not result.meta["repaired"]
+    assert result.robot_motion.duration == pytest.approx(result.human.duration)
     rm = load_robot_motion(out / "plan.npz")
     report = stream_motion(rm, "virtual", mjcf=robot.mjcf)
     assert report.stopped_reason == "completed"

@@ -67,3 +67,20 @@ def test_cli_exit_code_2(tmp_path):
     r = subprocess.run([sys.executable, "-m", "humotion.pipeline.cli", "plan", str(p), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "keys.yaml:6" in r.stderr
+
+
+def test_bundled_gestures_plan_without_repair():
+    """Every bundled keyframe file gives model candidates that pass the physics check as planned
+    (planted feet, torque-aware playback limits): the plan keeps the keyframes' timing."""
+    import warnings
+
+    from humotion.pipeline.commands import KEYFRAMES_DIR
+    from humotion.pipeline.planner import plan
+    from humotion.retarget.robots import load_robot
+
+    robot = load_robot("humo20")
+    warnings.simplefilter("ignore")
+    for path in sorted(KEYFRAMES_DIR.glob("*.yaml")):
+        p = plan(path, robot, samples=2, out=None, render=False, progress=False)
+        assert p.passed and not p.meta["repaired"] and p.meta["synthesizer"] == "model", path.name
+        assert sum(c["passed"] for c in p.candidates) >= 1, path.name

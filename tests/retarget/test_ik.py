@@ -67,6 +67,21 @@ def test_joint_speeds_stay_under_the_servo_limit(humo20):
     assert speed.max() <= 4.8 + 1e-6
 
 
+def test_playback_limits_bound_speed_and_acceleration(humo20):
+    """For a motion the robot will play, a reversal takes the time the servo's torque needs."""
+    motion = _fast_arm_swing()
+    servo = Retargeter(humo20)(motion).motion.joint_angles
+    playback = Retargeter(humo20, IkOptions(playback=True))(motion)
+    q = playback.motion.joint_angles
+    fps = motion.fps
+    assert np.abs(np.diff(servo, n=2, axis=0)).max() * fps**2 > 40.0  # the servo-speed plan reverses hard
+    assert np.abs(np.diff(q, axis=0)).max() * fps <= 3.0 + 1e-6
+    # (within 5 %: the last step onto a range end, which the range's own approach shapes)
+    assert np.abs(np.diff(q, n=2, axis=0)).max() * fps**2 <= 20.0 * 1.05
+    assert playback.metrics.velocity_limit_violations == 0  # measured against the playback limits
+    assert playback.metrics.max_velocity_ratio <= 1.0 + 1e-6
+
+
 def _one_leg_stance(frames=60, fps=30.0):
     p = standing(frames, fps)
     t = np.arange(frames) / fps

@@ -107,3 +107,25 @@ def test_a_sole_corner_exactly_on_the_floor_is_held_up_not_sideways(model, humo2
     p = conf.data.geom_xpos[corner] - [0, 0, model.geom_size[corner, 0]]
     mujoco.mj_jac(model, conf.data, jac, None, p, model.geom_bodyid[corner])
     np.testing.assert_allclose(row, -jac[2], atol=1e-9)  # -dz <= 0: the corner may not go down
+
+
+def test_acceleration_bound_follows_the_previous_step_and_yields_to_the_range(model, humo20):
+    accel = {j: 20.0 for j in humo20.joint_names}
+    box = JointBoxLimit(model, humo20.velocity_limits(), accelerations=accel)
+    conf = mink.Configuration(model, humo20.posture())
+    dt = 1 / 30
+    dof = model.joint("l_sho_pitch").dofadr[0]
+    box.previous = np.zeros(model.nv)
+    box.previous[dof] = 0.1  # last step: 0.1 rad (3 rad/s)
+    c = box.compute_qp_inequalities(conf, dt)
+    up = c.h[np.flatnonzero(c.G[:, dof] == 1.0)][0]
+    low = c.h[np.flatnonzero(c.G[:, dof] == -1.0)][0]
+    assert up == pytest.approx(0.1 + 20.0 * dt**2) and -low == pytest.approx(0.1 - 20.0 * dt**2)
+    # At the range's end, still moving towards it: the range wins over the acceleration bound.
+    q = conf.q.copy()
+    q[model.joint("l_sho_pitch").qposadr[0]] = model.jnt_range[model.joint("l_sho_pitch").id, 1]
+    conf.update(q)
+    c = box.compute_qp_inequalities(conf, dt)
+    up = c.h[np.flatnonzero(c.G[:, dof] == 1.0)][0]
+    low = c.h[np.flatnonzero(c.G[:, dof] == -1.0)][0]
+    assert up <= 1e-9 and -low <= up  # a non-empty box that never leaves the range

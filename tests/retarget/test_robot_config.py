@@ -25,6 +25,8 @@ def _humo20_raw():
 def test_bundled_config_loads_with_servo_limits(humo20):
     assert humo20.name == "humo20"
     assert set(humo20.velocity_limits().values()) == {4.8}
+    assert set(humo20.velocity_limits(playback=True).values()) == {3.0}  # torque left to move the load
+    assert set(humo20.acceleration_limits().values()) == {20.0}
     assert humo20.config.actuator("l_knee").force == pytest.approx(4.1)
     assert len(humo20.joint_names) == 20 and humo20.has_free_joint
 
@@ -71,6 +73,8 @@ def test_collision_pair_with_unknown_geom_names_the_pair(tmp_path):
     (lambda r: r["scale"].__setitem__("arms", "big"), "scale.arms"),
     (lambda r: r.__setitem__("actuators", {"default": {"kp": 10}}), "actuators.default.force"),
     (lambda r: r.__setitem__("colision_pairs", []), "colision_pairs"),
+    (lambda r: r["playback"].__setitem__("acceleration_limits", {"default": -1}), "playback.acceleration_limits.default"),
+    (lambda r: r["playback"].__setitem__("speed", 1.0), "playback.speed"),
 ])
 def test_invalid_fields_are_named(tmp_path, edit, field):
     raw = _humo20_raw()
@@ -109,3 +113,12 @@ def test_posture_angles_are_checked_against_the_mjcf(tmp_path, humo20):
     with pytest.raises(RobotConfigMismatch) as e:
         load_robot("humo20", _write(tmp_path, raw))
     assert e.value.field == "posture.l_knee"
+
+
+def test_playback_limits_naming_an_unknown_joint_are_a_clear_error(tmp_path):
+    raw = _humo20_raw()
+    raw["mjcf"] = str(robot_config_path("humo20").parent / raw["mjcf"])
+    raw["playback"]["acceleration_limits"] = {"l_kneee": 10.0}
+    with pytest.raises(RobotConfigMismatch) as e:
+        load_robot("humo20", _write(tmp_path, raw))
+    assert e.value.field == "playback.acceleration_limits.l_kneee"

@@ -8,8 +8,8 @@
 
   Servos: Dynamixel XM430-W350 (stall torque 4.1 N m at 12 V, no-load speed 46 rpm = 4.8 rad/s).
   The position actuators limit force to +-4.1 N m; joint damping 0.85 N m s/rad is the servo's
-  torque-speed slope (4.1 N m / 4.8 rad/s); the speed limit itself is the custom numeric
-  "servo_max_velocity" below and the retarget config's velocity_limits.
+  torque-speed slope (4.1 N m / 4.8 rad/s); the servo's speed limit is the custom numeric
+  "servo_max_velocity" below (the retarget config plans below it, leaving torque to move the load).
 
   Sign conventions at zero: legs straight down, arms straight out sideways (T-pose), head level.
   Left hip pitch < 0 swings the leg forward, left knee > 0 bends it, left shoulder roll > 0 lowers

@@ -7,7 +7,7 @@ posture_keyframe: stand
 posture_weight: 0.02
 
 targets:                       # canonical human joint -> robot frame (site or body)
-  pelvis:     {frame: body_link, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: trunk}
+  pelvis:     {frame: body_link, type: body, position_weight: 10.0, orientation_weight: 3.0, orientation: trunk}
   neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
   head:       {frame: head, type: site, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
   l_shoulder: {frame: l_shoulder_c, type: site, position_weight: 0.0}
@@ -43,6 +43,15 @@ feet:                          # sole-centre sites; pinned flat on z = 0 while t
 scale: {torso: auto, head: auto, arms: auto, legs: auto}   # auto: per-bone robot/human length ratio
 
 velocity_limits: {default: 4.8}   # XM430-W350 no-load speed, 46 rpm, rad/s
+
+# Limits for motions the robot will play (humotion plan; humotion retarget --playback). The servo's
+# torque falls with speed (4.1 N m stall, 0 at the 4.8 rad/s no-load speed; humo20.xml models that
+# as joint damping 0.85 N m s/rad): at 3.0 rad/s 1.55 N m is left to move the load. 20 rad/s^2 on a
+# joint's ~0.05 kg m^2 (mostly the servo's reflected rotor, armature 0.045) takes 1 N m; gravity on
+# an arm or a leg takes <= 0.5.
+playback:
+  velocity_limits: {default: 3.0}       # rad/s
+  acceleration_limits: {default: 20.0}  # rad/s^2
 
 collision_pairs:
   - [[l_thigh, l_shin, l_ankle, l_foot_wide], [r_thigh, r_shin, r_ankle, r_foot_wide]]

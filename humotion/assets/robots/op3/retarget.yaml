@@ -18,7 +18,7 @@ posture:                       # the posture task's reference (Menagerie's OP3 h
   r_ank_pitch: -0.35
 
 targets:
-  pelvis:     {frame: body_link, type: body, position_weight: 2.0, orientation_weight: 1.0, orientation: trunk}
+  pelvis:     {frame: body_link, type: body, position_weight: 10.0, orientation_weight: 3.0, orientation: trunk}
   neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
   head:       {frame: head_tilt_link, type: body, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
   l_shoulder: {frame: l_shoulder_c, type: site, position_weight: 0.0}
@@ -79,7 +79,16 @@ joint_ranges:
   l_ank_roll: [-0.6, 0.6]
   r_ank_roll: [-0.6, 0.6]
 
-velocity_limits: {default: 4.8}
+velocity_limits: {default: 4.8}   # XM430-W350 no-load speed, 46 rpm, rad/s
+
+# Limits for motions the robot will play (humotion plan; humotion retarget --playback). The servo's
+# torque falls with speed (4.1 N m stall, 0 at the 4.8 rad/s no-load speed; the same XM430 servos
+# as humo20, see humo20.xml): at 3.0 rad/s 1.55 N m is left to move the load. 20 rad/s^2 on a
+# joint's ~0.05 kg m^2 (mostly the servo's reflected rotor, armature 0.045) takes 1 N m; gravity on
+# an arm or a leg takes <= 0.5.
+playback:
+  velocity_limits: {default: 3.0}       # rad/s
+  acceleration_limits: {default: 20.0}  # rad/s^2
 
 collision_pairs:
   - [[l_hip_pitch_link, l_knee_link, l_ank_pitch_link, l_ank_roll_link], [r_hip_pitch_link, r_knee_link, r_ank_pitch_link, r_ank_roll_link]]
