@@ -13,6 +13,11 @@ in the same process on one core, and prints the issue's target metrics and frame
 
     python benchmarks/retarget_throughput.py                 # 4 Bandai + 2 CMU clips per robot
     python benchmarks/retarget_throughput.py --bandai 10 --cmu 4 --robots humo20 g1
+    python benchmarks/retarget_throughput.py --playback      # the limits humotion plan uses
+
+The GMR-style column's contact figures are over the human's contact frames (it pins nothing);
+ours are over the frames where the robot's foot is held on the floor (contact_coverage: their
+share of the human's contact frames).
 """
 
 from __future__ import annotations
@@ -121,6 +126,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cmu", type=int, default=2, help="CMU test clips per robot")
     ap.add_argument("--max-frames", type=int, default=300, help="cut each clip to this many frames")
     ap.add_argument("--no-gmr", action="store_true", help="skip the GMR-style baseline")
+    ap.add_argument("--playback", action="store_true",
+                    help="ours with the config's playback limits (lower speeds, acceleration limits), as humotion plan")
     args = ap.parse_args(argv)
     if shared_root() is None:
         print("../shared/data not found: nothing to benchmark")
@@ -134,7 +141,7 @@ def main(argv=None) -> int:
     print(f"{len(motions)} clips: " + ", ".join(f"{n} ({m.num_frames} f @ {m.fps:.0f} fps)" for n, m in motions))
     for robot in args.robots:
         try:
-            r = Retargeter(robot, IkOptions())
+            r = Retargeter(robot, IkOptions(playback=args.playback))
         except Exception as e:  # e.g. the shared robot is absent
             print(f"\n{robot}: skipped ({e})")
             continue
@@ -162,7 +169,8 @@ def main(argv=None) -> int:
                 gmr.append(gm.to_dict())
         a = aggregate(ours)
         print(f"\n== {robot}: {frames} frames, {len(motions)} clips ==")
-        print(f"{'metric':34s} {'ours (all limits)':>18s}" + ("" if args.no_gmr else f" {'GMR-style':>12s}"))
+        label = "ours (playback)" if args.playback else "ours (all limits)"
+        print(f"{'metric':34s} {label:>18s}" + ("" if args.no_gmr else f" {'GMR-style':>12s}"))
         g = aggregate(gmr) if gmr else {}
         for k in SHOWN:
             print(f"{k:34s} {a[k]:18.3f}" + ("" if not g else f" {g[k]:12.3f}"))

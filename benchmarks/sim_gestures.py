@@ -5,7 +5,7 @@ Gestures: bow, bye, byebye, guide, respond, call, wave-*, raise-up-*. Prints the
 passes the dynamic check (no fall in physics) and the full check (balance, torques, speeds,
 collisions, no fall), before and after :func:`humotion.sim.repair.repair`.
 
-    python benchmarks/sim_gestures.py [--limit N] [--robot humo20|op3|g1] [--config YAML]
+    python benchmarks/sim_gestures.py [--limit N] [--robot humo20|op3|g1] [--config YAML] [--playback]
                                       [--no-repair] [--json OUT.json]
 
 ``--limit`` takes N clips spread evenly over the actions (round robin) for a quicker run.
@@ -52,11 +52,14 @@ def main(argv=None) -> int:
     ap.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or MJCF path")
     ap.add_argument("--config", default=None, help="robot config YAML (default: the robot's bundled one)")
     ap.add_argument("--no-repair", action="store_true", help="check only; skip the repair step")
+    ap.add_argument("--playback", action="store_true",
+                    help="retarget with the config's playback limits (as humotion plan and retarget --playback)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write per-clip results here")
     args = ap.parse_args(argv)
 
     from humotion.motion.datasets import load_clip, shared_data_root
+    from humotion.retarget.ik import IkOptions
     from humotion.retarget.retarget import Retargeter
     from humotion.retarget.robots import load_robot
     from humotion.sim.check import check
@@ -68,7 +71,7 @@ def main(argv=None) -> int:
         return 0
     clips = gesture_clips(args.limit, args.seed)
     robot = load_robot(args.robot, config=args.config)
-    retarget = Retargeter(robot)
+    retarget = Retargeter(robot, IkOptions(playback=args.playback))
     sim = build_sim_robot(robot)
     rows, t_ret, t_chk, t_rep = [], 0.0, 0.0, 0.0
     reasons_before, reasons_after = collections.Counter(), collections.Counter()
