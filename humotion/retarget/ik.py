@@ -16,6 +16,7 @@ import mink
 import mujoco
 import numpy as np
 
+from humotion.retarget.balance import SupportLimit
 from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import (
     FLOOR_GEOM, SOLE_CORNER, CollisionLimit, JointBoxLimit, floor_pair_geoms, ik_model, self_collision_pairs,
@@ -36,7 +37,8 @@ class IkOptions:
     Attributes:
         velocity_limit, collision_limit, floor_limit: turn the limits on/off (benchmarks).
         playback: a motion the robot will play: the config's ``playback:`` speed and
-            acceleration limits (torque left to move the load) instead of the servo's speeds.
+            acceleration limits (torque left to move the load) instead of the servo's speeds,
+            and the CoM kept over the pinned feet.
         iterations: solves per frame (1 = one warm-started step per frame).
         first_frame_iterations: solves to converge the first frame from the posture.
         pinned_feet: pin planted feet (else they just track the human foot).
@@ -48,6 +50,8 @@ class IkOptions:
         collision_gain: fraction of a collision pair's gap (beyond the config's margin) one step may close.
         touchdown_height, touchdown_tilt: a landing foot is pinned once its lowest sole corner is
             within touchdown_height (m) of the floor and its highest within touchdown_tilt more.
+        support_margin: with ``playback``, the CoM is kept this far (m) inside the support polygon
+            of the pinned feet (:class:`humotion.retarget.balance.SupportLimit`).
         release_height: a pinned foot whose lowest point ends a frame higher than this (m) has
             left the floor (the leg could not hold it down): it is unpinned and lands again.
     """
@@ -63,6 +67,7 @@ class IkOptions:
     touchdown_height: float = 0.004
     touchdown_tilt: float = 0.004
     release_height: float = 0.0045
+    support_margin: float = 0.015
     collision_gain: float = 0.5
     floor_margin: float = 0.001
     floor_detection_distance: float = 0.02
@@ -119,6 +124,7 @@ class IkSolver:
         self._corners = [[g for g in range(self.model.ngeom)
                           if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
                          for f in robot.config.feet]
+        self._support = SupportLimit(self.model, robot.config.root_body, self._corners, margin=o.support_margin)
         lim = self._collision_limit
         if lim is not None:
             left, right = (lim.pairs_with(c) for c in self._corners)
@@ -143,7 +149,7 @@ class IkSolver:
                 min_distance_from_limits=o.range_safety,
                 accelerations=self.robot.acceleration_limits() if o.playback else None)
         self._box_limit.base_linear = max(o.base_linear_speed, o.base_speed_headroom * top)
-        return [self._box_limit] + self.base_limits[1:]
+        return [self._box_limit] + self.base_limits[1:] + ([self._support] if o.playback else [])
 
     def make_tasks(self, targets: Targets) -> list[mink.FrameTask]:
         tasks = []
@@ -247,6 +253,7 @@ class IkSolver:
                 # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
                 held = [s for s in range(2) if pinned[t, s] and hold[s] is not None]
                 self._collision_limit.skip = self._corner_pairs[tuple(held)]
+            self._support.feet = tuple(s for s in range(2) if pinned[t, s])
             box = self._box_limit
             if box is not None:
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
@@ -289,26 +296,40 @@ class IkSolver:
         return qpos, pinned
 
     def _step(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
-        """One solve (velocity, tangent space); pins fall back to soft costs when infeasible,
-        and the acceleration bound is let go when it conflicts with a collision, floor or pin row."""
-        try:
-            return self._step_once(conf, task, dt, damping, limits, active, pinned, feet, pinned_cost)
-        except mink.NoSolutionFound:
-            box = self._box_limit
-            if box is None or box.previous is None:
-                raise
-            box.previous = None
-            return self._step_once(conf, task, dt, damping, limits, active, pinned, feet, pinned_cost)
+        """One solve (velocity, tangent space). When the pins and limits conflict, the optional
+        bounds are let go first (the acceleration bound, then the CoM bound), and only then do
+        the pins fall back to soft costs."""
+        heights = [p.height for p in active]
+        while True:
+            for p, h in zip(active, heights):
+                p.height = h
+            try:
+                v = self._solve_pinned(conf, [task], dt, damping, limits, active)
+            except mink.NoSolutionFound:  # no pins, and still infeasible
+                v = None
+            if v is not None:
+                return v
+            if not self._drop_optional_bound():
+                break
+        if not active:
+            raise mink.NoSolutionFound(SOLVER)
+        # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
+        for s in range(2):
+            if pinned[s]:
+                task.cost[feet[s]] = pinned_cost[s]
+        return mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
 
-    def _step_once(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
-        v = self._solve_pinned(conf, [task], dt, damping, limits, active)
-        if v is None:
-            # Pins infeasible under the limits (e.g. a leg at full stretch): soft pins.
-            for s in range(2):
-                if pinned[s]:
-                    task.cost[feet[s]] = pinned_cost[s]
-            v = mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
-        return v
+    def _drop_optional_bound(self) -> bool:
+        """Let go of the acceleration bound, else of the CoM bound, for this frame; False when
+        neither is left."""
+        box = self._box_limit
+        if box is not None and box.previous is not None:
+            box.previous = None
+            return True
+        if self.options.playback and self._support.feet:
+            self._support.feet = ()
+            return True
+        return False
 
     def _displacement(self, q1: np.ndarray, q0: np.ndarray) -> np.ndarray:
         """(nv,) tangent-space step from q0 to q1 (hinge dofs; the base's is left at 0)."""

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from humotion.geometry import convex_hull
 from humotion.sim.scene import SIDES, SimRobot
 
 
@@ -91,27 +92,6 @@ class FootPoints:
         lowest = np.array([h[self.side == k].min() for k in range(len(SIDES))])
         feet = tuple(s for k, s in enumerate(SIDES) if on[self.side == k].any())
         return Support(polygon=convex_hull(pts[on, :2]), feet=feet, lowest=lowest)
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """(V, 2) CCW convex hull of (N, 2) points (Andrew's monotone chain); collinear points dropped."""
-    pts = np.unique(np.round(np.asarray(points, float).reshape(-1, 2), 9), axis=0)
-    if len(pts) <= 2:
-        return pts
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-12:
-            lower.pop()
-        lower.append(p)
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
