@@ -38,6 +38,23 @@ def test_retarget_writes_npz_csv_and_metrics(clip, tmp_path):
     assert metrics["frames_per_second"] > 0 and metrics["joint_limit_violations"] == 0
 
 
+def test_retarget_playback_uses_the_playback_limits(tmp_path):
+    from humotion.retarget.retarget import stand_motion
+
+    lifted = stand_motion(30).positions.copy()  # arms swung up fast: the servo-speed plan runs at 4.8 rad/s
+    for j, dz in (("l_wrist", 0.5), ("r_wrist", 0.5), ("l_elbow", 0.25), ("r_elbow", 0.25)):
+        k = list(stand_motion(1).skeleton.names).index(j)
+        lifted[10:, k, 2] += dz
+    clip = save_motion(motion_from(lifted), tmp_path / "lift.npz")
+    out_servo, out_play = tmp_path / "servo", tmp_path / "play"
+    assert main(["retarget", str(clip), "--robot", "humo20", "--out", str(out_servo)]) == 0
+    assert main(["retarget", str(clip), "--robot", "humo20", "--out", str(out_play), "--playback"]) == 0
+    fast = np.abs(np.diff(RobotMotion.load(out_servo / "robot_motion.npz").joint_angles, axis=0)).max() * 30
+    slow = np.abs(np.diff(RobotMotion.load(out_play / "robot_motion.npz").joint_angles, axis=0)).max() * 30
+    assert fast > 4.0 and slow <= 3.0 + 1e-6
+    assert json.loads((out_play / "retarget_metrics.json").read_text())["velocity_limit_violations"] == 0
+
+
 def test_retarget_folder_in_worker_processes(clip, tmp_path, capsys):
     save_motion(motion_from(standing(15)), clip.parent / "still.npz")
     out = tmp_path / "many"
