@@ -16,10 +16,17 @@ import mink
 import mujoco
 import numpy as np
 
+from humotion.motion.rotations import matrix_from_quat
 from humotion.retarget.balance import SupportLimit
 from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import (
-    FLOOR_GEOM, SOLE_CORNER, CollisionLimit, JointBoxLimit, floor_pair_geoms, ik_model, self_collision_pairs,
+    FLOOR_GEOM,
+    SOLE_CORNER,
+    CollisionLimit,
+    JointBoxLimit,
+    floor_pair_geoms,
+    ik_model,
+    self_collision_pairs,
 )
 from humotion.retarget.pins import FootPinTask
 from humotion.retarget.robots import Robot, collision_geoms
@@ -125,12 +132,17 @@ class IkSolver:
                           if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
                          for f in robot.config.feet]
         self._support = SupportLimit(self.model, robot.config.root_body, self._corners, margin=o.support_margin)
+        foot_geoms = [[g for n in f.geoms for g in collision_geoms(self.model, n)] for f in robot.config.feet]
         lim = self._collision_limit
         if lim is not None:
             left, right = (lim.pairs_with(c) for c in self._corners)
             self._corner_pairs = {(): np.zeros_like(left), (0,): left, (1,): right, (0, 1): left | right}
-        self._foot_floor = [FloorClearance(self.model, [g for n in f.geoms for g in collision_geoms(self.model, n)],
-                                           self._floor) for f in robot.config.feet]
+            # Two planted feet cannot move apart (their x, y are pinned): their pairs get no rows,
+            # or a stance narrower than the margin would make every solve infeasible.
+            pairs = lim._pair_array
+            self._feet_pairs = (np.isin(pairs[:, 0], foot_geoms[0]) & np.isin(pairs[:, 1], foot_geoms[1])) | \
+                               (np.isin(pairs[:, 0], foot_geoms[1]) & np.isin(pairs[:, 1], foot_geoms[0]))
+        self._foot_floor = [FloorClearance(self.model, g, self._floor) for g in foot_geoms]
 
     def limits(self, targets: Targets, fps: float) -> list:
         """The QP limits for a clip: joint ranges, collisions, servo speeds, and a base speed
@@ -209,7 +221,7 @@ class IkSolver:
         pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
         landing_cost = [c * np.array([1.0, 1.0, 2.0, 1.0, 1.0, 1.0]) for c in swing_cost]
         pos = np.stack([fr.pose[:, 4:] for fr in targets.frames], axis=1)  # (T, K, 3)
-        rot = np.stack([_quat_to_mat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
+        rot = np.stack([matrix_from_quat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
         damping = self.robot.config.ik_damping
         conf = self.configuration
         conf.update(self.initial_q(targets))
@@ -252,7 +264,9 @@ class IkSolver:
             if self._collision_limit is not None:
                 # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
                 held = [s for s in range(2) if pinned[t, s] and hold[s] is not None]
-                self._collision_limit.skip = self._corner_pairs[tuple(held)]
+                skip = self._corner_pairs[tuple(held)]
+                self._collision_limit.skip = skip | self._feet_pairs if pinned[t].all() else skip
+                self._collision_limit.relaxed = False
             self._support.feet = tuple(s for s in range(2) if pinned[t, s])
             box = self._box_limit
             if box is not None:
@@ -297,8 +311,8 @@ class IkSolver:
 
     def _step(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
         """One solve (velocity, tangent space). When the pins and limits conflict, the optional
-        bounds are let go first (the acceleration bound, then the CoM bound), and only then do
-        the pins fall back to soft costs."""
+        bounds are let go first (the acceleration bound, the CoM bound, the collision push-out),
+        and only then do the pins fall back to soft costs."""
         heights = [p.height for p in active]
         while True:
             for p, h in zip(active, heights):
@@ -320,14 +334,18 @@ class IkSolver:
         return mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
 
     def _drop_optional_bound(self) -> bool:
-        """Let go of the acceleration bound, else of the CoM bound, for this frame; False when
-        neither is left."""
+        """Let go of the acceleration bound, else of the CoM bound, else of the collision rows'
+        push-out, for this frame; False when nothing is left to let go."""
         box = self._box_limit
         if box is not None and box.previous is not None:
             box.previous = None
             return True
         if self.options.playback and self._support.feet:
             self._support.feet = ()
+            return True
+        lim = self._collision_limit
+        if lim is not None and not lim.relaxed:
+            lim.relaxed = True  # a pair inside its margin cannot get out fast enough: hold it there
             return True
         return False
 
@@ -405,12 +423,6 @@ class IkSolver:
 
 def _xy_yaw(pos: np.ndarray, R: np.ndarray) -> np.ndarray:
     return np.array([pos[0], pos[1], np.arctan2(R[1, 0], R[0, 0])])
-
-
-def _quat_to_mat(wxyz: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_quat(np.concatenate([wxyz[:, 1:], wxyz[:, :1]], axis=1)).as_matrix()
 
 
 def _rot_z(a: float) -> np.ndarray:

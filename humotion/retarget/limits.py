@@ -93,6 +93,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self.pair_gain = np.array(gains)
         self.last_active: list[int] = []  # pairs that got a row in the last evaluation
         self.skip = np.zeros(len(pairs), bool)  # pairs left out of the next evaluations
+        self.relaxed = False  # True: a pair inside its margin need not separate, only not close in
         self._pair_array = np.array(pairs, int).reshape(-1, 2)
         self.geom_id_pairs = pairs
         self.max_num_contacts = len(pairs)
@@ -182,7 +183,10 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         rows = self._point_jacobians.along(data, np.concatenate([bodies[:, 0], bodies[:, 1]]),
                                            np.concatenate([fa[:, :3], fa[:, 3:]]), np.concatenate([n, -n]))
         G = rows[: len(act)] + rows[len(act):]
-        return Constraint(G=G, h=self.pair_gain[act] * (d - self.pair_min_distance[act]))
+        h = self.pair_gain[act] * (d - self.pair_min_distance[act])
+        if self.relaxed:
+            h = np.maximum(h, 0.0)
+        return Constraint(G=G, h=h)
 
 
 class JointBoxLimit(mink.ConfigurationLimit):

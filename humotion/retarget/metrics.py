@@ -17,7 +17,11 @@ import mujoco
 import numpy as np
 
 from humotion.retarget.floor import FloorClearance
-from humotion.retarget.limits import FLOOR_GEOM, robot_collision_geoms, self_collision_pairs
+from humotion.retarget.limits import (
+    FLOOR_GEOM,
+    robot_collision_geoms,
+    self_collision_pairs,
+)
 from humotion.retarget.robots import Robot
 from humotion.retarget.targets import Targets
 
@@ -145,14 +149,16 @@ class MetricsEvaluator:
             if (~close).any():
                 min_self = float(gap[~close].min())  # a lower bound for the pairs not computed
             fromto = np.empty(6)
-            hit = np.zeros(T, bool)
-            for t in np.flatnonzero(close.any(axis=1)):
+            pairs = list(zip(g1.tolist(), g2.tolist()))
+            dist = np.full(close.shape, np.inf)
+            distance = mujoco.mj_geomDistance
+            for t in np.flatnonzero(close.any(axis=1)).tolist():
                 restore(t)
-                for i in np.flatnonzero(close[t]):
-                    dist = mujoco.mj_geomDistance(m, d, int(g1[i]), int(g2[i]), 0.05, fromto)
-                    min_self = min(min_self, dist)
-                    hit[t] |= dist < 0.0
-            collide_frames = int(hit.sum())
+                rows = np.flatnonzero(close[t])
+                dist[t, rows] = [distance(m, d, pairs[i][0], pairs[i][1], 0.05, fromto) for i in rows.tolist()]
+            if close.any():
+                min_self = min(min_self, float(dist[close].min()))
+            collide_frames = int((dist < 0.0).any(axis=1).sum())
 
         angles = qpos[:, self.qadr]
         lo, hi = self.ranges[:, 0], self.ranges[:, 1]

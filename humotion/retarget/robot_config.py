@@ -104,6 +104,7 @@ class RobotConfig:
     targets: tuple[TargetSpec, ...]
     feet: tuple[FootSpec, ...]
     scale: dict = field(default_factory=dict)
+    leg_reach: float = 1.0
     posture_weight: float = 0.02
     posture_keyframe: str | None = None
     posture: dict = field(default_factory=dict)
@@ -146,7 +147,7 @@ class RobotConfig:
 # -- loading -----------------------------------------------------------------------------------
 
 _TOP_KEYS = {
-    "robot", "mjcf", "root_body", "targets", "feet", "scale", "posture_weight", "posture_keyframe",
+    "robot", "mjcf", "root_body", "targets", "feet", "scale", "leg_reach", "posture_weight", "posture_keyframe",
     "joint_ranges", "velocity_limits", "playback", "collision_pairs", "actuators", "contact", "ik", "sites", "posture",
 }
 
@@ -251,6 +252,9 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
     bad = set(scale_raw) - set(LIMBS)
     if bad:
         v.fail(f"unknown limb; known: {', '.join(LIMBS)}", f"scale.{sorted(bad)[0]}")
+    leg_reach = v.number(raw, "leg_reach", None, default=1.0, minimum=0.5)
+    if leg_reach > 1.0:
+        v.fail("must be at most 1 (a fraction of the robot's leg length)", "leg_reach")
 
     joint_ranges = {}
     for joint, rng in (raw.get("joint_ranges") or {}).items():
@@ -307,6 +311,7 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         targets=tuple(targets),
         feet=tuple(feet),
         scale=scale,
+        leg_reach=leg_reach,
         posture_weight=v.number(raw, "posture_weight", None, default=0.02, minimum=0.0),
         posture_keyframe=raw.get("posture_keyframe"),
         posture=posture,

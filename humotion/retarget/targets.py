@@ -32,7 +32,12 @@ from scipy.spatial.transform import Rotation
 
 from humotion.errors import InputError
 from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
-from humotion.retarget.contacts import detect_foot_contacts, floor_levels, reconstruct_root_travel
+from humotion.motion.rotations import matrix_from_quat, quat_from_matrix
+from humotion.retarget.contacts import (
+    detect_foot_contacts,
+    floor_levels,
+    reconstruct_root_travel,
+)
 from humotion.retarget.robots import Robot, frame_type_of
 
 J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
@@ -287,10 +292,7 @@ def _median_length(p, a, b):
 
 
 def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    quat = Rotation.from_matrix(rot).as_quat()  # xyzw
-    wxyz = np.concatenate([quat[:, 3:], quat[:, :3]], axis=1)
-    wxyz *= np.where(wxyz[:, :1] < 0, -1.0, 1.0)
-    return np.concatenate([wxyz, pos], axis=1)
+    return np.concatenate([quat_from_matrix(rot), pos], axis=1)
 
 
 def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot) -> Targets:
@@ -365,6 +367,11 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             k = np.linalg.norm(offset0) / human if human > 1e-6 else 0.0
         else:
             k = float(limb_scale)
+        if LIMB_OF[j] == "legs":
+            # Legs a little shorter than the robot's: at a human's straight-legged stand the robot
+            # keeps its knees bent, away from full extension, where a millimetre of pelvis height
+            # takes a large knee motion.
+            k *= cfg.leg_reach
         scale_info[j] = float(k)
         pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
 
@@ -409,7 +416,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
     # No sole target below the floor: lift a tilted sole until its lowest corner is at z = 0.
     for f, fr in zip(cfg.feet, frames[-2:]):
         corners = sole_corners(robot, f)  # (4, 3) in the sole frame
-        rot = Rotation.from_quat(np.concatenate([fr.pose[:, 1:4], fr.pose[:, :1]], axis=1)).as_matrix()
+        rot = matrix_from_quat(fr.pose[:, :4])
         lowest = (rot[:, 2, :] @ corners.T).min(axis=1)  # (T,) lowest corner relative to the frame
         fr.pose[:, 6] = np.maximum(fr.pose[:, 6], -lowest)
     return Targets(frames=frames, contacts=contacts, scale_info=scale_info, human=p)

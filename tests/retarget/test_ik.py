@@ -135,3 +135,14 @@ def test_missing_joints_are_handled(humo20_retargeter):
     assert np.isfinite(res.motion.qpos).all()
     assert res.metrics.joint_limit_violations == 0
     assert res.metrics.hand_error_mean_mm < 30.0
+
+
+def test_two_planted_feet_get_no_rows_against_each_other(humo20):
+    """Both feet pinned cannot part: a foot-foot pair inside its margin would make every solve
+    infeasible (on the benchmark clips: 544 failed solves, 8 %), so such pairs are skipped."""
+    r = Retargeter(humo20)
+    res = r(motion_from(standing(20)))
+    assert res.motion.qpos.shape[0] == 20 and r.solver._feet_pairs.any()
+    lim = r.solver._collision_limit
+    assert lim.skip[r.solver._feet_pairs].all()  # standing: both pinned at the last frame
+    assert not lim.skip[~r.solver._feet_pairs & ~r.solver._corner_pairs[(0, 1)]].any()

@@ -75,6 +75,8 @@ def test_collision_pair_with_unknown_geom_names_the_pair(tmp_path):
     (lambda r: r.__setitem__("colision_pairs", []), "colision_pairs"),
     (lambda r: r["playback"].__setitem__("acceleration_limits", {"default": -1}), "playback.acceleration_limits.default"),
     (lambda r: r["playback"].__setitem__("speed", 1.0), "playback.speed"),
+    (lambda r: r.__setitem__("leg_reach", 1.2), "leg_reach"),
+    (lambda r: r.__setitem__("leg_reach", 0.1), "leg_reach"),
 ])
 def test_invalid_fields_are_named(tmp_path, edit, field):
     raw = _humo20_raw()

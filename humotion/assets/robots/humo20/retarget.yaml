@@ -7,7 +7,7 @@ posture_keyframe: stand
 posture_weight: 0.02
 
 targets:                       # canonical human joint -> robot frame (site or body)
-  pelvis:     {frame: body_link, type: body, position_weight: 10.0, orientation_weight: 3.0, orientation: trunk}
+  pelvis:     {frame: body_link, type: body, position_weight: 30.0, orientation_weight: 10.0, orientation: trunk}
   neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
   head:       {frame: head, type: site, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
   l_shoulder: {frame: l_shoulder_c, type: site, position_weight: 0.0}
@@ -41,6 +41,7 @@ feet:                          # sole-centre sites; pinned flat on z = 0 while t
   right: {frame: r_foot, type: site, ankle: r_ankle, toe: r_toe, geoms: [r_foot_long, r_foot_wide], position_weight: 8.0, orientation_weight: 2.0}
 
 scale: {torso: auto, head: auto, arms: auto, legs: auto}   # auto: per-bone robot/human length ratio
+leg_reach: 0.98   # legs at 98 % of the robot's: a straight human leg gives a knee bent ~0.4 rad, off full extension
 
 velocity_limits: {default: 4.8}   # XM430-W350 no-load speed, 46 rpm, rad/s
 

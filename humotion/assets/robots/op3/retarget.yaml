@@ -18,7 +18,7 @@ posture:                       # the posture task's reference (Menagerie's OP3 h
   r_ank_pitch: -0.35
 
 targets:
-  pelvis:     {frame: body_link, type: body, position_weight: 10.0, orientation_weight: 3.0, orientation: trunk}
+  pelvis:     {frame: body_link, type: body, position_weight: 30.0, orientation_weight: 10.0, orientation: trunk}
   neck:       {frame: head_pan_link, type: body, position_weight: 0.0}
   head:       {frame: head_tilt_link, type: body, position_weight: 0.2, orientation_weight: 0.3, orientation: head}
   l_shoulder: {frame: l_shoulder_c, type: site, position_weight: 0.0}
@@ -56,6 +56,7 @@ feet:
   right: {frame: r_sole, type: site, ankle: r_ankle, toe: r_toe, geoms: [r_ank_roll_link], position_weight: 8.0, orientation_weight: 2.0}
 
 scale: {torso: auto, head: auto, arms: auto, legs: auto}
+leg_reach: 0.98   # legs at 98 % of the robot's: a straight human leg gives a knee bent ~0.4 rad, off full extension
 
 joint_ranges:
   head_pan: [-1.57, 1.57]
