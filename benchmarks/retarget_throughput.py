@@ -9,7 +9,8 @@ clips in ../shared/data, this runs
   stage 2: all), up to 10 iterations per frame and stage, ConfigurationLimit only (no velocity,
   collision or floor limit, no foot pinning),
 
-in the same process on one core, and prints the issue's target metrics and frames/s side by side.
+in the same process on one core, and prints the issue's target metrics and frames/s side by side
+(each method's fastest of ``--repeat`` passes over all the clips: the machine is shared).
 
     python benchmarks/retarget_throughput.py                 # 4 Bandai + 2 CMU clips per robot
     python benchmarks/retarget_throughput.py --bandai 10 --cmu 4 --robots humo20 g1
@@ -126,6 +127,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cmu", type=int, default=2, help="CMU test clips per robot")
     ap.add_argument("--max-frames", type=int, default=300, help="cut each clip to this many frames")
     ap.add_argument("--no-gmr", action="store_true", help="skip the GMR-style baseline")
+    ap.add_argument("--repeat", type=int, default=3, help="timed passes over the clips per method; the fastest counts")
     ap.add_argument("--playback", action="store_true",
                     help="ours with the config's playback limits (lower speeds, acceleration limits), as humotion plan")
     args = ap.parse_args(argv)
@@ -145,28 +147,30 @@ def main(argv=None) -> int:
         except Exception as e:  # e.g. the shared robot is absent
             print(f"\n{robot}: skipped ({e})")
             continue
-        ours, gmr = [], []
-        t_ours = t_solve = t_gmr = 0.0
-        c_ours = c_gmr = 0.0  # CPU seconds of this process (what one core spent; the machine is shared)
-        frames = 0
-        for name, m in motions:
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = r(m)
-            t_ours += time.perf_counter() - t0
-            c_ours += time.process_time() - c0
-            ours.append(res.metrics.to_dict())
-            frames += m.num_frames
-            t0 = time.perf_counter()
-            r.solver.solve(res.targets, m.fps)
-            t_solve += time.perf_counter() - t0
-            if not args.no_gmr:
-                targets = build_targets(m.positions, m.mask, m.fps, r.robot)
-                t0, c0 = time.perf_counter(), time.process_time()
-                q = gmr_style_solve(r, targets, m.fps)
-                t_gmr += time.perf_counter() - t0
-                c_gmr += time.process_time() - c0
-                gm, _ = r.evaluator.evaluate(q, m.fps, targets)
-                gmr.append(gm.to_dict())
+        frames = sum(m.num_frames for _, m in motions)
+        # Each method runs over all the clips args.repeat times; the fastest pass counts (this
+        # machine is shared: the slower passes measure the neighbours). Metrics: the first pass.
+        ours, gmr, results = [], [], []
+        t_ours = t_solve = t_gmr = c_ours = c_gmr = np.inf
+        for rep in range(args.repeat):
+            t, c = time.perf_counter(), time.process_time()
+            out = [r(m) for _, m in motions]
+            t_ours, c_ours = min(t_ours, time.perf_counter() - t), min(c_ours, time.process_time() - c)
+            if rep == 0:
+                results = out
+                ours = [res.metrics.to_dict() for res in out]
+            t = time.perf_counter()
+            for (_, m), res in zip(motions, results):
+                r.solver.solve(res.targets, m.fps)
+            t_solve = min(t_solve, time.perf_counter() - t)
+            if args.no_gmr:
+                continue
+            targets = [build_targets(m.positions, m.mask, m.fps, r.robot) for _, m in motions]
+            t, c = time.perf_counter(), time.process_time()
+            qs = [gmr_style_solve(r, tg, m.fps) for tg, (_, m) in zip(targets, motions)]
+            t_gmr, c_gmr = min(t_gmr, time.perf_counter() - t), min(c_gmr, time.process_time() - c)
+            if rep == 0:
+                gmr = [r.evaluator.evaluate(q, m.fps, tg)[0].to_dict() for q, tg, (_, m) in zip(qs, targets, motions)]
         a = aggregate(ours)
         print(f"\n== {robot}: {frames} frames, {len(motions)} clips ==")
         label = "ours (playback)" if args.playback else "ours (all limits)"
