@@ -146,3 +146,16 @@ def test_two_planted_feet_get_no_rows_against_each_other(humo20):
     lim = r.solver._collision_limit
     assert lim.skip[r.solver._feet_pairs].all()  # standing: both pinned at the last frame
     assert not lim.skip[~r.solver._feet_pairs & ~r.solver._corner_pairs[(0, 1)]].any()
+
+
+def test_leg_reach_keeps_the_knees_off_full_extension(humo20):
+    """humo20's legs are scaled to 98 % of its own: a straight-legged human stand gives the
+    robot bent knees, where a millimetre of pelvis height no longer swings them."""
+    import dataclasses
+
+    stand = motion_from(standing(20))
+    bent = Retargeter(humo20)(stand).motion.angle("l_knee")[-1]
+    full = dataclasses.replace(humo20, config=dataclasses.replace(humo20.config, leg_reach=1.0))
+    straight = Retargeter(full)(stand).motion.angle("l_knee")[-1]
+    assert humo20.config.leg_reach == 0.98
+    assert bent > 0.3 and bent > straight + 0.15
