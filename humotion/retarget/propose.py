@@ -91,7 +91,7 @@ def propose_config(mjcf) -> str:
         f"root_body: {root}",
         "posture_weight: 0.02",
         "targets:",
-        f"  pelvis: {{frame: {root}, type: body, position_weight: 10.0, orientation_weight: 3.0, "
+        f"  pelvis: {{frame: {root}, type: body, position_weight: 30.0, orientation_weight: 10.0, "
         f"orientation: {'pelvis' if torso else 'trunk'}}}",
     ]
     if torso:
