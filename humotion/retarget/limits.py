@@ -206,7 +206,8 @@ class JointBoxLimit(mink.ConfigurationLimit):
     range and speed box, the range and speed win.
 
     Args:
-        model: MuJoCo model (hinge, slide and one free joint; limited ball joints are refused).
+        model: MuJoCo model (hinge and slide joints, one free joint; a limited ball joint keeps
+            mink's angle row).
         velocities: {joint name: max speed (rad/s or m/s)}; joints not named have no speed limit.
         base_linear, base_angular: free joint speed limits (m/s, rad/s, body frame), or None.
         gain, min_distance_from_limits: as for :class:`mink.ConfigurationLimit`.
@@ -218,8 +219,6 @@ class JointBoxLimit(mink.ConfigurationLimit):
                  gain: float = 0.95, min_distance_from_limits: float = 0.0,
                  accelerations: dict[str, float] | None = None):
         super().__init__(model, gain=gain, min_distance_from_limits=min_distance_from_limits)
-        if len(self._ball_qposadr):
-            raise ValueError("JointBoxLimit does not handle limited ball joints")
         nv = model.nv
         vmax = np.full(nv, np.inf)
         qadr = np.full(nv, -1)
@@ -289,6 +288,10 @@ class JointBoxLimit(mink.ConfigurationLimit):
             self._G[2 * n:2 * n + 3, self._lin_dofs] = R.T
             self._G[2 * n + 3:, self._lin_dofs] = -R.T
             h[2 * n:] = self.base_linear * dt
+        if len(self._ball_qposadr):  # a limited ball joint's angle: mink's own rows, appended last
+            rows = len(self._ball_qposadr)
+            ball = super().compute_qp_inequalities(configuration, dt)
+            return Constraint(G=np.vstack([self._G, ball.G[-rows:]]), h=np.concatenate([h, ball.h[-rows:]]))
         return Constraint(G=self._G, h=h)
 
 

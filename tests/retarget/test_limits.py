@@ -84,12 +84,21 @@ def test_joint_box_limit_solves_like_minks_three_limits(model, humo20):
     assert len(box.compute_qp_inequalities(conf, 1 / 30).h) < 0.6 * rows
 
 
-def test_joint_box_limit_refuses_limited_ball_joints():
+def test_joint_box_limit_keeps_a_limited_ball_joints_angle_row():
     m = mujoco.MjModel.from_xml_string(
-        '<mujoco><worldbody><body><joint type="ball" range="0 1" limited="true"/><geom size="0.1"/>'
+        '<mujoco><compiler angle="radian"/><worldbody><body><joint type="ball" range="0 1" limited="true"/>'
+        '<geom size="0.1"/><body pos="0 0 0.3"><joint name="h" type="hinge" range="-1 1"/><geom size="0.1"/></body>'
         "</body></worldbody></mujoco>")
-    with pytest.raises(ValueError, match="ball"):
-        JointBoxLimit(m)
+    conf = mink.Configuration(m)
+    q = conf.q.copy()
+    q[:4] = [np.cos(0.4), np.sin(0.4), 0, 0]  # ball turned 0.8 rad (limit 1)
+    conf.update(q)
+    box = JointBoxLimit(m, {"h": 2.0})
+    ref = mink.ConfigurationLimit(m).compute_qp_inequalities(conf, 0.1)
+    c = box.compute_qp_inequalities(conf, 0.1)
+    np.testing.assert_allclose(c.G[-1], ref.G[-1])
+    np.testing.assert_allclose(c.h[-1], ref.h[-1])
+    assert c.h[-1] == pytest.approx(0.95 * 0.2, abs=1e-9)  # gain * (1 - 0.8)
 
 
 def test_a_sole_corner_exactly_on_the_floor_is_held_up_not_sideways(model, humo20):
