@@ -26,6 +26,8 @@ def register(sub) -> None:
     p.add_argument("-n", type=int, default=1, help="number of samples")
     p.add_argument("--action", help="action label (see `humotion sample --list-actions`)")
     p.add_argument("--seed", type=int)
+    p.add_argument("--temperature", type=float, default=1.0,
+                   help="scale of the prior's spread: above 1 gives more varied draws (default 1)")
     p.add_argument("--checkpoint", help="model checkpoint (default: the bundled one)")
     p.set_defaults(func=run_sample)
 
@@ -41,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", help="write the numbers to this JSON file")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--temperature", type=float, default=1.0, help="scale of the prior's spread for the draws")
     p.set_defaults(func=run_evaluate)
 
 
@@ -78,7 +81,7 @@ def run_sample(args) -> int:
     if not args.input or not args.output:
         raise InputError("sample needs an input motion and -o OUTPUT (or --list-actions)")
     partial = read_partial(args.input)
-    samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed)
+    samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed, temperature=args.temperature)
     out = Path(args.output)
     arrays = {
         "positions": np.stack([s.positions for s in samples]),
@@ -99,7 +102,8 @@ def run_evaluate(args) -> int:
 
     torch.set_num_threads(max(1, args.threads))
     results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
-                       max_windows=args.max_windows, samples=args.samples, seed=args.seed)
+                       max_windows=args.max_windows, samples=args.samples, seed=args.seed,
+                       temperature=args.temperature)
     print(format_table(results))
     if args.json:
         from humotion.fileio import write_json

@@ -121,7 +121,7 @@ def mpjpe_mm(pred: np.ndarray, gt: np.ndarray, weight: np.ndarray) -> np.ndarray
     return 1000.0 * (err * weight).sum(axis=(-1, -2)) / max(weight.sum(), 1)
 
 
-def _completion(model: MotionModel, ws, idx, samples: int, seed: int) -> dict:
+def _completion(model: MotionModel, ws, idx, samples: int, seed: int, temperature: float = 1.0) -> dict:
     T, J = ws.known.shape[1:]
     gap = completion_mask(T, J, GAP)
     gen = torch.Generator().manual_seed(seed)
@@ -132,13 +132,14 @@ def _completion(model: MotionModel, ws, idx, samples: int, seed: int) -> dict:
         pos = np.repeat(ws.positions[i][None], samples, 0)
         code = model.action_code(model.actions[ws.actions[i]]) if model.uses_actions else None
         codes = None if code is None else code[None].expand(samples, -1)
-        out = model.complete_windows(pos, np.repeat(m[None], samples, 0), codes, gen)
+        out = model.complete_windows(pos, np.repeat(m[None], samples, 0), codes, gen, temperature)
         e = mpjpe_mm(out, ws.positions[i], weight)
         best.append(e.min()); single.append(e[0])
     return {"mpjpe_best": float(np.mean(best)), "mpjpe_single": float(np.mean(single))}
 
 
-def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch: int = 40) -> np.ndarray:
+def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch: int = 40,
+              temperature: float = 1.0) -> np.ndarray:
     """(len(idx), GEN_SAMPLES, T, J, 3) continuations of the first PREFIX frames."""
     T, J = ws.known.shape[1:]
     pm = prediction_mask(T, J, PREFIX)
@@ -151,7 +152,7 @@ def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch:
         codes = None
         if model.uses_actions:
             codes = torch.stack([model.action_code(model.actions[a]) for a in np.repeat(labels[s:s + batch], GEN_SAMPLES)])
-        out.append(model.complete_windows(pos, mask, codes, gen).reshape(len(chunk), GEN_SAMPLES, T, J, 3))
+        out.append(model.complete_windows(pos, mask, codes, gen, temperature).reshape(len(chunk), GEN_SAMPLES, T, J, 3))
     return np.concatenate(out)
 
 
@@ -182,8 +183,8 @@ def _swap_labels(labels: np.ndarray, present: np.ndarray, seed: int) -> np.ndarr
 
 
 def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int | None = None,
-             samples: int = 50, seed: int = 0, progress: bool = True) -> dict:
-    """All metrics as a nested dict (see the module docstring)."""
+             samples: int = 50, seed: int = 0, progress: bool = True, temperature: float = 1.0) -> dict:
+    """All metrics as a nested dict (see the module docstring); ``temperature`` for the CVAEs' draws."""
     torch.manual_seed(seed)
     t0 = time.time()
     model = load_model(checkpoint)
@@ -213,23 +214,25 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     lin = [mpjpe_mm(linear_interpolation(test.positions[i], gap & test.known[i]), test.positions[i],
                     (~gap & test.known[i]).astype(np.float64)) for i in idx]
     res["completion"] = {"linear_interpolation": float(np.mean(lin))}
-    res["completion"]["model"] = _completion(model, test, idx, samples, seed)
+    res["completion"]["model"] = _completion(model, test, idx, samples, seed, temperature)
     say(f"  completion done ({time.time() - t0:.0f} s)")
     if model_na is not None:
-        res["completion"]["noaction"] = _completion(model_na, test, idx, samples, seed)
+        res["completion"]["noaction"] = _completion(model_na, test, idx, samples, seed, temperature)
     # generation from the first frames
     labels = test.actions[idx]
     hold = last_pose_hold(test.positions[idx], PREFIX)[:, None]
     res["generation"] = {
         "last_pose_hold": _generation_metrics(cl, hold, test.known[idx], labels, real_f, real_y),
-        "model": _generation_metrics(cl, _generate(model, test, idx, labels, seed), test.known[idx], labels, real_f, real_y),
+        "model": _generation_metrics(cl, _generate(model, test, idx, labels, seed, temperature=temperature), test.known[idx],
+                                     labels, real_f, real_y),
     }
     res["generation"]["last_pose_hold"]["diversity"] = 0.0
     swapped = _swap_labels(labels, np.unique(labels), seed)
-    g_sw = _generate(model, test, idx, swapped, seed + 2)
+    g_sw = _generate(model, test, idx, swapped, seed + 2, temperature=temperature)
     res["generation"]["model"]["accuracy_other_label"] = _generation_metrics(cl, g_sw, test.known[idx], swapped, real_f, real_y)["accuracy"]
     if model_na is not None:
-        res["generation"]["noaction"] = _generation_metrics(cl, _generate(model_na, test, idx, labels, seed), test.known[idx], labels, real_f, real_y)
+        res["generation"]["noaction"] = _generation_metrics(cl, _generate(model_na, test, idx, labels, seed, temperature=temperature),
+                                                            test.known[idx], labels, real_f, real_y)
     res["seconds"] = round(time.time() - t0, 1)
     say(f"  generation done ({res['seconds']:.0f} s)")
     return res

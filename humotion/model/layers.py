@@ -130,10 +130,11 @@ class SelfCrossAttention(nn.Module):
         return x.transpose(1, 2)
 
 
-def gaussian_sample(mu: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-    """Reparameterised draw z = mu + exp(logvar / 2) * eps."""
+def gaussian_sample(mu: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None,
+                    temperature: float = 1.0) -> torch.Tensor:
+    """Reparameterised draw z = mu + temperature * exp(logvar / 2) * eps."""
     eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
-    return mu + torch.exp(0.5 * logvar) * eps
+    return mu + temperature * torch.exp(0.5 * logvar) * eps
 
 
 def clamp_logvar(logvar: torch.Tensor) -> torch.Tensor:

@@ -122,14 +122,16 @@ class MotionCVAE(nn.Module):
 
     @torch.no_grad()
     def generate(self, x: torch.Tensor, m: torch.Tensor, action: torch.Tensor | None,
-                 generator: torch.Generator | None = None, raw: bool = False) -> torch.Tensor:
+                 generator: torch.Generator | None = None, raw: bool = False,
+                 temperature: float = 1.0) -> torch.Tensor:
         """Test path: z ~ p(z | X_i), decode, keep the given values: M*X + (1-M)*X_hat.
 
         x, m: (B, K, T); action: (B, A) or None. Returns (B, K, T); with ``raw`` the decoder
         output X_hat itself (for callers that paste the given values back themselves).
+        ``temperature`` scales the prior's standard deviation (more varied draws above 1).
         """
         feats, mu_p, logvar_p = self.prior(x, m)
-        z = gaussian_sample(mu_p, logvar_p, generator)
+        z = gaussian_sample(mu_p, logvar_p, generator, temperature)
         x_hat = self.decoder(z, feats, action)
         return x_hat if raw else torch.where(m > 0.5, x, x_hat)
 

@@ -124,7 +124,7 @@ class MotionModel:
     # -- core: a batch of windows --------------------------------------------------------
     @torch.no_grad()
     def complete_windows(self, positions: np.ndarray, mask: np.ndarray, codes: torch.Tensor | None,
-                         generator: torch.Generator | None = None) -> np.ndarray:
+                         generator: torch.Generator | None = None, temperature: float = 1.0) -> np.ndarray:
         """Fill B windows once each.
 
         Args:
@@ -147,7 +147,7 @@ class MotionModel:
                 frames[r] = fr
             feats[rows], known[rows] = f, k
         x, m = to_tensor(feats, known, self.norm)
-        out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend), self.norm)
+        out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend, temperature=temperature), self.norm)
         world = np.empty_like(positions)
         for rows in groups:
             b = rows[0]
@@ -158,7 +158,8 @@ class MotionModel:
         return np.where(mask[..., None], positions, world)
 
     # -- public API ---------------------------------------------------------------------
-    def sample(self, partial: Motion, n: int = 1, action: str | None = None, seed: int | None = None) -> list[Motion]:
+    def sample(self, partial: Motion, n: int = 1, action: str | None = None, seed: int | None = None,
+               temperature: float = 1.0) -> list[Motion]:
         """``n`` full motions that keep what ``partial`` gives.
 
         Args:
@@ -169,11 +170,15 @@ class MotionModel:
                 model knows it, else an even mixture of all labels. Ignored by a model
                 trained without labels.
             seed: makes the draw repeatable.
+            temperature: scale of the prior's spread: 1 draws as trained; 3 gives about 2.8x
+                the diversity at the same FID and action accuracy (measured: MODEL_CARD.md).
         Returns:
             n Motions (T, 21, 3) in the input's world frame, mask all True, ``meta["given"]``
             the input mask.
         """
         partial = self._check(partial, n)
+        if not (np.isfinite(temperature) and temperature > 0):
+            raise InputError(f"temperature must be a positive number, got {temperature}", field="temperature")
         if action is None and partial.action in self.actions:
             action = partial.action
         code = self.action_code(action)
@@ -195,7 +200,7 @@ class MotionModel:
             if start > 0:  # condition on the overlap already synthesized
                 wp[:, :OVERLAP] = out[:, start:start + OVERLAP]
                 wm[:, :OVERLAP] = True
-            filled = self.complete_windows(wp, wm, codes, gen)
+            filled = self.complete_windows(wp, wm, codes, gen, temperature)
             out[:, start:stop] = filled[:, : stop - start]
             if stop >= T:
                 break

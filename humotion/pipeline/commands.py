@@ -30,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("--action", default=None, help="action label for the model, e.g. bow, wave-right-hand (default: the file's)")
     p.add_argument("--samples", type=int, default=8, help="candidate motions to synthesize (default: 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan (default: 0)")
+    p.add_argument("--temperature", type=float, default=None,
+                   help="model sampling temperature; above 1 the candidates differ more (default: 3)")
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--no-render", action="store_true", help="skip the MP4 and plots (faster)")
     p.add_argument("--no-repair", action="store_true", help="do not try to repair a failing plan")
@@ -64,14 +66,16 @@ def _robot(args):
 
 
 def run_plan(args) -> int:
-    from humotion.pipeline.planner import plan
+    from humotion.pipeline.planner import PLAN_TEMPERATURE, plan
 
     if args.samples < 1:
         from humotion.errors import InputError
 
         raise InputError("--samples must be at least 1", field="--samples")
+    temperature = PLAN_TEMPERATURE if args.temperature is None else args.temperature
     result = plan(resolve_keyframes(args.keyframes), _robot(args), action=args.action, samples=args.samples,
-                  seed=args.seed, out=args.out, render=not args.no_render, repair=not args.no_repair)
+                  seed=args.seed, out=args.out, render=not args.no_render, repair=not args.no_repair,
+                  temperature=temperature)
     print_table(result.summary(), Path(args.out))
     return 0 if result.passed else 1
 

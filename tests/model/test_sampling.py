@@ -128,3 +128,24 @@ def test_unconditional_sampling_with_nothing_given(tiny_models):
     empty = Motion(np.zeros((64, 21, 3), np.float32), 25.0, CANONICAL, mask=np.zeros((64, 21), bool))
     out = model.sample(empty, n=2, action="run", seed=0)
     assert out[0].positions.shape == (64, 21, 3) and np.isfinite(out[0].positions).all()
+
+
+def test_temperature_spreads_the_draws_and_keeps_the_given_values(walk):
+    """The bundled model: temperature 3 (what humotion plan uses) gives more varied candidates."""
+    from humotion.errors import InputError
+
+    model = load_model()
+    m = walk.slice(0, 64)
+    mask = completion_mask(64, 21, 30) & m.mask
+    partial = _partial(m, mask)
+
+    def spread(temperature):
+        out = np.stack([s.positions for s in model.sample(partial, n=6, seed=0, temperature=temperature)])
+        gap = ~mask[:, 0]
+        return np.linalg.norm(out[:, None] - out[None], axis=-1)[:, :, gap].mean()
+
+    assert spread(3.0) > 1.5 * spread(1.0)
+    for s in model.sample(partial, n=2, seed=0, temperature=3.0):
+        assert np.array_equal(s.positions[mask], partial.positions[mask])
+    with pytest.raises(InputError, match="temperature"):
+        model.sample(partial, n=1, temperature=0.0)
