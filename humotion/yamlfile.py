@@ -51,6 +51,8 @@ def load_yaml(path):
         text = path.read_text()
     except FileNotFoundError:
         raise ConfigError("no such file", path=path) from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
+        raise ConfigError(f"cannot read this as YAML ({type(e).__name__})", path=path) from None
     return parse_yaml(text, path=path)
 
 

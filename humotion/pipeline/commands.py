@@ -20,11 +20,13 @@ def register(sub) -> None:
         "exit codes: 0 the plan passed, 1 it failed validation (still written, with reasons), 2 bad input.\n\n"
         "examples:\n"
         "  humotion plan humotion/assets/keyframes/wave.yaml --robot humo20 --out wave\n"
-        "  humotion plan keys.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan",
+        "  humotion plan keys.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan\n"
+        "  humotion plan ../shared/data/bandai2/dataset-2_bow_normal_001.bvh --out bow-plan",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("keyframes", help="keyframe YAML file (see the README's keyframe reference), or the name of a "
-                   f"bundled one: {', '.join(sorted(f.stem for f in KEYFRAMES_DIR.glob('*.yaml')))}")
+    p.add_argument("keyframes", help="keyframe YAML file (see the README's keyframe reference), the name of a "
+                   f"bundled one ({', '.join(sorted(f.stem for f in KEYFRAMES_DIR.glob('*.yaml')))}), or a recorded "
+                   "motion (.bvh, CMU .txt, Motion .npz) to retarget for playback, check and repair")
     p.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or an MJCF path (default: humo20)")
     p.add_argument("--config", default=None, help="robot retarget config YAML, for an MJCF without a bundled one")
     p.add_argument("--action", default=None, help="action label for the model, e.g. bow, wave-right-hand (default: the file's)")

@@ -95,10 +95,12 @@ def plan(
     progress: bool = True,
     temperature: float = PLAN_TEMPERATURE,
 ) -> Plan:
-    """Plan a robot motion from a keyframe file.
+    """Plan a robot motion from a keyframe file, or from a recorded motion.
 
     Args:
-        keyframes: path of a keyframe YAML file, or a loaded :class:`Keyframes`.
+        keyframes: path of a keyframe YAML file, or a loaded :class:`Keyframes`; or a motion
+            file (BVH, CMU .txt, Motion .npz), which is then the one candidate (retargeted for
+            playback, checked, repaired when it fails).
         robot: robot name (``humo20``, ``op3``, ``g1``) or an MJCF path, or a loaded Robot.
         action: action label for the model (overrides the file's).
         samples: number of candidate motions to synthesize.
@@ -120,15 +122,25 @@ def plan(
 
     timings = {}
     t0 = time.perf_counter()
-    kf = keyframes if isinstance(keyframes, Keyframes) else load_keyframes(keyframes)
-    action = action or kf.action
     rob = load_robot(robot) if isinstance(robot, (str, Path)) else robot
-    partial = kf.to_partial_motion()
-    timings["load_s"] = time.perf_counter() - t0
+    if is_motion_file(keyframes):
+        from humotion.motion.canonical import to_canonical
+        from humotion.motion.io import load_motion
 
-    t = time.perf_counter()
-    humans, synth = synthesize(kf, samples, action, seed, model=model, temperature=temperature)
-    timings["synthesize_s"] = time.perf_counter() - t
+        recorded = to_canonical(load_motion(keyframes))
+        action = action or recorded.action
+        source, partial = str(keyframes), None
+        timings["load_s"] = time.perf_counter() - t0
+        humans, synth = [recorded], "recorded motion"
+        timings["synthesize_s"] = 0.0
+    else:
+        kf = keyframes if isinstance(keyframes, Keyframes) else load_keyframes(keyframes)
+        action = action or kf.action
+        source, partial = kf.path, kf.to_partial_motion()
+        timings["load_s"] = time.perf_counter() - t0
+        t = time.perf_counter()
+        humans, synth = synthesize(kf, samples, action, seed, model=model, temperature=temperature)
+        timings["synthesize_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
     retarget = Retargeter(rob, IkOptions(playback=True))  # the robot will play it: torque-aware limits
@@ -158,7 +170,7 @@ def plan(
 
     meta = {
         "humotion_version": __version__,
-        "keyframes": kf.path,
+        "keyframes": source,
         "robot": getattr(rob, "name", str(robot)),
         "action": action,
         "samples": samples,
@@ -174,7 +186,7 @@ def plan(
         human=best.human,
         robot_motion=chosen_rm,
         validation=chosen_v.to_dict(),
-        key_mask=partial.mask if partial.num_frames == best.human.num_frames else None,
+        key_mask=partial.mask if partial is not None and partial.num_frames == best.human.num_frames else None,
         retarget_metrics=best.metrics,
         candidates=[c.row() for c in candidates],
         meta=meta,
@@ -182,6 +194,13 @@ def plan(
     if out is not None:
         write_plan(result, out, rob, validation=chosen_v, render=render)
     return result
+
+
+def is_motion_file(source) -> bool:
+    """True for a path to a recorded motion (BVH, CMU .txt, Motion .npz), not keyframes."""
+    from humotion.motion.io import MOTION_SUFFIXES
+
+    return isinstance(source, (str, Path)) and Path(source).suffix.lower() in MOTION_SUFFIXES
 
 
 def _choose(candidates: list[Candidate], robot, max_repairs: int):
