@@ -1,11 +1,14 @@
 """Frame-by-frame differential IK on mink, warm-started, with all limits as QP constraints.
 
-One :func:`mink.solve_ik` per frame with ``dt = 1 / fps`` and ``limits=[ConfigurationLimit
-(joint ranges), CollisionLimit (mink's CollisionAvoidanceLimit: self-collision pairs and the
-robot against a floor plane), VelocityLimit (servo speeds: a step never exceeds limit * dt),
-FreeJointVelocityLimit (base)]``. One stacked task drives every mapped frame and the posture.
-While the human foot is in contact the robot's sole is pinned (x, y, heading as equality
-constraints; its height once it has settled level on the floor), where it was when it touched down.
+One :func:`mink.solve_ik` per frame with ``dt = 1 / fps`` and ``limits=[JointBoxLimit (mink's
+ConfigurationLimit, VelocityLimit and FreeJointVelocityLimit as one set of rows: joint ranges,
+servo speeds, base speed; for playback also acceleration bounds), CollisionLimit (mink's
+CollisionAvoidanceLimit: self-collision pairs and the robot against a floor plane), and for
+playback SupportLimit (the CoM over the planted feet)]``. One stacked task drives every mapped
+frame and the posture. While the human foot is in contact the robot's sole is pinned (x, y,
+heading as equality constraints; its height once it has settled level on the floor), where it
+was when it came down flat. When the pins and the limits cannot all hold, the optional bounds
+give way first (acceleration, CoM, collision push-out), then the pins turn soft.
 """
 
 from __future__ import annotations
