@@ -223,8 +223,11 @@ class IkSolver:
         pinned_cost = [c * np.array([1, 1, 4, 2, 2, 1]) * 20.0 for c in swing_cost]
         pinned_soft = [c * np.array([0.0, 0.0, 4.0, 1.0, 1.0, 0.0]) for c in pinned_cost]
         # A late foot comes down firmly and level (height x15, tilt x6 the swing weights): held in
-        # 96 % of the human's contact frames on the benchmark clips, against 93 % at x2 / x1.
-        landing_cost = [c * np.array([1.0, 1.0, 15.0, 6.0, 6.0, 1.0]) for c in swing_cost]
+        # 96 % of the human's contact frames on the benchmark clips, against 93 % at x2 / x1. Not
+        # in playback: with its slow joints a hard landing drags the whole body along (the
+        # gesture clips pass less often, the hands lag further).
+        landing = [1.0, 1.0, 2.0, 1.0, 1.0, 1.0] if o.playback else [1.0, 1.0, 15.0, 6.0, 6.0, 1.0]
+        landing_cost = [c * np.array(landing) for c in swing_cost]
         pos = np.stack([fr.pose[:, 4:] for fr in targets.frames], axis=1)  # (T, K, 3)
         rot = np.stack([matrix_from_quat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
         damping = self.robot.config.ik_damping
