@@ -53,6 +53,7 @@ TARGETS = {  # the issue's targets: (metric, comparison, bound)
     "floor_penetration_mm": ("<=", 2.0),
     "hand_error_mean_mm": ("<=", 30.0),
 }
+FPS_TARGETS = {"humo20": 2000.0, "g1": 1000.0}  # frames/s end to end on one core, all limits on
 SHOWN = ("hand_error_mean_mm", "keypoint_error_mean_mm", "joint_limit_violations", "velocity_limit_violations",
          "max_velocity_ratio", "self_collision_frames", "contact_coverage", "contact_height_mean_mm", "contact_height_max_mm",
          "foot_sliding_mean_mm_per_frame", "floor_penetration_mm", "jitter_rad_s2")
@@ -190,7 +191,11 @@ def main(argv=None) -> int:
             line += f" {frames / c_gmr:12.0f}   (ours / GMR-style: {c_gmr / c_ours:.1f}x)"
         print(line)
         print(f"{'frames/s IK loop only (wall)':34s} {fps_solve:18.0f}")
-        print(f"targets: {check(a)}")
+        verdict = check(a)
+        if robot in FPS_TARGETS and not args.playback:
+            need = FPS_TARGETS[robot]
+            verdict += f"; throughput {fps_ours:.0f} frames/s {'>=' if fps_ours >= need else 'BELOW'} {need:.0f}"
+        print(f"targets: {verdict}")
     return 0
 
 
