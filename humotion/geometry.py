@@ -1,4 +1,4 @@
-"""Plane geometry shared by the stages: the convex hull of points seen from above."""
+"""Plane geometry shared by the stages: convex hulls of points seen from above and their edges."""
 
 from __future__ import annotations
 
@@ -24,3 +24,12 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
             upper.pop()
         upper.append(p)
     return np.array(lower[:-1] + upper[:-1])
+
+
+def edge_normals(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (V, 2) of a CCW convex ``polygon`` (V, 2) and their offsets (V,):
+    a point x is inside when ``normals @ x <= offsets`` for every edge."""
+    poly = np.asarray(polygon, float)
+    edges = np.roll(poly, -1, axis=0) - poly
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1, keepdims=True)
+    return normals, (normals * poly).sum(axis=1)

@@ -54,6 +54,8 @@ _REST = {
     "r_hip": (0, -0.09, -0.06), "r_knee": (0, 0, -0.42), "r_ankle": (0, 0, -0.41), "r_toe": (0.13, 0, -0.07),
     "l_hand": (0, 0.08, 0), "r_hand": (0, -0.08, 0),
 }
+CANONICAL_INDEX: dict[str, int] = {n: i for i, n in enumerate(CANONICAL_JOINTS)}  # joint name -> index
+
 CANONICAL = Skeleton(
     names=CANONICAL_JOINTS,
     parents=np.array([-1 if _PARENT_NAMES[n] is None else CANONICAL_JOINTS.index(_PARENT_NAMES[n]) for n in CANONICAL_JOINTS]),

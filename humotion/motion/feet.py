@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from humotion.motion.canonical import CANONICAL_JOINTS
+from humotion.motion.canonical import CANONICAL_INDEX, CANONICAL_JOINTS
 from humotion.motion.motion import Motion
 
-J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+J = CANONICAL_INDEX
 LEGS = (("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
 
 

@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 from humotion.errors import ConfigError, InputError
-from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
+from humotion.motion.canonical import CANONICAL, CANONICAL_INDEX, CANONICAL_JOINTS
 from humotion.yamlfile import load_yaml
 
 POSES_FILE = Path(__file__).with_name("poses.yaml")
 _FIELDS = {"trunk_pitch", "head_pitch", "knee_bend", "l_upper", "l_fore", "r_upper", "r_fore"}
-J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+J = CANONICAL_INDEX
 
 
 def rest_pose() -> np.ndarray:

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 from mink.limits.limit import Constraint
 
-from humotion.geometry import convex_hull
+from humotion.geometry import convex_hull, edge_normals
 
 
 class SupportLimit(mink.Limit):
@@ -52,9 +52,7 @@ class SupportLimit(mink.Limit):
         poly = self.polygon(data)
         if len(poly) < 3:
             return Constraint()
-        edges = np.roll(poly, -1, axis=0) - poly
-        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1, keepdims=True)
-        offsets = (normals * poly).sum(axis=1)  # inside: n . x <= offset
+        normals, offsets = edge_normals(poly)  # inside: n . x <= offset
         com = data.subtree_com[self.root, :2]
         mujoco.mj_jacSubtreeCom(self.model, data, self._jac, self.root)
         G = normals @ self._jac[:2]

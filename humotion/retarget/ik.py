@@ -277,7 +277,7 @@ class IkSolver:
                 self._collision_limit.relaxed = False
             self._support.feet = tuple(s for s in range(2) if pinned[t, s])
             box = self._box_limit
-            if box is not None:
+            if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()

@@ -244,6 +244,7 @@ class JointBoxLimit(mink.ConfigurationLimit):
         self._vmax = vmax[self._dofs]
         self._amax = amax[self._dofs]
         self._accelerated = np.isfinite(self._amax)
+        self.accelerates = bool(self._accelerated.any())  # any dof has an acceleration bound
         self.previous = None  # (nv,) the last frame's displacement: the acceleration bounds follow it
         self._ranged = ranged[self._dofs]
         self._qadr = qadr[self._dofs][self._ranged]
@@ -264,7 +265,7 @@ class JointBoxLimit(mink.ConfigurationLimit):
         r = self._ranged
         upper[r] = np.minimum(step[r], self.gain * (self.upper[qa] - q[qa]))
         lower[r] = np.minimum(step[r], self.gain * (q[qa] - self.lower[qa]))
-        if self._accelerated.any():
+        if self.accelerates:
             # Brake before a range end: a step s leaves room to stop, s + (s - d) + (s - 2 d) + ...
             # within the distance left, d = a_max dt^2 per step.
             acc = self._accelerated & r
@@ -272,7 +273,7 @@ class JointBoxLimit(mink.ConfigurationLimit):
             d = self._amax[acc] * dt * dt
             for bound, room in ((upper, self.upper[qa_acc] - q[qa_acc]), (lower, q[qa_acc] - self.lower[qa_acc])):
                 bound[acc] = np.minimum(bound[acc], d * (np.sqrt(0.25 + 2.0 * np.maximum(self.gain * room, 0.0) / d) - 0.5))
-        if self.previous is not None and self._accelerated.any():
+        if self.previous is not None and self.accelerates:
             # |dq - previous| <= a_max dt^2, unless that leaves the range / speed box (the range wins).
             prev = self.previous[self._dofs]
             change = self._amax * dt * dt

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from humotion.errors import InputError
-from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
+from humotion.motion.canonical import CANONICAL, CANONICAL_INDEX, CANONICAL_JOINTS
 from humotion.motion.rotations import matrix_from_quat, quat_from_matrix
 from humotion.retarget.contacts import (
     detect_foot_contacts,
@@ -40,7 +40,7 @@ from humotion.retarget.contacts import (
 )
 from humotion.retarget.robots import Robot, frame_type_of
 
-J = {n: i for i, n in enumerate(CANONICAL_JOINTS)}
+J = CANONICAL_INDEX
 LIMB_OF = {
     "pelvis": "torso", "spine": "torso", "chest": "torso", "neck": "torso", "head": "head",
     "l_shoulder": "arms", "l_elbow": "arms", "l_wrist": "arms", "l_hand": "arms",

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from humotion.geometry import convex_hull
+from humotion.geometry import convex_hull, edge_normals
 from humotion.sim.scene import SIDES, SimRobot
 
 
@@ -115,9 +115,8 @@ def signed_margin(point, polygon: np.ndarray) -> float:
         return -float(np.linalg.norm(p - poly[0]))
     if len(poly) == 2:
         return -_segment_distance(p, poly[0], poly[1])
-    edges = np.roll(poly, -1, axis=0) - poly
-    normals = np.stack([edges[:, 1], -edges[:, 0]], 1) / np.linalg.norm(edges, axis=1, keepdims=True)
-    outward = np.einsum("ij,ij->i", p - poly, normals)
+    normals, offsets = edge_normals(poly)
+    outward = normals @ p - offsets
     if (outward <= 0).all():
         return float(-outward.max())
     return -min(_segment_distance(p, poly[i], poly[(i + 1) % len(poly)]) for i in range(len(poly)))
