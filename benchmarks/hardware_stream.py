@@ -2,14 +2,17 @@
 
 Streams a constructed 20-joint motion with :func:`humotion.hardware.stream.stream_motion`
 through the official dynamixel_sdk to the virtual Protocol 2.0 bus, which runs in its own
-process (as real servos are not in ours) and delays every reply by its physical wire time.
+process (as real servos are not in ours, :class:`~humotion.hardware.virtual_bus.
+VirtualBusProcess`, on a loopback socket as ``humotion stream --virtual``) and delays every
+reply by its physical wire time plus a 1 ms adapter latency.
 
 Figures: achieved rate, p99 / max period jitter, drift (lateness of the last cycle against
 the ideal ``t0 + k * period`` schedule, and its fitted slope), bus time per cycle against its
 physical minimum (bytes x 10 bits / baud), overruns. Baseline, same process, same bus: the
 usual ``sleep(period - elapsed)`` loop, whose sleep overshoots add up.
 
-Targets (issue 5): 125 Hz, p99 jitter <= 1 ms, no drift over 60 s.
+Targets (issue 5): 125 Hz, p99 jitter <= 1 ms, no drift over 60 s. The 30-minute soak is
+``benchmarks/hardware_soak.py``.
 
     python benchmarks/hardware_stream.py              # 60 s of motion
     python benchmarks/hardware_stream.py --seconds 10 # shorter
@@ -19,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,8 +31,9 @@ import numpy as np
 
 from humotion.hardware.link import ServoLink
 from humotion.hardware.servo_map import load_servo_map
-from humotion.hardware.stream import sample_targets, stream_motion
+from humotion.hardware.stream import VIRTUAL_LATENCY_MS, sample_targets, stream_motion
 from humotion.hardware.timing import period_stats, use_realtime_priority
+from humotion.hardware.virtual_bus import VirtualBusProcess
 from humotion.motion.robot_motion import RobotMotion
 
 
@@ -46,25 +49,9 @@ def constructed_motion(servo_map, seconds: float, fps: float = 30.0) -> RobotMot
                        robot="humo20", has_free_joint=False)
 
 
-class BusProcess:
-    """``python -m humotion.hardware.virtual_bus`` in a child process; ``.port`` is its pty."""
-
-    def __init__(self, ids, baud: int, realtime: bool):
-        spec = ",".join(str(i) for i in ids)
-        cmd = [sys.executable, "-m", "humotion.hardware.virtual_bus", "--ids", spec, "--baud", str(baud)]
-        self.proc = subprocess.Popen(cmd + ([] if realtime else ["--no-realtime"]), stdout=subprocess.PIPE, text=True)
-        self.port = self.proc.stdout.readline().strip()
-        if not self.port:
-            raise RuntimeError("virtual bus process did not start")
-
-    def close(self):
-        self.proc.terminate()
-        self.proc.wait(timeout=5)
-
-
 def naive_baseline(servo_map, port: str, rate: float, seconds: float) -> dict:
     """The common loop: work, then sleep(period - elapsed). Same link, same bus."""
-    link = ServoLink(servo_map, port)
+    link = ServoLink(servo_map, port, latency_timer_ms=VIRTUAL_LATENCY_MS)
     link.open()
     try:
         link.identify()
@@ -90,17 +77,18 @@ def naive_baseline(servo_map, port: str, rate: float, seconds: float) -> dict:
 
 
 def fault_drill(servo_map, latency_ms: float, rate: float, baud: int) -> dict:
-    """Drop servo 11's reply mid-stream (virtual bus in this process) and time the stop:
-    from the start of the faulted cycle to the broadcast torque off being sent."""
+    """Drop servo 11's reply mid-stream (virtual bus in this process, modelling an adapter at
+    ``latency_ms``) and time the stop: from the start of the faulted cycle to the broadcast
+    torque off being sent."""
     from humotion.errors import HardwareError
     from humotion.hardware.virtual_bus import VirtualServoBus
 
     motion = constructed_motion(servo_map, 3.0)
-    with VirtualServoBus(servo_map.ids, baudrate=baud, record=True) as bus:
+    with VirtualServoBus(servo_map.ids, baudrate=baud, record=True, latency_ms=latency_ms) as bus:
         bus.drop_reply(11, after=12 + 150)  # setup replies, then 150 cycles
         link = ServoLink(servo_map, bus.port, baudrate=baud, latency_timer_ms=latency_ms)
         try:
-            stream_motion(motion, link, servo_map=servo_map, rate_hz=rate, settle_s=0.1)
+            stream_motion(motion, link, servo_map=servo_map, rate_hz=rate, settle_s=0.1, on_end="torque_off")
             return {"stopped": "completed (no fault?)"}
         except HardwareError as e:
             report = e.report
@@ -111,6 +99,7 @@ def fault_drill(servo_map, latency_ms: float, rate: float, baud: int) -> dict:
     last_read = max(i for i, p in enumerate(packets) if p.name == "SYNC_READ")
     after = [p.name for p in packets[last_read + 1:]]
     return {"fault_cycle": report.fault_cycle, "fault_to_stop_ms": report.fault_to_stop_ms,
+            "timeout_ms": report.status_timeout_ms,
             "after_fault": after, "message": report.fault}
 
 
@@ -135,16 +124,18 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     servo_map = load_servo_map()
-    bus = BusProcess(servo_map.ids, args.baud, args.realtime)  # the bus asks for SCHED_FIFO itself
+    bus = VirtualBusProcess(servo_map.ids, baudrate=args.baud, latency_ms=VIRTUAL_LATENCY_MS, realtime=args.realtime,
+                            transport="tcp")  # the bus asks for SCHED_FIFO itself
+    bus.start()
     realtime = args.realtime and use_realtime_priority()
     try:
         motion = constructed_motion(servo_map, args.seconds)
-        link = ServoLink(servo_map, bus.port, baudrate=args.baud)
+        link = ServoLink(servo_map, bus.port, baudrate=args.baud, latency_timer_ms=VIRTUAL_LATENCY_MS)
         t = time.monotonic()
         cpu = time.process_time()
         with tempfile.TemporaryDirectory() as tmp:
             report = stream_motion(motion, link, servo_map=servo_map, rate_hz=args.rate, settle_s=0.1,
-                                   log_path=Path(tmp) / "log.npz")
+                                   log_path=Path(tmp) / "log.npz", accept_degraded=True)
             wall, cpu = time.monotonic() - t, time.process_time() - cpu
             with np.load(Path(tmp) / "log.npz") as log:
                 slope = _slope(log["t"], log["deadline"])
@@ -152,7 +143,7 @@ def main(argv=None) -> int:
         base_s = args.baseline_seconds or min(args.seconds, 15.0)
         base = naive_baseline(servo_map, bus.port, args.rate, base_s)
     finally:
-        bus.close()
+        bus.stop()
     drills = {lat: fault_drill(servo_map, lat, args.rate, args.baud) for lat in (16.0, 1.0)}
 
     period_ms = 1e3 / args.rate
@@ -173,7 +164,7 @@ def main(argv=None) -> int:
           f"ratio {report.bus_time_mean_ms / bus_min:.2f}x; {100 * report.bus_time_mean_ms / period_ms:.0f}% "
           "of the period")
     print(f"  tracking error    max {report.max_tracking_error_rad:.4f} rad ({report.max_tracking_error_joint}), "
-          f"rms {report.rms_tracking_error_rad:.4f} rad; goals out of limits {report.goals_out_of_limits}")
+          f"rms {report.rms_tracking_error_rad:.4f} rad; goals clamped {report.goals_clamped}")
     print(f"  CPU               {cpu / wall * 100:.0f}% of one core for the streaming process")
     print(f"  baseline (sleep(period - elapsed), {base['cycles']} cycles): rate {base['achieved_rate_hz']:.3f} Hz, "
           f"jitter p99 {base['period_jitter_p99_ms']:.3f} ms, drift {base['drift_ms']:+.1f} ms "
@@ -185,7 +176,7 @@ def main(argv=None) -> int:
             print(f"  fault drill       latency {lat:g} ms: {d}")
             continue
         print(f"  fault drill       servo 11 reply dropped, latency timer {lat:g} ms: torque off sent "
-              f"{d['fault_to_stop_ms']:.1f} ms after the faulted cycle began "
+              f"{d['fault_to_stop_ms']:.1f} ms after the faulted cycle began (status timeout {d['timeout_ms']:.1f} ms) "
               f"({d['fault_to_stop_ms'] / period_ms:.2f} periods); after it the bus got {d['after_fault']}")
     ok = (report.stopped_reason == "completed" and report.period_jitter_p99_ms <= 1.0
           and abs(report.drift_ms) < period_ms and abs(report.achieved_rate_hz - args.rate) < 0.01 * args.rate)

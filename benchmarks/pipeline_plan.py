@@ -11,7 +11,7 @@ import time
 import warnings
 from pathlib import Path
 
-from humotion.pipeline.commands import KEYFRAMES_DIR
+from humotion.pipeline.bundled import KEYFRAMES_DIR
 from humotion.pipeline.demo import demo
 from humotion.pipeline.planner import plan
 from humotion.retarget.robots import load_robot

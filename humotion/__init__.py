@@ -12,6 +12,12 @@ The Python API mirrors the CLI::
     result = humotion.retarget(motion, "humo20")                               # humotion retarget
     validation = humotion.check(result.motion, "humo20")                       # humotion check
     report = humotion.stream(plan.robot_motion, "virtual")                     # humotion stream
+    humotion.export("plan/plan.npz", "gmr-pkl", "wave.pkl")                    # humotion export
+
+``humotion.retarget`` is both the function and the subpackage: the package is callable, so
+``humotion.retarget(motion, "humo20")`` and ``import humotion.retarget.robots`` both work.
+Every name in ``__all__`` works on a fresh ``import humotion``; each is imported on first use,
+so ``import humotion`` stays light (no torch, no mujoco). Reference: docs/api.md.
 """
 
 __version__ = "0.1.0"
@@ -27,14 +33,21 @@ _API = {
     "Motion": ("humotion.motion.motion", "Motion"),
     "RobotMotion": ("humotion.motion.robot_motion", "RobotMotion"),
     "Plan": ("humotion.pipeline.plan_file", "Plan"),
+    "export": ("humotion.pipeline.export", "export"),
 }
+# The subpackage is itself callable (humotion/retarget/__init__.py), so importing it is the function.
+_CALLABLE_PACKAGES = ("retarget",)
+
+__all__ = sorted([*_API, *_CALLABLE_PACKAGES])
 
 
 def __getattr__(name):
     # Imported on first use, so `import humotion` stays light (no torch, no mujoco).
-    if name in _API:
-        import importlib
+    import importlib
 
+    if name in _CALLABLE_PACKAGES:
+        return importlib.import_module(f"{__name__}.{name}")  # the import binds it in this namespace
+    if name in _API:
         module, attr = _API[name]
         value = getattr(importlib.import_module(module), attr)
         globals()[name] = value
@@ -43,4 +56,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(list(globals()) + list(_API))
+    return sorted(set(globals()) | set(__all__))

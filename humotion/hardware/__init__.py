@@ -8,9 +8,12 @@ Modules, one concept each:
 - ``units``: radians <-> ticks with clamping to every limit.
 - ``link``: ``ServoLink`` on the official dynamixel_sdk, ``DryRunLink`` that opens no port.
 - ``safety``: ``GoalLimiter``, limits and per-cycle speed cap on every goal.
-- ``timing``: drift-free clocks and period statistics.
+- ``timing``: drift-free clocks, period statistics, no garbage-collector pauses in the loop.
+- ``cycle_stats``: ``CycleStats``, the report's figures in memory that does not grow.
+- ``signals``: ``StopSignals``, SIGINT / SIGTERM / SIGHUP all lead to the safe stop.
 - ``stream``: ``stream_motion(robot_motion, target) -> StreamReport``, the API the pipeline calls.
 - ``virtual_servo``: ``VirtualServo``, one emulated XM430 (control table, motor model).
-- ``virtual_bus``: ``VirtualServoBus``, a chain of them on a pty, with fault injection.
+- ``virtual_bus``: ``VirtualServoBus``, a chain of them on a pty or a socket, with fault
+  injection and a modelled adapter latency; ``VirtualBusProcess`` runs one in a child process.
 - ``cli``: ``humotion stream``.
 """

@@ -12,19 +12,26 @@ does the radians, the limits and the timing. Both links share one small interfac
                                 of every reply is checked, and an alert bit is followed by a
                                 read of Hardware Error Status, so a servo fault surfaces in
                                 the cycle it happens.
+    set_rate(hz)                the control rate, which sets the status timeout
 
 Every communication fault raises :class:`~humotion.errors.HardwareError` with a message naming
-the servo, its joint and what went wrong.
+the servo, its joint and what went wrong. The replies to a SYNC_READ / BULK_READ are taken in
+whatever order they arrive and matched by ID (the SDK's ``readRx`` waits for one ID and drops
+any other, so one late reply used to be blamed on the next servo). The status timeout is
+:func:`status_timeout_ms`: two control periods, or what the replies' wire time and the
+adapter latency need if that is more, so a missing reply is found within two cycles.
 """
 
 from __future__ import annotations
 
 import select
+import socket
 import sys
 import time
 from dataclasses import replace
 
 import dynamixel_sdk as sdk
+from dynamixel_sdk.protocol2_packet_handler import PKT_ERROR, PKT_ID, PKT_PARAMETER0
 
 from humotion.errors import HardwareError
 from humotion.hardware import protocol as P
@@ -72,6 +79,9 @@ class Link:
     def read_present(self) -> dict[int, int]:
         raise NotImplementedError
 
+    def set_rate(self, rate_hz: float) -> None:
+        """The control rate the link is driven at (a real link derives its timeout from it)."""
+
     def safe_stop(self, on_end: str) -> str:
         """End the stream: ``"torque_off"`` (broadcast, needs no reply) or ``"hold"``.
 
@@ -114,21 +124,61 @@ class Link:
         return self.cycle_bytes() * 10.0 / self.servo_map.baudrate
 
 
+def status_timeout_ms(reply_bytes: int, baudrate: int, latency_ms: float, period_ms: float,
+                      cycles: float = 2.0) -> float:
+    """How long to wait for ``reply_bytes`` of status packets, ms: ``cycles`` control periods
+    (default two, so a missing reply is found within two cycles), but never less than the
+    replies can take:
+    their wire time (bytes x 10 / baud), twice the adapter's latency timer (it may hold the
+    request and the reply) and 2 ms (the SDK's own margin). At 125 Hz with the adapter at 1 ms:
+    16 ms; at the FTDI default of 16 ms the latency decides (~35.5 ms, over four cycles).
+    Two periods, not one: the host's own scheduling (the tty layer moves serial bytes in a
+    kernel worker of normal priority) delays a reply by several ms now and then on a loaded
+    machine, and a reply that late has cost the cycle anyway."""
+    return max(cycles * period_ms, reply_bytes * 10_000.0 / baudrate + 2.0 * latency_ms + 2.0)
+
+
 class _PortHandler(sdk.PortHandler):
-    """The SDK's PortHandler with a configurable USB latency in the status timeout, and a
+    """The SDK's PortHandler with the status timeout of :func:`status_timeout_ms`, and a
     read that waits (in ``select``, up to ``poll_s``) instead of spinning when nothing has
     arrived yet.
 
-    The SDK waits ``bytes x byte_time + 2 x 16 ms + 2 ms``; 16 ms is the FTDI default latency
-    timer. With the adapter set to 1 ms, a lost reply is caught in a few ms instead of 34.
+    The SDK waits ``bytes x byte_time + 2 x 16 ms + 2 ms`` whatever the adapter and the cycle.
     The SDK's own read returns at once and its receive loop spins on it, holding a CPU and,
     in one process with the virtual bus, the GIL; a short blocking wait frees both.
+
+    The timeout counts only time this process was listening: the receive loop looks at the
+    clock at least every ``poll_s``, so a gap over ``STALL_MS`` between two looks means the
+    host did not run us (a VM paused, a preempted CPU), and the gap is not held against the
+    servos. A real servo answers while the host is stalled (its reply waits in the adapter's
+    buffer); the virtual one stalls with the host, and would otherwise be blamed for it.
     """
 
-    def __init__(self, port_name: str, latency_timer_ms: float, poll_s: float = 0.0005):
+    STALL_MS = 5.0
+
+    def __init__(self, port_name: str, latency_timer_ms: float, period_ms: float, cycles: float = 2.0,
+                 poll_s: float = 0.0005):
         super().__init__(port_name)
         self.latency_timer_ms = latency_timer_ms
+        self.period_ms = period_ms
+        self.cycles = cycles
         self.poll_s = poll_s
+
+    def setupPort(self, cflag_baud):  # noqa: N802 (SDK name)
+        """A device path as the SDK opens it; a pyserial URL (``socket://127.0.0.1:PORT``, the
+        virtual bus's TCP transport) through ``serial_for_url``, without Nagle's delay."""
+        if "://" not in self.port_name:
+            return super().setupPort(cflag_baud)
+        import serial
+
+        if self.is_open:
+            self.closePort()
+        self.ser = serial.serial_for_url(self.port_name, baudrate=self.baudrate, timeout=0)
+        self.ser._socket.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.is_open = True
+        self.ser.reset_input_buffer()
+        self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
+        return True
 
     def getCurrentTime(self):  # noqa: N802 (SDK name)
         """Milliseconds on the monotonic clock (the SDK uses wall time, which NTP may step)."""
@@ -143,7 +193,18 @@ class _PortHandler(sdk.PortHandler):
 
     def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK name)
         self.packet_start_time = self.getCurrentTime()
-        self.packet_timeout = self.tx_time_per_byte * packet_length + self.latency_timer_ms * 2.0 + 2.0
+        self.packet_timeout = status_timeout_ms(packet_length, self.baudrate, self.latency_timer_ms, self.period_ms,
+                                                self.cycles)
+        self.last_timeout_ms = self.packet_timeout  # the SDK zeroes packet_timeout when it expires
+        self._last_look = self.packet_start_time
+
+    def isPacketTimeout(self):  # noqa: N802 (SDK name)
+        now = self.getCurrentTime()
+        gap = now - getattr(self, "_last_look", now)
+        if gap > self.STALL_MS:
+            self.packet_start_time += gap
+        self._last_look = now
+        return super().isPacketTimeout()
 
 
 def adapter_latency_ms(port: str) -> float | None:
@@ -184,6 +245,8 @@ class ServoLink(Link):
         latency_timer_ms: USB latency for the status timeout (default: the adapter's own
             latency timer where Linux shows it, /sys/bus/usb-serial/devices/ttyUSB*/latency_timer,
             else the map's).
+
+    The control period in the timeout is the map's rate until :meth:`set_rate`.
     """
 
     name = "servo"
@@ -196,6 +259,7 @@ class ServoLink(Link):
         if latency_timer_ms is None:
             latency_timer_ms = adapter_latency_ms(port)
         self.latency_timer_ms = servo_map.latency_timer_ms if latency_timer_ms is None else latency_timer_ms
+        self.period_ms = 1000.0 / servo_map.control_rate_hz
         self.port: _PortHandler | None = None
         self.ph = PacketHandler2()
         self._sync_write = None
@@ -205,7 +269,7 @@ class ServoLink(Link):
     def open(self) -> None:
         if self.port is not None:
             return
-        port = _PortHandler(self.port_name, self.latency_timer_ms)
+        port = _PortHandler(self.port_name, self.latency_timer_ms, self.period_ms, self.servo_map.status_timeout_cycles)
         try:
             ok = port.openPort() and port.setBaudRate(self.baudrate)
         except Exception as e:  # serial.SerialException, OSError
@@ -232,18 +296,30 @@ class ServoLink(Link):
     def is_open(self) -> bool:
         return self.port is not None
 
+    def set_rate(self, rate_hz: float) -> None:
+        self.period_ms = 1000.0 / rate_hz
+        if self.port is not None:
+            self.port.period_ms = self.period_ms
+
+    def status_timeout_ms(self, reply_bytes: int) -> float:
+        """The timeout (ms) this link gives ``reply_bytes`` of status packets."""
+        return status_timeout_ms(reply_bytes, self.baudrate, self.latency_timer_ms, self.period_ms,
+                                 self.servo_map.status_timeout_cycles)
+
     def _require_open(self) -> _PortHandler:
         if self.port is None:
             raise HardwareError("the link is not open")
         return self.port
 
     # -- faults ------------------------------------------------------------------------
-    def _comm_fault(self, servo_id: int, result: int, what: str) -> HardwareError:
+    def _comm_fault(self, servo_id: int, result: int, what: str, missing=()) -> HardwareError:
         label = self.servo_map.label(servo_id)
         if result == sdk.COMM_RX_TIMEOUT:
-            return HardwareError(
-                f"{label}: no status packet {what} (timeout after "
-                f"{self.latency_timer_ms * 2 + 2:.0f} ms + transfer time) on {self.port_name}")
+            timeout = getattr(self.port, "last_timeout_ms", 0.0)
+            others = [self.servo_map.label(i) for i in missing if i != servo_id]
+            also = f"; no reply from {', '.join(others)} either" if others else ""
+            return HardwareError(f"{label}: no status packet {what} (timeout after {timeout:.1f} ms) "
+                                 f"on {self.port_name}{also}")
         if result == sdk.COMM_RX_CORRUPT:
             return HardwareError(f"{label}: corrupt status packet {what} (CRC mismatch or truncated) on {self.port_name}")
         return HardwareError(f"{label}: communication failed {what}: {self.ph.getTxRxResult(result)}")
@@ -305,16 +381,14 @@ class ServoLink(Link):
 
     def check_hardware_errors(self) -> None:
         """One BULK_READ of every servo's Hardware Error Status; raises on any set bit."""
-        port = self._require_open()
-        bulk = sdk.GroupBulkRead(port, self.ph)
+        bulk = sdk.GroupBulkRead(self._require_open(), self.ph)
         addr = T["hardware_error_status"].address
         for i in self.servo_map.ids:
             bulk.addParam(i, addr, 1)
         bulk.txPacket()
+        statuses = self._receive_statuses(self.servo_map.ids, 1, "to the hardware-error bulk read")
         for i in self.servo_map.ids:
-            data, result, error = self.ph.readRx(port, i, 1)
-            if result != sdk.COMM_SUCCESS:
-                raise self._comm_fault(i, result, "to the hardware-error bulk read")
+            data, _ = statuses[i]
             if data and data[0]:
                 raise HardwareError(
                     f"{self.servo_map.label(i)} reports a hardware error: {P.describe_hardware_error(data[0])}; "
@@ -376,25 +450,46 @@ class ServoLink(Link):
             raise HardwareError(f"SYNC_WRITE of goal positions failed: {self.ph.getTxRxResult(result)}")
 
     def read_present(self) -> dict[int, int]:
-        port = self._require_open()
+        self._require_open()
         result = self._sync_read.txPacket()
         ids = self.servo_map.ids
         self.bytes_sent += 14 + len(ids)
         if result != sdk.COMM_SUCCESS:
             raise HardwareError(f"SYNC_READ of present positions failed: {self.ph.getTxRxResult(result)}")
+        statuses = self._receive_statuses(ids, 4, "to the present-position sync read")
+        self.bytes_received += 15 * len(ids)
         out, alerted = {}, []
         for i in ids:
-            data, result, error = self.ph.readRx(port, i, 4)
-            if result != sdk.COMM_SUCCESS:
-                raise self._comm_fault(i, result, "to the present-position sync read")
-            self.bytes_received += 15
+            data, error = statuses[i]
             if error & P.ERR_ALERT:
-                alerted.append(i)  # finish the read first: the other replies are on the wire
+                alerted.append(i)
             else:
                 self._check_status(i, error, "the present-position sync read")
             out[i] = int.from_bytes(bytes(data[:4]), "little", signed=True)
         if alerted:
             raise self._hardware_fault(alerted[0])
+        return out
+
+    def _receive_statuses(self, ids, length: int, what: str) -> dict[int, tuple[list, int]]:
+        """The status packets of a SYNC_READ / BULK_READ just sent to ``ids``, taken in the
+        order they arrive and matched by their ID: {id: (``length`` data bytes, error byte)}.
+        A packet from an ID not awaited (a stray or a duplicate) is skipped. Raises on the
+        first timeout or corrupt packet, naming the servo: the sender of a corrupt packet
+        where its ID is readable, else the first awaited servo that has not answered (all
+        of them in the message)."""
+        port = self._require_open()
+        pending = list(ids)
+        out = {}
+        while pending:
+            packet, result = self.ph.rxPacket(port, False)
+            if result == sdk.COMM_SUCCESS:
+                sid = packet[PKT_ID]
+                if sid in pending:
+                    pending.remove(sid)
+                    out[sid] = (packet[PKT_PARAMETER0 + 1: PKT_PARAMETER0 + 1 + length], packet[PKT_ERROR])
+                continue
+            sender = packet[PKT_ID] if result == sdk.COMM_RX_CORRUPT and len(packet) > PKT_ID else None
+            raise self._comm_fault(sender if sender in pending else pending[0], result, what, missing=pending)
         return out
 
 

@@ -5,7 +5,10 @@ goal moves at most ``max_speed * dt`` from the previous goal and stays inside th
 effective limits (servo map, servo, MJCF); the goal ticks are then checked once more against
 the servo's tick bounds, and a goal outside them is never sent (it raises instead).
 Because clamping into an interval never moves a point away from a point inside it, the
-speed cap still holds after the limit clamp.
+speed cap still holds after the limit clamp. A goal counts as clamped when the limits moved
+it by more than one tick: the radian limits are rounded inwards to whole ticks, so a target
+exactly on a joint's range (as a plan checked against the robot model may hold) is moved by
+a fraction of a tick, which is the servo's resolution, not a clamp.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ class GoalLimiter:
 
     Attributes:
         lower, upper: (J,) effective radian limits.
-        clamped: how many goal values the limits changed so far.
+        tolerance: (J,) one tick in radians: a smaller change by the limits is not a clamp.
+        clamped: how many goal values the limits moved by more than ``tolerance`` so far.
         speed_capped: how many goal values the speed cap changed so far.
         out_of_limits: goal ticks found outside the servo bounds (refused, never sent).
     """
@@ -41,6 +45,7 @@ class GoalLimiter:
         self.max_speed = speeds
         self.dt = dt
         self.bounds = np.array([s.bounds for s in self.servos], dtype=np.int64)
+        self.tolerance = np.array([s.model.rad_per_tick for s in self.servos], dtype=np.float64)
         self.previous: np.ndarray | None = None
         self.clamped = 0
         self.speed_capped = 0
@@ -63,9 +68,13 @@ class GoalLimiter:
             goal = np.clip(wanted, self.previous - step, self.previous + step)
             self.speed_capped += int(np.count_nonzero(goal != wanted))
         limited = np.clip(goal, self.lower, self.upper)
-        self.clamped += int(np.count_nonzero(limited != goal))
+        self.clamped += int(np.count_nonzero(self.excess(goal) > self.tolerance))
         self.previous = limited
         return limited
+
+    def excess(self, angles: np.ndarray) -> np.ndarray:
+        """How far (radians, >= 0) each of ``angles`` (..., J) lies outside the limits."""
+        return np.maximum(np.maximum(self.lower - angles, angles - self.upper), 0.0)
 
     def to_ticks(self, goal: np.ndarray) -> dict[int, int]:
         """{id: ticks} for (J,) goal radians; raises if any tick leaves the servo's bounds."""

@@ -10,9 +10,13 @@ the field. Example::
     joints:
       r_sho_pitch: {id: 1, direction: 1, zero_offset_ticks: 0, lower: -2.6, upper: 2.6}
 
-Limits are radians. The effective limits of a joint are the intersection of its radian
-limits, the servo's Min/Max Position Limit ticks, and, when a MJCF is given
-(:meth:`ServoMap.clamped_to_mjcf`), the MJCF joint range.
+Limits are radians. A map that names its robot model (``mjcf: humo20.xml``, relative to the
+map) must give every joint exactly that model's joint range (within
+:data:`LIMIT_TOLERANCE_RAD`), checked on load: the range the plan was retargeted and checked
+in is then the range that is streamed, and nothing a passed plan holds is clamped on the way.
+The effective limits of a joint are the intersection of its radian limits, the servo's
+Min/Max Position Limit ticks, and, when a MJCF is given (:meth:`ServoMap.clamped_to_mjcf`),
+that MJCF's joint range.
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ from humotion.yamlfile import line_index, parse_yaml
 
 SCHEMA_PATH = Path(__file__).with_name("servo_map.schema.yaml")
 ASSETS = Path(__file__).resolve().parents[1] / "assets" / "robots"
+# Servo-map limits and the robot model's ranges agree within this (under one XM430 tick, 1.5 mrad).
+LIMIT_TOLERANCE_RAD = 1e-3
 
 
 @dataclass(frozen=True)
@@ -91,9 +97,11 @@ class ServoMap:
         baudrate: bus speed, bit/s.
         control_rate_hz: default streaming rate.
         latency_timer_ms: USB adapter latency used for the status timeout.
+        status_timeout_cycles: control periods after which a status packet is missing.
         approach_speed: rad/s cap while moving to the first frame.
-        on_end: ``"torque_off"`` or ``"hold"``.
+        on_end: ``"hold"`` (keep the last goal, torque on) or ``"torque_off"``.
         path: the file it came from, if any.
+        mjcf: the robot model whose joint ranges the limits agree with, if the map names one.
     """
 
     robot: str
@@ -101,9 +109,11 @@ class ServoMap:
     baudrate: int = 2_000_000
     control_rate_hz: float = 125.0
     latency_timer_ms: float = 16.0
+    status_timeout_cycles: float = 2.0
     approach_speed: float = 0.4
-    on_end: str = "torque_off"
+    on_end: str = "hold"
     path: str | None = None
+    mjcf: str | None = None
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -244,12 +254,36 @@ def parse_servo_map(text: str, *, path=None) -> ServoMap:
         if lo >= hi:
             fail("limits and zero offset leave no reachable ticks inside min_ticks..max_ticks", key)
         servos.append(servo)
+    mjcf = None
+    if top["mjcf"] is not None:
+        mjcf = str((Path(path).parent if path is not None else Path.cwd()) / top["mjcf"])
+        _check_against_mjcf(servos, mjcf, fail)
     return ServoMap(
         robot=top["robot"], servos=tuple(servos), baudrate=top["baudrate"],
         control_rate_hz=top["control_rate_hz"], latency_timer_ms=top["latency_timer_ms"],
-        approach_speed=top["approach_speed"], on_end=top["on_end"],
-        path=None if path is None else str(path),
+        status_timeout_cycles=top["status_timeout_cycles"], approach_speed=top["approach_speed"], on_end=top["on_end"],
+        path=None if path is None else str(path), mjcf=mjcf,
     )
+
+
+def _check_against_mjcf(servos, mjcf: str, fail) -> None:
+    """Every servo's joint is a limited hinge of ``mjcf`` whose range equals its limits."""
+    try:
+        ranges = mjcf_joint_ranges(mjcf)
+    except ConfigError as e:
+        fail(f"cannot load the robot model {mjcf}: {e.reason}", ("mjcf",))
+    for s in servos:
+        key = ("joints", s.joint)
+        if s.joint not in ranges:
+            fail(f"{s.joint} is not a hinge joint of the robot model {mjcf}", key)
+        rng = ranges[s.joint]
+        if rng is None:
+            fail(f"the robot model {mjcf} gives {s.joint} no range to agree with (set limited and range)", key)
+        for name, mine, theirs in (("lower", s.lower, rng[0]), ("upper", s.upper, rng[1])):
+            if abs(mine - theirs) > LIMIT_TOLERANCE_RAD:
+                fail(f"{name} {mine:g} disagrees with the robot model: {mjcf} joint {s.joint} has "
+                     f"range=\"{rng[0]:g} {rng[1]:g}\" (set {name}: {theirs:g}, or change the model)",
+                     key + (name,))
 
 
 _TYPES = {"str": str, "int": int, "float": float, "map": dict}

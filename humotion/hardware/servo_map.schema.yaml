@@ -9,10 +9,14 @@ top:
   control_rate_hz: {type: float, default: 125.0, min: 1.0, max: 1000.0, doc: "streaming rate (OP3: 8 ms cycle)"}
   latency_timer_ms: {type: float, default: 16.0, min: 0.0, max: 255.0,
                      doc: "USB adapter latency timer; the status timeout is bytes + 2 x this + 2 ms"}
+  status_timeout_cycles: {type: float, default: 2.0, min: 1.0, max: 100.0,
+                          doc: "a status packet is missing after this many control periods (or what bytes + 2 x latency + 2 ms need, if more)"}
   approach_speed: {type: float, default: 0.4, min: 0.01, max: 3.0,
                    doc: "rad/s cap while moving slowly to the first frame"}
-  on_end: {type: str, default: torque_off, choices: [torque_off, hold],
-           doc: "what the servos do at the end, on Ctrl-C and on a fault"}
+  on_end: {type: str, default: hold, choices: [hold, torque_off],
+           doc: "at the end, on a stop signal and on a fault: hold the last goal (torque on) or torque off"}
+  mjcf: {type: str, default: null,
+         doc: "robot model (MJCF), relative to this file; each joint's lower/upper must equal its range (checked on load)"}
   defaults: {type: map, default: {}, doc: "joint fields applied to every joint unless it sets them"}
   joints: {type: map, required: true, doc: "joint name -> servo fields below"}
 joint:

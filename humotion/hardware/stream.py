@@ -9,7 +9,8 @@ Sequence: ping and identify every mapped servo (nothing moves before), configure
 that position, torque on, move
 slowly to the first frame (``approach_speed``) and settle, stream the motion sampled at the
 control rate (default 125 Hz, the OP3's 8 ms cycle) by linear interpolation of its frames,
-settle on the last frame, then torque off or hold (``on_end``). Each cycle is one SYNC_WRITE of
+settle on the last frame, then hold the final pose or torque off (``on_end``, default hold: a
+standing robot that goes limp falls). Each cycle is one SYNC_WRITE of
 goal positions and one SYNC_READ of present positions; cycle ``k`` starts at
 ``t0 + k * period`` on the monotonic clock (no drift). A cycle that misses its whole slot
 counts as an overrun: in the motion the loop skips to the current slot (the motion stays on
@@ -18,9 +19,18 @@ schedule instead, so the approach is never cut short.
 
 Safety: every goal passes :class:`~humotion.hardware.safety.GoalLimiter` (limits, per-cycle
 speed cap). On a communication fault (timeout, CRC error, missing servo, hardware error) the
-loop sends no further goal: the very next bus action is the safe stop (broadcast torque off,
-or hold), and :class:`~humotion.errors.HardwareError` is raised with the report attached as
-``err.report``. Ctrl-C does the same and re-raises KeyboardInterrupt (with ``.report``).
+loop sends no further goal: the very next bus action is the safe stop (hold: nothing more is
+sent, each servo keeps the last goal it got; torque_off: one broadcast torque off), and
+:class:`~humotion.errors.HardwareError` is raised with the report attached as ``err.report``.
+SIGINT, SIGTERM and SIGHUP (:mod:`humotion.hardware.signals`) do the same and re-raise
+KeyboardInterrupt (with ``.report``, whose ``stop_signal`` names the signal).
+
+A run that completes but falls below ``min_rate_fraction`` of the asked rate, or skips more
+than ``max_skipped_fraction`` of its motion cycles, is ``"degraded"``, not ``"completed"``.
+
+The loop runs with the cyclic garbage collector frozen (:func:`~humotion.hardware.timing.
+no_gc_pauses`) and keeps no per-cycle record unless a log file is asked for
+(:class:`~humotion.hardware.cycle_stats.CycleStats` holds the report's figures in fixed memory).
 
 Tracking error is ``|present - goal|`` with the goal sent in the same cycle, so it includes
 one cycle of lag plus the servo's own response.
@@ -36,14 +46,16 @@ import numpy as np
 
 from humotion.errors import HardwareError, InputError
 from humotion.fileio import atomic_write, write_json
+from humotion.hardware.cycle_stats import CycleStats
 from humotion.hardware.link import DryRunLink, Link, ServoLink
 from humotion.hardware.safety import GoalLimiter
 from humotion.hardware.servo_map import ServoMap, load_servo_map
+from humotion.hardware.signals import StopSignals
 from humotion.hardware.timing import (
     Clock,
     MonotonicClock,
     SimulatedClock,
-    period_stats,
+    no_gc_pauses,
     restore_normal_priority,
     use_realtime_priority,
 )
@@ -52,20 +64,33 @@ APPROACH, SETTLE, MOTION = 0, 1, 2
 PHASE_NAMES = {APPROACH: "approach", SETTLE: "settle", MOTION: "motion"}
 # A present position this far outside the limits refuses to start (pose the robot first).
 START_TOLERANCE_RAD = 0.1
-# The in-process virtual bus shares the CPUs with its client (and, in tests, with everything
-# else): a generous status timeout (2 x this + 2 ms), so load never fakes a fault.
-VIRTUAL_LATENCY_MS = 100.0
+# The adapter latency the "virtual" target models (a U2D2 with its latency timer at 1 ms, as
+# the OP3 runs it) and its link assumes: the status timeout is then ~11.5 ms at 125 Hz.
+VIRTUAL_LATENCY_MS = 1.0
+# Below this fraction of the asked rate, or skipping more than this fraction of the motion's
+# cycles, a run that reached its end is "degraded".
+MIN_RATE_FRACTION = 0.95
+MAX_SKIPPED_FRACTION = 0.01
 
 
 @dataclass
 class StreamReport:
     """What a stream did. Times in ms unless named _s, angles in radians.
 
-    ``stopped_reason`` is ``"completed"``, ``"interrupted"`` or ``"fault"`` (then ``fault``
-    holds the message and ``fault_cycle`` the 0-based number, in executed order, of the
-    cycle it happened in; it equals ``cycles``, the cycles that completed;
-    ``fault_to_stop_ms`` runs from that cycle's start to the stop being sent, so it holds the
-    status timeout).
+    ``stopped_reason`` is ``"completed"``, ``"degraded"`` (it reached the end, but below
+    ``min_rate_fraction`` of the rate or skipping too many cycles: ``degraded_reason`` says
+    which; ``degraded_accepted`` when the caller accepted that), ``"interrupted"`` (SIGINT,
+    SIGTERM or SIGHUP: ``stop_signal`` names it) or ``"fault"``: then ``fault`` holds the
+    message, ``fault_phase`` where it happened (``"before streaming"`` for ping, configure and
+    the start checks; else ``"approach"``, ``"settle"`` or ``"motion"``) and ``fault_cycle``
+    the 0-based number, in executed order, of the cycle it happened in (None before
+    streaming; it equals ``cycles``, the cycles that completed); ``fault_to_stop_ms`` runs from
+    that cycle's start to the stop, so it holds the status timeout.
+
+    ``goals_clamped`` counts goal values the limits changed (``targets_outside_limits``: the
+    motion's samples outside them, known before the first cycle, worst in
+    ``targets_outside_worst``); ``goals_out_of_limits`` counts goals refused because their
+    ticks fell outside the servo's bounds (never sent; 0 unless the limiter is broken).
     """
 
     target: str
@@ -77,6 +102,7 @@ class StreamReport:
     achieved_rate_hz: float = 0.0
     period_jitter_p99_ms: float = 0.0
     period_jitter_max_ms: float = 0.0
+    period_max_ms: float = 0.0
     lateness_p99_ms: float = 0.0
     drift_ms: float = 0.0
     overruns: int = 0
@@ -94,16 +120,24 @@ class StreamReport:
     bytes_received: int = 0
     duration_s: float = 0.0
     stopped_reason: str = "not started"
+    degraded_reason: str | None = None
+    degraded_accepted: bool = False
+    stop_signal: str | None = None
     fault: str | None = None
+    fault_phase: str | None = None
     fault_cycle: int | None = None
     fault_to_stop_ms: float | None = None
+    targets_outside_limits: int = 0
+    targets_outside_worst: str | None = None
+    status_timeout_ms: float | None = None
     end_action: str = ""
     realtime: bool = False
     unmapped_joints: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
-        return self.stopped_reason == "completed" and self.goals_out_of_limits == 0
+        finished = self.stopped_reason == "completed" or (self.stopped_reason == "degraded" and self.degraded_accepted)
+        return finished and self.goals_out_of_limits == 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -112,28 +146,43 @@ class StreamReport:
         return write_json(path, self.to_dict())
 
 
-@dataclass
 class CycleLog:
-    """Per-cycle record: start and deadline (s), phase, goal and present (N, J) radians,
-    bus time (s) of the SYNC_WRITE + SYNC_READ."""
+    """The full per-cycle record, kept only when a log file is asked for: start and deadline
+    (s), phase, goal and present (N, J) radians, bus time (s) of the SYNC_WRITE + SYNC_READ.
 
-    joints: tuple[str, ...]
-    starts: list = field(default_factory=list)
-    deadlines: list = field(default_factory=list)
-    phases: list = field(default_factory=list)
-    goals: list = field(default_factory=list)
-    present: list = field(default_factory=list)
-    bus_times: list = field(default_factory=list)
+    Its arrays are allocated up front for ``capacity`` cycles (the schedule's length: a cycle
+    that is skipped is never executed), so the loop appends nothing: 345 bytes per cycle for
+    20 joints, 43 kB/s at 125 Hz.
+    """
+
+    def __init__(self, joints, capacity: int = 0):
+        self.joints = tuple(joints)
+        j = len(self.joints)
+        self.n = 0
+        self._starts = np.zeros(capacity)
+        self._deadlines = np.zeros(capacity)
+        self._phases = np.zeros(capacity, np.int8)
+        self._goals = np.zeros((capacity, j))
+        self._present = np.zeros((capacity, j))
+        self._bus = np.zeros(capacity)
+
+    def add(self, start: float, deadline: float, phase: int, goal, present, bus_s: float) -> None:
+        i = self.n
+        self._starts[i], self._deadlines[i], self._phases[i], self._bus[i] = start, deadline, phase, bus_s
+        self._goals[i] = goal
+        self._present[i] = present
+        self.n = i + 1
 
     def arrays(self) -> dict[str, np.ndarray]:
-        j = len(self.joints)
+        n = self.n
+        t0 = self._starts[0] if n else 0.0
         return {
-            "t": np.asarray(self.starts, np.float64) - (self.starts[0] if self.starts else 0.0),
-            "deadline": np.asarray(self.deadlines, np.float64) - (self.starts[0] if self.starts else 0.0),
-            "phase": np.asarray(self.phases, np.int8),
-            "goal": np.asarray(self.goals, np.float64).reshape(-1, j),
-            "present": np.asarray(self.present, np.float64).reshape(-1, j),
-            "bus_time": np.asarray(self.bus_times, np.float64),
+            "t": self._starts[:n] - t0,
+            "deadline": self._deadlines[:n] - t0,
+            "phase": self._phases[:n].copy(),
+            "goal": self._goals[:n].copy(),
+            "present": self._present[:n].copy(),
+            "bus_time": self._bus[:n].copy(),
             "joint_names": np.array(self.joints, dtype=str),
         }
 
@@ -195,18 +244,22 @@ def ramp(start: np.ndarray, end: np.ndarray, speed: float, rate_hz: float) -> np
 
 def open_link(target, servo_map: ServoMap, *, baudrate: int | None = None, verbose: bool = False):
     """(link, cleanup) for a target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` (a
-    :class:`~humotion.hardware.virtual_bus.VirtualServoBus` in a background thread) or a port
-    path. ``cleanup()`` closes what this call opened."""
+    :class:`~humotion.hardware.virtual_bus.VirtualBusProcess`: the virtual chain in a child
+    process on a loopback socket, modelling a 1 ms adapter latency) or a port path.
+    ``cleanup()`` closes what this call opened."""
     if isinstance(target, Link):
         return target, (lambda: None)
     if target == "dry-run":
         return DryRunLink(servo_map, verbose=verbose), (lambda: None)
     if target == "virtual":
-        from humotion.hardware.virtual_bus import VirtualServoBus
+        from humotion.hardware.virtual_bus import VirtualBusProcess
 
-        bus = VirtualServoBus(servo_map.ids, baudrate=baudrate or servo_map.baudrate, record=False,
-                              positions={s.id: s.to_ticks(0.0) for s in servo_map.servos})
-        bus.start()
+        bus = VirtualBusProcess(servo_map.ids, baudrate=baudrate or servo_map.baudrate, latency_ms=VIRTUAL_LATENCY_MS,
+                                positions={s.id: s.to_ticks(0.0) for s in servo_map.servos}, transport="tcp")
+        try:
+            bus.start()
+        except (OSError, RuntimeError) as e:
+            raise HardwareError(f"cannot start the virtual servo bus: {e}") from None
         link = ServoLink(servo_map, bus.port, baudrate=baudrate, latency_timer_ms=VIRTUAL_LATENCY_MS)
 
         def cleanup():
@@ -234,6 +287,9 @@ def stream_motion(
     raise_on_fault: bool = True,
     realtime: bool = False,
     verbose: bool = False,
+    accept_degraded: bool = False,
+    min_rate_fraction: float = MIN_RATE_FRACTION,
+    max_skipped_fraction: float = MAX_SKIPPED_FRACTION,
 ) -> StreamReport:
     """Stream ``robot_motion`` to ``link_or_target``; returns a :class:`StreamReport`.
 
@@ -244,15 +300,19 @@ def stream_motion(
             ``mjcf`` if given.
         rate_hz: control rate in Hz, or ``"motion"`` for the motion's own fps (default: the
             map's, 125 Hz, the OP3's 8 ms cycle).
-        on_end: ``"torque_off"`` or ``"hold"`` (default: the map's) at the end, on Ctrl-C, on a fault.
+        on_end: ``"hold"`` or ``"torque_off"`` (default: the map's, hold) at the end, on a stop
+            signal, on a fault.
         max_speed: global cap on commanded joint speed, rad/s, on top of the map's per-joint ones.
         mjcf: MJCF whose joint ranges also clamp the goals.
         settle_s: hold time on the first and last frames.
         clock: default MonotonicClock (SimulatedClock for a dry run: instant).
-        log_path: write the per-cycle log (.csv or .npz).
+        log_path: write the per-cycle log (.csv or .npz); only then is it kept in memory.
         raise_on_fault: raise HardwareError (with ``.report``) after the safe stop.
         realtime: run the loop under SCHED_FIFO (root / CAP_SYS_NICE; ignored where refused);
             the report's ``realtime`` says whether it was granted.
+        accept_degraded: a degraded run still counts as done (``report.ok``); it is reported
+            ``"degraded"`` all the same.
+        min_rate_fraction, max_skipped_fraction: the degraded thresholds.
     """
     if servo_map is None:
         servo_map = link_or_target.servo_map if isinstance(link_or_target, Link) else load_servo_map()
@@ -268,53 +328,106 @@ def stream_motion(
 
     link, cleanup = open_link(link_or_target, servo_map, baudrate=baudrate, verbose=verbose)
     link.servo_map = servo_map  # a given link streams with these (maybe MJCF-clamped) limits
+    link.set_rate(rate)
     if clock is None:
         clock = SimulatedClock() if isinstance(link, DryRunLink) else MonotonicClock()
     target_name = link_or_target if isinstance(link_or_target, str) else link.name
     report = StreamReport(target=str(target_name), robot=servo_map.robot, rate_hz=rate, unmapped_joints=unmapped)
-    log = CycleLog(servo_map.joints)
+    if isinstance(link, ServoLink):
+        report.status_timeout_ms = link.status_timeout_ms(15 * len(servo_map.servos))
+    stats = CycleStats(servo_map.joints, 1.0 / rate, MOTION)
+    log = CycleLog(servo_map.joints) if log_path is not None else None
     limiter = None
     error: BaseException | None = None
-    cycle = [0, None]  # [0-based number of the running cycle, its start time]
+    cycle = _Cycle()
     report.realtime = bool(realtime) and not isinstance(link, DryRunLink) and use_realtime_priority()
-    try:
-        link.open()
-        link.identify()
-        link.configure()  # may narrow tick limits to the servos' own
-        limiter = GoalLimiter(link.servo_map, 1.0 / rate, max_speed=max_speed)
-        present = _present_radians(link)
-        _check_start_pose(link.servo_map, present, limiter)
-        limiter.reset(present)
-        # Goal = where each horn is (inside the limits) before torque on, so a goal left in a
-        # servo from an earlier session can never make it jump.
-        link.write_goals(limiter.to_ticks(limiter.previous))
-        link.torque_on()
-        targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
-        _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, log, report, cycle)
-        report.stopped_reason = "completed"
-    except HardwareError as e:
-        report.stopped_reason, report.fault, report.fault_cycle = "fault", str(e), cycle[0]
-        error = e
-    except KeyboardInterrupt as e:
-        report.stopped_reason = "interrupted"
-        error = e
-    except BaseException as e:
-        report.stopped_reason, report.fault = "fault", f"{type(e).__name__}: {e}"
-        error = e
-    finally:
-        report.end_action = link.safe_stop(on_end)
-        if report.stopped_reason == "fault" and cycle[1] is not None:
-            report.fault_to_stop_ms = (clock.now() - cycle[1]) * 1e3
-        cleanup()
-        if report.realtime:
-            restore_normal_priority()
-    _fill_report(report, log, limiter, link, rate)
-    if log_path is not None:
+    with no_gc_pauses(), StopSignals() as stops:
+        try:
+            link.open()
+            link.identify()
+            link.configure()  # may narrow tick limits to the servos' own
+            limiter = GoalLimiter(link.servo_map, 1.0 / rate, max_speed=max_speed)
+            _count_targets_outside(report, motion_targets, limiter, link.servo_map)
+            present = _present_radians(link)
+            _check_start_pose(link.servo_map, present, limiter)
+            limiter.reset(present)
+            # Goal = where each horn is (inside the limits) before torque on, so a goal left in a
+            # servo from an earlier session can never make it jump.
+            link.write_goals(limiter.to_ticks(limiter.previous))
+            link.torque_on()
+            targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
+            if log is not None:
+                log = CycleLog(servo_map.joints, capacity=len(targets))
+            _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, stats, log, report, cycle)
+            report.stopped_reason = "completed"
+        except HardwareError as e:
+            report.stopped_reason, report.fault = "fault", str(e)
+            error = e
+        except KeyboardInterrupt as e:
+            report.stopped_reason = "interrupted"
+            error = e
+        except BaseException as e:
+            report.stopped_reason, report.fault = "fault", f"{type(e).__name__}: {e}"
+            error = e
+        finally:
+            stops.disarm()  # a second signal must not cut the stop short
+            report.end_action = link.safe_stop(on_end)
+            if report.stopped_reason == "fault":
+                report.fault_cycle = cycle.index
+                report.fault_phase = "before streaming" if cycle.index is None else PHASE_NAMES[cycle.phase]
+                if cycle.start is not None:
+                    report.fault_to_stop_ms = (clock.now() - cycle.start) * 1e3
+            cleanup()
+            if report.realtime:
+                restore_normal_priority()
+    report.stop_signal = stops.received
+    _fill_report(report, stats, limiter, link)
+    if report.stopped_reason == "completed":
+        _judge_timing(report, min_rate_fraction, max_skipped_fraction, accept_degraded)
+    if log is not None:
         log.save(log_path)
     if error is not None and (raise_on_fault or not isinstance(error, HardwareError)):
         error.report = report
         raise error
     return report
+
+
+@dataclass
+class _Cycle:
+    """The running cycle, for the fault report: executed index (None before the first), start, phase."""
+
+    index: int | None = None
+    start: float | None = None
+    phase: int = APPROACH
+
+
+def _count_targets_outside(report: StreamReport, targets: np.ndarray, limiter: GoalLimiter, servo_map) -> None:
+    """Count the motion's (N, J) samples more than a tick outside the effective limits
+    (they will be clamped)."""
+    excess = limiter.excess(targets)
+    excess[excess <= limiter.tolerance] = 0.0
+    report.targets_outside_limits = int(np.count_nonzero(excess))
+    if report.targets_outside_limits:
+        k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+        s = servo_map.servos[j]
+        report.targets_outside_worst = (f"{s.joint} at {targets[k, j]:.3f} rad, limits "
+                                        f"[{limiter.lower[j]:.3f}, {limiter.upper[j]:.3f}]")
+
+
+def _judge_timing(report: StreamReport, min_rate_fraction: float, max_skipped_fraction: float,
+                  accept: bool) -> None:
+    """Mark a run that reached its end too slowly, or skipping too much, ``"degraded"``."""
+    reasons = []
+    if report.achieved_rate_hz < min_rate_fraction * report.rate_hz:
+        reasons.append(f"ran at {report.achieved_rate_hz:.1f} Hz, below {100 * min_rate_fraction:g} % of the "
+                       f"asked {report.rate_hz:g} Hz")
+    slots = report.motion_cycles + report.skipped_cycles
+    if slots and report.skipped_cycles > max_skipped_fraction * slots:
+        reasons.append(f"skipped {report.skipped_cycles} of {slots} motion cycles "
+                       f"(more than {100 * max_skipped_fraction:g} %)")
+    if reasons:
+        report.stopped_reason, report.degraded_reason = "degraded", "; ".join(reasons)
+        report.degraded_accepted = bool(accept)
 
 
 def _present_radians(link: Link) -> np.ndarray:
@@ -354,7 +467,7 @@ def _limits(servo_map: ServoMap):
     return lim[:, 0], lim[:, 1]
 
 
-def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, report, cycle) -> None:
+def _run_cycles(link, limiter, targets, speeds, phases, clock, period, stats, log, report, cycle) -> None:
     servos = link.servo_map.servos
     n = len(targets)
     last_motion = int(np.flatnonzero(phases == MOTION)[-1])
@@ -364,20 +477,16 @@ def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, repo
         deadline = t0 + k * period
         clock.sleep_until(deadline)
         start = clock.now()
-        cycle[0] = len(log.starts)  # executed cycles so far: this one's 0-based number
-        cycle[1] = start
+        phase = int(phases[k])
+        cycle.index, cycle.start, cycle.phase = stats.cycles, start, phase
         goal = limiter.step(targets[k], speeds[k])
-        ticks = limiter.to_ticks(goal)
-        link.write_goals(ticks)
+        link.write_goals(limiter.to_ticks(goal))
         present_ticks = link.read_present()
         bus = clock.now() - start
         present = [s.to_radians(present_ticks[s.id]) for s in servos]
-        log.starts.append(start)
-        log.deadlines.append(deadline)
-        log.phases.append(int(phases[k]))
-        log.goals.append(goal)
-        log.present.append(present)
-        log.bus_times.append(bus)
+        stats.add(start, deadline, phase, goal, present, bus)
+        if log is not None:
+            log.add(start, deadline, phase, goal, present, bus)
         k += 1
         now = clock.now()
         if k < n and now >= t0 + (k + 1) * period:  # missed a whole slot
@@ -391,31 +500,18 @@ def _run_cycles(link, limiter, targets, speeds, phases, clock, period, log, repo
                 t0 = now - k * period
 
 
-def _fill_report(report: StreamReport, log: CycleLog, limiter, link: Link, rate: float) -> None:
-    report.cycles = len(log.starts)
+def _fill_report(report: StreamReport, stats: CycleStats, limiter, link: Link) -> None:
+    report.cycles = stats.cycles
     report.bytes_sent, report.bytes_received = link.bytes_sent, link.bytes_received
     report.bus_physical_min_ms = link.physical_cycle_time() * 1e3
     if limiter is not None:
         report.goals_out_of_limits = limiter.out_of_limits
         report.goals_clamped = limiter.clamped
         report.goals_speed_capped = limiter.speed_capped
-    if not log.starts:
-        return
-    a = log.arrays()
-    for key, value in period_stats(log.starts, log.deadlines, 1.0 / rate).items():
+    for key, value in stats.summary().items():
         setattr(report, key, value)
-    report.duration_s = float(a["t"][-1])
-    bus = a["bus_time"] * 1e3
-    report.bus_time_mean_ms = float(bus.mean())
-    report.bus_time_p99_ms = float(np.percentile(bus, 99))
-    motion = a["phase"] == MOTION
-    report.motion_cycles = int(motion.sum())
-    report.approach_cycles = int(np.count_nonzero(a["phase"] == APPROACH))
-    err = np.abs(a["present"] - a["goal"])[motion]
-    if err.size:
-        report.max_tracking_error_rad = float(err.max())
-        report.rms_tracking_error_rad = float(np.sqrt(np.mean(err ** 2)))
-        report.max_tracking_error_joint = log.joints[int(np.argmax(err.max(axis=0)))]
+    report.motion_cycles = stats.phase_counts.get(MOTION, 0)
+    report.approach_cycles = stats.phase_counts.get(APPROACH, 0)
 
 
 def load_stream_input(path):

@@ -4,10 +4,13 @@ Cycle ``k`` starts at ``t0 + k * period``; a late cycle does not push later ones
 drift). :class:`MonotonicClock` sleeps to a little before a deadline, then spins the rest,
 which keeps the period jitter well under a millisecond on a normal Linux kernel.
 :class:`SimulatedClock` jumps straight to each deadline (the dry run: instant, deterministic).
+:func:`no_gc_pauses` keeps Python's cyclic garbage collector out of the loop.
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 import time
 
@@ -31,6 +34,30 @@ def restore_normal_priority(pid: int = 0) -> None:
         os.sched_setscheduler(pid, os.SCHED_OTHER, os.sched_param(0))
     except (AttributeError, PermissionError, OSError):
         pass
+
+
+@contextlib.contextmanager
+def no_gc_pauses():
+    """Collect once, freeze every object alive, and keep the cyclic collector off inside.
+
+    A full collection walks every tracked object: with torch imported (what the ``humotion``
+    CLI loads) that is ~210,000 objects and 110-190 ms on a 2-core machine, longer than a
+    status timeout, and it stops every thread of the process (the in-process virtual bus
+    too). It runs when enough container objects have survived since the last one, so a
+    stream that keeps a per-cycle record ends up triggering one minutes in. Reference
+    counting still frees everything the loop allocates; only reference cycles would wait,
+    and the loop makes none (the soak benchmark measures the memory). Restored on exit.
+    """
+    was_enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was_enabled:
+            gc.enable()
 
 
 class Clock:

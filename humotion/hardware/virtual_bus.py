@@ -9,7 +9,10 @@ bits, alert bit when Hardware Error Status is set).
 
 Wire timing: replies are not sent before the bus could have carried them, i.e. after the
 instruction's and the replies' bytes x 10 bits / baud plus each servo's Return Delay Time,
-so the bus time a client measures is at least the physical one.
+so the bus time a client measures is at least the physical one. ``latency_ms`` models the USB
+adapter: an FTDI chip holds received bytes until its latency timer runs out, and hands them
+over in USB packets, so the replies to one instruction reach the host together, that much
+after the last one was on the wire (a reply an injected fault delays comes on its own).
 
 Fault injection (each counts the servo's replies: ``after`` replies pass, then ``count`` are
 hit): :meth:`drop_reply`, :meth:`corrupt_reply`, :meth:`delay_reply`, :meth:`remove_servo`
@@ -24,15 +27,19 @@ Use::
         ...
 
 or from a shell: ``python -m humotion.hardware.virtual_bus --ids 1-20`` prints the port.
+:class:`VirtualBusProcess` runs that in a child process, as real servos are outside ours: its
+replies do not wait for our GIL, our garbage collector or our scheduling.
 """
 
 from __future__ import annotations
 
 import argparse
 import heapq
-import math
 import os
 import select
+import signal
+import socket
+import subprocess
 import sys
 import threading
 import time
@@ -41,7 +48,7 @@ from dataclasses import dataclass
 
 from humotion.hardware import protocol as P
 from humotion.hardware.control_table import XM430_W350, ServoModel
-from humotion.hardware.timing import use_realtime_priority
+from humotion.hardware.timing import no_gc_pauses, use_realtime_priority
 from humotion.hardware.virtual_servo import VirtualServo
 
 
@@ -60,7 +67,7 @@ class Fault:
 
 
 class VirtualServoBus:
-    """A chain of :class:`VirtualServo` behind a pty.
+    """A chain of :class:`VirtualServo` behind a pty (or a loopback TCP socket).
 
     Args:
         ids: servo IDs on the chain.
@@ -68,18 +75,30 @@ class VirtualServoBus:
         wire_timing: delay replies by their physical bus time (see module docstring).
         record: keep every received instruction packet in :attr:`packets`.
         positions: optional {id: ticks} start positions (default 2048).
-        realtime: serve under SCHED_FIFO where the OS allows it (it mostly sleeps in poll);
+        latency_ms: the USB adapter's latency timer: every reply reaches the host this much
+            after its last byte was on the wire (a U2D2 set to 1 ms, as the OP3 runs it: 1.0).
+        realtime: serve under SCHED_FIFO where the OS allows it (it mostly sleeps in select);
             afterwards the attribute says whether it was granted.
+        transport: ``"pty"`` (``port`` is a device path, e.g. /dev/pts/5: a real tty, as a USB
+            adapter is) or ``"tcp"`` (``port`` is ``socket://127.0.0.1:N``, which the link
+            opens through pyserial). A tty moves bytes through a kernel worker of normal
+            priority: on a loaded machine that adds 4 ms at the 99th percentile and up to
+            ~20 ms to a round trip (measured here at load 7.5 on 2 cores), where a socket
+            wakes the reader directly (0.23 ms p99): ``"tcp"`` for long runs on a busy host.
     """
 
     def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, wire_timing: bool = True,
                  record: bool = True, positions: dict[int, int] | None = None, model: ServoModel = XM430_W350,
-                 realtime: bool = True):
+                 realtime: bool = True, latency_ms: float = 0.0, transport: str = "pty"):
+        if transport not in ("pty", "tcp"):
+            raise ValueError(f"transport must be pty or tcp, got {transport!r}")
+        self.transport = transport
         positions = positions or {}
         self.servos: dict[int, VirtualServo] = {
             int(i): VirtualServo(int(i), model, position=positions.get(int(i), model.center_tick)) for i in ids
         }
         self.baudrate = baudrate
+        self.latency_s = latency_ms / 1000.0
         self.realtime = realtime
         self.wire_timing = wire_timing
         self.record = record
@@ -92,17 +111,20 @@ class VirtualServoBus:
         self._out: list[tuple[float, int, bytes]] = []  # heap of (due, seq, bytes)
         self._seq = 0
         self._bus_free_at = 0.0
-        self._master = self._slave = None
+        self._master = self._slave = None  # pty fds; with tcp, _master is the client socket's
+        self._listen: socket.socket | None = None
+        self._conn: socket.socket | None = None
         self._thread = None
         self._stop = threading.Event()
         self._wake_r = self._wake_w = None
+        self._watch_fd: int | None = None  # serve_forever(watch_fd=...): stop at its EOF
         self.port: str | None = None
         self.error: BaseException | None = None
 
     # -- lifecycle ---------------------------------------------------------------------
     def start(self) -> str:
-        """Open the pty and serve it in a daemon thread; returns the port path."""
-        self._open_pty()
+        """Open the port and serve it in a daemon thread; returns the port path."""
+        self._open()
         self._thread = threading.Thread(target=self._serve, name="virtual-servo-bus", daemon=True)
         self._thread.start()
         return self.port
@@ -117,6 +139,11 @@ class VirtualServoBus:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
+        if self._conn is not None:
+            self._conn.close()
+            self._master = None
+        if self._listen is not None:
+            self._listen.close()
         for fd in (self._master, self._slave, self._wake_r, self._wake_w):
             if fd is not None:
                 try:
@@ -124,6 +151,7 @@ class VirtualServoBus:
                 except OSError:
                     pass
         self._master = self._slave = self._wake_r = self._wake_w = None
+        self._conn = self._listen = None
 
     def __enter__(self) -> "VirtualServoBus":
         self.start()
@@ -132,18 +160,33 @@ class VirtualServoBus:
     def __exit__(self, *exc) -> None:
         self.stop()
 
-    def _open_pty(self) -> None:
+    def _open(self) -> None:
+        self._wake_r, self._wake_w = os.pipe()
+        if self.transport == "tcp":
+            self._listen = socket.create_server(("127.0.0.1", 0))
+            self.port = f"socket://127.0.0.1:{self._listen.getsockname()[1]}"
+            return
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)  # no echo, no line editing, before any client opens it
         tty.setraw(self._master)
         os.set_blocking(self._master, False)
-        self._wake_r, self._wake_w = os.pipe()
         self.port = os.ttyname(self._slave)
 
-    def serve_forever(self) -> None:
-        """Serve in the calling thread until :meth:`stop` (or a signal)."""
-        if self._master is None:
-            self._open_pty()
+    def _accept(self) -> None:
+        """A TCP client connects: it replaces any earlier one (one host on the bus)."""
+        conn, _ = self._listen.accept()
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        conn.setblocking(False)
+        if self._conn is not None:
+            self._conn.close()
+        self._conn, self._master = conn, conn.fileno()
+
+    def serve_forever(self, watch_fd: int | None = None) -> None:
+        """Serve in the calling thread until :meth:`stop`, a signal, or end of file on
+        ``watch_fd`` (the parent's pipe: the bus goes when its parent does)."""
+        if self._wake_r is None:
+            self._open()
+        self._watch_fd = watch_fd
         self._serve()
 
     def _serve(self) -> None:
@@ -152,41 +195,54 @@ class VirtualServoBus:
             # (root / CAP_SYS_NICE), so a loaded machine does not fake a timeout.
             self.realtime = use_realtime_priority(priority=30)
         try:
-            poller = select.poll()
-            poller.register(self._master, select.POLLIN)
-            poller.register(self._wake_r, select.POLLIN)
+            # select, not poll: its timeout has microseconds, poll's whole milliseconds.
+            listen = self._listen.fileno() if self._listen is not None else None
             while not self._stop.is_set():
-                timeout_ms = self._flush_due()
-                for fd, _ in poller.poll(timeout_ms):
+                timeout_s = self._flush_due()
+                fds = [fd for fd in (self._master, self._wake_r, self._watch_fd, listen) if fd is not None]
+                for fd in select.select(fds, [], [], timeout_s)[0]:
                     if fd == self._wake_r:
                         os.read(self._wake_r, 64)
-                        continue
-                    try:
-                        data = os.read(self._master, 65536)
-                    except (BlockingIOError, InterruptedError):
-                        continue
-                    except OSError:  # EIO: no client has the slave open right now
-                        time.sleep(0.001)
-                        continue
-                    if data:
-                        self._receive(data)
+                    elif fd == self._watch_fd:
+                        if not os.read(fd, 64):
+                            self._stop.set()
+                    elif fd == listen:
+                        self._accept()
+                    else:
+                        self._read_client()
         except BaseException as e:  # surfaced to tests through .error
             self.error = e
 
-    def _flush_due(self) -> int:
-        """Write every reply whose time has come; returns the poll timeout in ms: until the
-        next reply is due, at most 50 (the loop also checks for stop)."""
+    def _read_client(self) -> None:
+        try:
+            data = os.read(self._master, 65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:  # pty EIO: no client has the slave open right now
+            time.sleep(0.001)
+            return
+        if data:
+            self._receive(data)
+        elif self._conn is not None:  # the TCP client closed
+            self._conn.close()
+            self._conn = self._master = None
+
+    def _flush_due(self) -> float:
+        """Write every reply whose time has come; returns the wait in seconds until the next
+        one is due, at most 0.05 (the loop also checks for stop)."""
         with self._lock:
             while self._out:
                 due, _, data = self._out[0]
                 now = time.monotonic()
                 if due > now:
-                    return max(0, min(50, math.ceil((due - now) * 1000)))
+                    return min(0.05, due - now)
                 heapq.heappop(self._out)
                 self._write(data)
-        return 50
+        return 0.05
 
     def _write(self, data: bytes) -> None:
+        if self._master is None:  # no client connected: the bytes go nowhere, as on a cut bus
+            return
         view = memoryview(data)
         while view:
             try:
@@ -213,6 +269,7 @@ class VirtualServoBus:
     def _execute(self, packet: P.Packet, now: float) -> None:
         start = max(now, self._bus_free_at) + len(packet.raw) * self._byte_time()
         t = start
+        on_time = []  # replies no fault delayed: they reach the host together
         for sid, build in self._replies(packet):
             servo = self.servos.get(sid)
             if servo is None or self._is_missing(sid):
@@ -223,8 +280,20 @@ class VirtualServoBus:
             reply = build()
             if self.wire_timing:
                 t += servo.get("return_delay_time") * 2e-6 + len(reply) * self._byte_time()
-            self._send(sid, reply, t)
+            sent = self._apply_faults(sid, reply, t + self.latency_s)
+            if sent is None:
+                continue
+            if sent[1] == t + self.latency_s:
+                on_time.append(sent[0])
+            else:
+                self._push(*sent)
+        if on_time:
+            self._push(b"".join(on_time), t + self.latency_s)
         self._bus_free_at = t
+
+    def _push(self, data: bytes, due: float) -> None:
+        heapq.heappush(self._out, (due, self._seq, data))
+        self._seq += 1
 
     def _wants_reply(self, servo: VirtualServo, packet: P.Packet) -> bool:
         level = servo.get("status_return_level")
@@ -304,7 +373,8 @@ class VirtualServoBus:
     def _is_missing(self, sid: int) -> bool:
         return any(f.kind == "missing" and f.servo_id == sid and f.after < 0 for f in self.faults)
 
-    def _send(self, sid: int, reply: bytes, due: float) -> None:
+    def _apply_faults(self, sid: int, reply: bytes, due: float) -> tuple[bytes, float] | None:
+        """The reply and its due time after the faults injected on ``sid``; None if dropped."""
         for f in self.faults:
             if f.servo_id != sid or f.count <= 0 or f.after < 0:
                 continue
@@ -314,21 +384,20 @@ class VirtualServoBus:
             f.count -= 1
             f.hits += 1
             if f.kind == "drop":
-                return
+                return None
             if f.kind == "corrupt":
                 reply = reply[:-1] + bytes((reply[-1] ^ 0x5A,))
             elif f.kind == "delay":
                 due += f.seconds
             elif f.kind == "missing":
                 f.after = -1  # from now on the servo is gone
-                return
+                return None
             elif f.kind == "hardware_error":
                 self.servos[sid].set_hardware_error(f.bits)
                 # this reply already carries the alert bit
                 body = P.parse_packets(reply)[0]
                 reply = P.build_status(sid, body.error | P.ERR_ALERT, body.params)
-        heapq.heappush(self._out, (due, self._seq, reply))
-        self._seq += 1
+        return reply, due
 
     def _add(self, fault: Fault) -> Fault:
         if fault.servo_id not in self.servos:
@@ -387,7 +456,8 @@ class VirtualServoBus:
         last, since = -1, time.monotonic()
         while time.monotonic() < end:
             try:
-                pending = struct.unpack("i", fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0"))[0]
+                pending = 0 if self._master is None else struct.unpack(
+                    "i", fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0"))[0]
             except (OSError, TypeError):
                 pending = 0
             with self._lock:
@@ -419,6 +489,64 @@ class VirtualServoBus:
         return out
 
 
+class VirtualBusProcess:
+    """``python -m humotion.hardware.virtual_bus`` in a child process; ``.port`` is its pty.
+
+    The child serves until this process closes its stdin pipe, or dies: it ignores
+    SIGINT, SIGTERM and SIGHUP and runs in its own session, so a Ctrl-C, ``kill`` or closed
+    terminal aimed at the streaming process cannot take the "servos" away before the safe
+    stop reaches them.
+
+    Args: as :class:`VirtualServoBus` (``ids``, ``baudrate``, ``positions``, ``latency_ms``,
+        ``realtime``, ``transport``).
+    """
+
+    def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, positions: dict[int, int] | None = None,
+                 latency_ms: float = 0.0, realtime: bool = True, transport: str = "pty"):
+        self.cmd = [sys.executable, "-m", "humotion.hardware.virtual_bus", "--ids", ",".join(str(int(i)) for i in ids),
+                    "--baud", str(baudrate), "--latency-ms", repr(float(latency_ms)), "--transport", transport,
+                    "--exit-on-eof"]
+        if positions:
+            self.cmd += ["--positions", ",".join(f"{int(i)}={int(t)}" for i, t in positions.items())]
+        if not realtime:
+            self.cmd.append("--no-realtime")
+        self.proc: subprocess.Popen | None = None
+        self.port: str | None = None
+
+    def start(self) -> str:
+        self.proc = subprocess.Popen(self.cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                     start_new_session=True)
+        self.port = self.proc.stdout.readline().strip()
+        if not self.port:
+            code = self.proc.wait(timeout=5)
+            raise RuntimeError(f"the virtual bus process did not start (exit code {code})")
+        return self.port
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        try:
+            self.proc.stdin.close()  # end of file: the child stops serving
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        finally:
+            self.proc.stdout.close()
+            self.proc = None
+
+    def __enter__(self) -> "VirtualBusProcess":
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def _parse_positions(text: str) -> dict[int, int]:
+    return {int(i): int(t) for i, t in (part.split("=") for part in text.split(",") if part)}
+
+
 def _parse_ids(text: str) -> list[int]:
     ids = []
     for part in text.split(","):
@@ -437,13 +565,24 @@ def main(argv=None) -> int:
     parser.add_argument("--baud", type=int, default=2_000_000)
     parser.add_argument("--no-wire-timing", action="store_true")
     parser.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO")
+    parser.add_argument("--latency-ms", type=float, default=0.0, help="USB adapter latency timer to model, ms")
+    parser.add_argument("--positions", default="", help="start positions, e.g. 1=2048,2=1900")
+    parser.add_argument("--transport", choices=("pty", "tcp"), default="pty",
+                        help="a pty (a tty device path) or a loopback TCP socket (socket://127.0.0.1:N)")
+    parser.add_argument("--exit-on-eof", action="store_true",
+                        help="serve until stdin closes (the parent is done or gone); ignore SIGINT, SIGTERM, SIGHUP")
     args = parser.parse_args(argv)
     bus = VirtualServoBus(_parse_ids(args.ids), baudrate=args.baud, wire_timing=not args.no_wire_timing, record=False,
-                          realtime=not args.no_realtime)
-    bus._open_pty()
-    print(bus.port, flush=True)
+                          realtime=not args.no_realtime, latency_ms=args.latency_ms,
+                          positions=_parse_positions(args.positions), transport=args.transport)
+    if args.exit_on_eof:
+        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    bus._open()
     try:
-        bus.serve_forever()
+        with no_gc_pauses():  # a servo does not pause to collect garbage; collect before the port is out
+            print(bus.port, flush=True)
+            bus.serve_forever(watch_fd=sys.stdin.fileno() if args.exit_on_eof else None)
     except KeyboardInterrupt:
         pass
     finally:

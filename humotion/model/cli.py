@@ -48,6 +48,9 @@ def register(sub) -> None:
 
 
 def run_train(args) -> int:
+    import os
+
+    from humotion.fileio import prepare_out_dir
     from humotion.model.config import load_config, validate
     from humotion.model.train import train
 
@@ -61,6 +64,8 @@ def run_train(args) -> int:
     if args.device:
         cfg["device"] = args.device
     cfg = validate(cfg, args.config)
+    if os.environ.get("RANK", "0") == "0":  # under torchrun only rank 0 writes into out_dir
+        prepare_out_dir(cfg["train"]["out_dir"], field="train.out_dir")
     out = train(cfg, fresh=args.fresh)
     print(f"wrote {out}")
     return 0
@@ -69,7 +74,7 @@ def run_train(args) -> int:
 def run_sample(args) -> int:
     import numpy as np
 
-    from humotion.fileio import atomic_write
+    from humotion.fileio import atomic_write, check_writable_file
     from humotion.model.sampling import load_model, read_partial
 
     from humotion.errors import InputError
@@ -80,6 +85,7 @@ def run_sample(args) -> int:
         return 0
     if not args.input or not args.output:
         raise InputError("sample needs an input motion and -o OUTPUT (or --list-actions)")
+    check_writable_file(args.output, field="-o")
     partial = read_partial(args.input)
     samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed, temperature=args.temperature)
     out = Path(args.output)
@@ -98,8 +104,11 @@ def run_sample(args) -> int:
 def run_evaluate(args) -> int:
     import torch
 
+    from humotion.fileio import check_writable_file
     from humotion.model.evaluate import evaluate, format_table
 
+    if args.json:
+        check_writable_file(args.json, field="--json")  # before the 100 s it takes, not after
     torch.set_num_threads(max(1, args.threads))
     results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
                        max_windows=args.max_windows, samples=args.samples, seed=args.seed,

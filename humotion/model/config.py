@@ -11,9 +11,9 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-import yaml
 
 from humotion.errors import ConfigError
+from humotion.yamlfile import load_yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
@@ -141,13 +141,7 @@ def validate(raw: dict | None, path=None) -> dict:
 def load_config(path) -> dict:
     """Read and validate a YAML training config."""
     path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ConfigError(f"cannot read config ({e.strerror})", path=path) from None
-    except yaml.YAMLError as e:
-        line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise ConfigError(f"not valid YAML ({e})", path=path, line=None if line is None else line + 1) from None
+    raw = load_yaml(path)
     if raw is not None and not isinstance(raw, dict):
         raise ConfigError("top level must be a mapping", path=path)
     return validate(raw, path)

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from humotion.errors import InputError, ModelError
+from humotion.fileio import load_npz
 from humotion.model import checkpoint as ckpt
 from humotion.model.config import root_mode
 from humotion.model.data import from_tensor, to_tensor
@@ -255,11 +256,11 @@ def read_partial(path) -> Motion:
     path = Path(path)
     if path.suffix == ".npz":
         try:
-            z = np.load(path, allow_pickle=False)
+            z = load_npz(path)
             pos = z["positions"]
-            fps = float(z["fps"]) if "fps" in z.files else 25.0
-            mask = z["mask"] if "mask" in z.files else None
-            action = str(z["action"]) if "action" in z.files and str(z["action"]) else None
+            fps = float(z["fps"]) if "fps" in z else 25.0
+            mask = z["mask"] if "mask" in z else None
+            action = str(z["action"]) if "action" in z and str(z["action"]) else None
         except (OSError, KeyError, ValueError) as e:
             raise InputError(f"not a motion .npz ({e})", path=path) from None
         if pos.ndim != 3 or pos.shape[1] != CANONICAL.num_joints:

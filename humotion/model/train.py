@@ -25,6 +25,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from humotion.errors import ConfigError, ModelError
+from humotion.fileio import atomic_write
 from humotion.model.config import root_mode
 from humotion.model import checkpoint as ckpt
 from humotion.model import losses as L
@@ -92,6 +93,20 @@ class _Log:
     def __init__(self, path: Path, enabled: bool):
         self.path, self.enabled, self.fields = path, enabled, None
 
+    def truncate_after(self, step: int) -> None:
+        """Drop the rows past ``step``: a run stopped after logging them but before its next
+        checkpoint repeats those steps when it resumes from ``step``."""
+        if not self.enabled or not self.path.exists():
+            return
+        with open(self.path, newline="") as f:
+            rows = list(csv.reader(f))
+        if not rows or "step" not in rows[0]:
+            return
+        col = rows[0].index("step")
+        keep = [rows[0]] + [r for r in rows[1:] if len(r) > col and int(float(r[col])) <= step]
+        if len(keep) < len(rows):
+            atomic_write(self.path, lambda f: csv.writer(f).writerows(keep), mode="w")
+
     def write(self, row: dict) -> None:
         if not self.enabled:
             return
@@ -150,6 +165,7 @@ class _Trainer:
         if not fresh and self.last.exists():
             self.resume(ckpt.load(self.last))
         self.log = _Log(out_dir / "log.csv", rank == 0)
+        self.log.truncate_after(self.step)
 
     # subclasses: build(), train_step() -> dict of floats, state() / load_state(), export()
 

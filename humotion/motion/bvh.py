@@ -15,21 +15,31 @@ centimetres, otherwise millimetres.
 
 End Sites with a non-zero offset become joints named ``<parent>_end``; zero-offset End Sites
 (all of them in the Bandai Namco files) are dropped.
+
+Reading: the hierarchy line by line, the MOTION frames in bulk by
+:mod:`humotion.motion.number_table` (blocks of a megabyte into one float64 array, never the
+whole file as text), forward kinematics in blocks of frames. A leading UTF-8 byte-order mark
+is accepted. Bounded by :mod:`humotion.limits`: file size, joints, ``Frames``, the rate
+``1 / Frame Time`` and the magnitude of every OFFSET and channel value (a value that would
+overflow float32 is refused, naming its line).
 """
 
 from __future__ import annotations
 
 import io
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from humotion import limits
 from humotion.errors import InputError
-from humotion.fileio import atomic_write
+from humotion.fileio import atomic_write, decode_text, input_file
 from humotion.motion.motion import Motion
-from humotion.motion.rotations import Y_UP_TO_Z_UP, axis_rotation
+from humotion.motion.number_table import read_table
+from humotion.motion.rotations import Y_UP_TO_Z_UP
 from humotion.motion.skeleton import Skeleton
 
 _CHANNELS = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"}
@@ -57,7 +67,7 @@ def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: st
     """Read a BVH file into a Motion on the file's own skeleton.
 
     Args:
-        path: the .bvh file.
+        path: the .bvh file (a regular file of at most ``limits.MAX_MOTION_FILE_BYTES``).
         unit_scale: metres per file unit; None applies the extent rule of the module doc.
         up: "y" (the BVH convention, converted to z-up) or "z" (already z-up).
         action: optional action label to attach.
@@ -67,36 +77,46 @@ def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: st
         InputError naming the file and line for any malformed content.
     """
     path = Path(path)
+    input_file(path, max_bytes=limits.MAX_MOTION_FILE_BYTES)
     try:
-        text = path.read_text(encoding="utf-8", errors="strict")
-    except FileNotFoundError:
-        raise InputError("no such file", path=path) from None
-    except (UnicodeDecodeError, IsADirectoryError, PermissionError) as e:
-        raise InputError(f"cannot read as text ({type(e).__name__})", path=path) from None
-    return parse_bvh(text, source=str(path), unit_scale=unit_scale, up=up, action=action)
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            return _parse_stream(f, size, str(path), unit_scale, up, action)
+    except OSError as e:
+        raise InputError(f"cannot read ({e.strerror})", path=path) from None
 
 
 def parse_bvh(text: str, *, source: str = "<bvh>", unit_scale: float | None = None, up: str = "y", action: str | None = None) -> Motion:
     """Parse BVH text; see :func:`read_bvh`."""
+    data = text.encode("utf-8")
+    return _parse_stream(io.BytesIO(data), len(data), source, unit_scale, up, action)
+
+
+def _parse_stream(f, size: int, source: str, unit_scale, up: str, action) -> Motion:
+    """Parse the BVH in binary stream ``f`` (``size`` bytes): the hierarchy and the MOTION
+    header line by line, the frames in bulk (:mod:`humotion.motion.number_table`)."""
     if up not in ("y", "z"):
         raise InputError(f"up must be 'y' or 'z', got {up!r}", field="up")
-    lines = text.splitlines()
-    joints, motion_line = _parse_hierarchy(lines, source)
-    n_frames, frame_time, data = _parse_motion(lines, motion_line, sum(len(j.channels) for j in joints), source)
-    positions = _forward_kinematics(joints, data)  # (T, J, 3) file frame and units
-    if up == "y":
-        positions = positions @ Y_UP_TO_Z_UP.T
-        offsets = np.array([j.offset for j in joints]) @ Y_UP_TO_Z_UP.T
-    else:
-        offsets = np.array([j.offset for j in joints])
+    lines = _Lines(f, source)
+    joints = _parse_hierarchy(lines, source)
+    n_frames, frame_time, data = _parse_motion(lines, f, size, sum(len(j.channels) for j in joints), source)
+    to_z_up = Y_UP_TO_Z_UP if up == "y" else np.eye(3)
+    offsets = np.array([j.offset for j in joints]) @ to_z_up.T
     if unit_scale is None:
-        extent = float(np.ptp(positions[0, :, 2])) if n_frames else 0.0
-        unit_scale = unit_scale_from_extent(extent)
+        first = _forward_kinematics(joints, data[:1]) @ to_z_up.T
+        unit_scale = unit_scale_from_extent(float(np.ptp(first[0, :, 2])))
     if not (np.isfinite(unit_scale) and unit_scale > 0):
         raise InputError(f"unit scale must be positive, got {unit_scale}", path=source, field="unit_scale")
+    positions = np.empty((n_frames, len(joints), 3), np.float32)
+    for t in range(0, n_frames, _FK_FRAMES):  # in blocks: the rotations of every frame at once would be 9x the data
+        block = _forward_kinematics(joints, data[t:t + _FK_FRAMES]) @ to_z_up.T
+        positions[t:t + _FK_FRAMES] = block * unit_scale
+    del data
+    if not np.isfinite(positions).all():
+        raise InputError("joint locations overflow: the offsets or channel values are too large", path=source)
     skeleton = Skeleton(tuple(j.name for j in joints), np.array([j.parent for j in joints]), offsets * unit_scale)
     return Motion(
-        (positions * unit_scale).astype(np.float32),
+        positions,
         fps=_tidy_fps(1.0 / frame_time),
         skeleton=skeleton,
         action=action,
@@ -105,26 +125,54 @@ def parse_bvh(text: str, *, source: str = "<bvh>", unit_scale: float | None = No
     )
 
 
+_FK_FRAMES = 4096
+_MAX_LINE = 1 << 16  # bytes of one hierarchy or header line
+
+
+class _Lines:
+    """The hierarchy and header lines of a binary stream, decoded (a leading byte-order mark
+    dropped), with 1-based line numbers; leaves the stream just after the last line read."""
+
+    def __init__(self, f, source: str):
+        self.f, self.source, self.number = f, source, 0
+
+    def next(self) -> str | None:
+        """The next line without its end, or None at the end of the stream."""
+        raw = self.f.readline(_MAX_LINE + 1)
+        if not raw:
+            return None
+        self.number += 1
+        if len(raw) > _MAX_LINE:
+            raise InputError(f"line longer than {_MAX_LINE} bytes", path=self.source, line=self.number)
+        return decode_text(raw, path=self.source, first_line=self.number).rstrip("\r\n")
+
+    def next_nonblank(self) -> str | None:
+        line = self.next()
+        while line is not None and not line.strip():
+            line = self.next()
+        return line
+
+
 def _tidy_fps(fps: float) -> float:
     """30.00003 (from 'Frame Time: 0.0333333') -> 30.0; other rates are kept as they are."""
     nearest = round(fps)
     return float(nearest) if nearest > 0 and abs(fps - nearest) < 1e-4 * fps else fps
 
 
-def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Joint], int]:
+def _parse_hierarchy(lines: _Lines, source: str) -> list[_Joint]:
     joints: list[_Joint] = []
+    names: set[str] = set()
     stack: list[int] = []  # joint index per open brace; -2 marks an End Site
     pending: tuple[str, int] | None = None  # (name or "<end>", line) waiting for "{"
-    i = 0
-    while i < len(lines) and not lines[i].strip():
-        i += 1
-    if i >= len(lines) or lines[i].strip() != "HIERARCHY":
-        raise InputError("expected HIERARCHY on the first line", path=source, line=i + 1)
-    i += 1
-    while i < len(lines):
-        lineno = i + 1
-        tokens = lines[i].split()
-        i += 1
+    first = lines.next_nonblank()
+    if first is None or first.strip() != "HIERARCHY":
+        raise InputError("expected HIERARCHY on the first line", path=source, line=max(lines.number, 1))
+    while True:
+        text = lines.next()
+        if text is None:
+            break
+        lineno = lines.number
+        tokens = text.split()
         if not tokens:
             continue
         key = tokens[0]
@@ -136,7 +184,7 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Joint], int]:
             if key == "JOINT" and (not stack or stack[-1] < 0):
                 raise InputError("JOINT outside a joint", path=source, line=lineno)
             name = " ".join(tokens[1:])
-            if any(j.name == name for j in joints):
+            if name in names:
                 raise InputError("duplicate joint name", path=source, line=lineno, field=name)
             pending = (name, lineno)
         elif key == "End":
@@ -151,7 +199,7 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Joint], int]:
                 stack.append(-2 - stack[-1])  # remember the parent as -2 - index
             else:
                 parent = stack[-1] if stack else -1
-                joints.append(_Joint(name, parent, np.zeros(3), [], lineno))
+                _add_joint(joints, names, _Joint(name, parent, np.zeros(3), [], lineno), source)
                 stack.append(len(joints) - 1)
             pending = None
         elif key == "}":
@@ -166,7 +214,7 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Joint], int]:
                 joints[stack[-1]].offset = offset
             elif np.linalg.norm(offset) > 1e-9:
                 parent = -2 - stack[-1]
-                joints.append(_Joint(joints[parent].name + "_end", parent, offset, [], lineno))
+                _add_joint(joints, names, _Joint(joints[parent].name + "_end", parent, offset, [], lineno), source)
         elif key == "CHANNELS":
             if not stack or stack[-1] < 0:
                 raise InputError("CHANNELS outside a joint", path=source, line=lineno)
@@ -188,10 +236,19 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[_Joint], int]:
                 raise InputError("MOTION before the hierarchy is closed", path=source, line=lineno)
             if not joints:
                 raise InputError("hierarchy has no joints", path=source, line=lineno)
-            return joints, i
+            if not any(j.channels for j in joints):
+                raise InputError("hierarchy has no CHANNELS: no motion to read", path=source, line=lineno)
+            return joints
         else:
             raise InputError(f"unexpected {key!r} in hierarchy", path=source, line=lineno)
-    raise InputError("no MOTION section", path=source, line=len(lines))
+    raise InputError("no MOTION section", path=source, line=max(lines.number, 1))
+
+
+def _add_joint(joints: list[_Joint], names: set[str], joint: _Joint, source: str) -> None:
+    if len(joints) >= limits.MAX_BVH_JOINTS:
+        raise InputError(f"more than {limits.MAX_BVH_JOINTS} joints", path=source, line=joint.line)
+    joints.append(joint)
+    names.add(joint.name)
 
 
 def _floats(tokens: list[str], n: int, source: str, lineno: int, what: str) -> np.ndarray:
@@ -203,79 +260,98 @@ def _floats(tokens: list[str], n: int, source: str, lineno: int, what: str) -> n
         raise InputError(f"{what} has a non-number", path=source, line=lineno) from None
     if not np.isfinite(values).all():
         raise InputError(f"{what} has a NaN or infinity", path=source, line=lineno)
+    if np.abs(values).max() > limits.MAX_BVH_VALUE:
+        raise InputError(f"{what} has a value beyond +-{limits.MAX_BVH_VALUE:g} file units", path=source, line=lineno)
     return values
 
 
-def _header_value(lines: list[str], i: int, prefix: str, source: str) -> tuple[str, int]:
-    while i < len(lines) and not lines[i].strip():
-        i += 1
-    if i >= len(lines) or not re.match(rf"\s*{prefix}\s*:", lines[i]):
-        raise InputError(f"expected '{prefix}:'", path=source, line=min(i + 1, len(lines)))
-    return lines[i].split(":", 1)[1].strip(), i + 1
+def _header_value(lines: _Lines, prefix: str, source: str) -> tuple[str, int]:
+    """The value after ``prefix:`` on the next non-blank line, and that line's number."""
+    text = lines.next_nonblank()
+    if text is None or not re.match(rf"\s*{prefix}\s*:", text):
+        raise InputError(f"expected '{prefix}:'", path=source, line=max(lines.number, 1))
+    return text.split(":", 1)[1].strip(), lines.number
 
 
-def _parse_motion(lines: list[str], i: int, n_channels: int, source: str) -> tuple[int, float, np.ndarray]:
-    value, i = _header_value(lines, i, "Frames", source)
-    frames_line = i
+def _parse_motion(lines: _Lines, f, size: int, n_channels: int, source: str) -> tuple[int, float, np.ndarray]:
+    value, frames_line = _header_value(lines, "Frames", source)
     try:
         n_frames = int(value)
     except ValueError:
-        raise InputError(f"Frames is not an integer: {value!r}", path=source, line=i) from None
+        raise InputError(f"Frames is not an integer: {value!r}", path=source, line=frames_line) from None
     if n_frames < 1:
-        raise InputError("Frames must be at least 1", path=source, line=i)
-    value, i = _header_value(lines, i, "Frame Time", source)
+        raise InputError("Frames must be at least 1", path=source, line=frames_line)
+    limits.check_frames(n_frames, path=source, line=frames_line, field="Frames")
+    value, line = _header_value(lines, "Frame Time", source)
     try:
         frame_time = float(value)
     except ValueError:
-        raise InputError(f"Frame Time is not a number: {value!r}", path=source, line=i) from None
+        raise InputError(f"Frame Time is not a number: {value!r}", path=source, line=line) from None
     if not (np.isfinite(frame_time) and frame_time > 0):
-        raise InputError("Frame Time must be positive", path=source, line=i)
-    rows = [(k + 1, ln) for k, ln in enumerate(lines[i:], start=i) if ln.strip()]
-    if len(rows) < n_frames:
-        raise InputError(f"Frames says {n_frames} but the file has {len(rows)} frame lines", path=source, line=frames_line)
-    if len(rows) > n_frames:
-        raise InputError(f"Frames says {n_frames} but more frame lines follow", path=source, line=rows[n_frames][0])
-    table = []
-    for lineno, ln in rows:
-        tokens = ln.split()
-        if len(tokens) != n_channels:
-            raise InputError(f"expected {n_channels} channel values, got {len(tokens)}", path=source, line=lineno)
-        table.append(tokens)
-    try:
-        data = np.array(table, dtype=np.float64).reshape(n_frames, n_channels)
-    except ValueError:
-        for lineno, ln in rows:
-            _floats(ln.split(), n_channels, source, lineno, "frame")
-        raise
-    bad = ~np.isfinite(data)
-    if bad.any():
-        r = int(np.argwhere(bad)[0][0])
-        raise InputError("frame has a NaN or infinity", path=source, line=rows[r][0])
+        raise InputError("Frame Time must be positive", path=source, line=line)
+    limits.check_fps(1.0 / frame_time, path=source, line=line, field="Frame Time")
+    data = read_table(f, n_channels, n_frames, first_line=line + 1, size=size - f.tell(), source=source,
+                      what="frame", max_abs=limits.MAX_BVH_VALUE)
+    if len(data) < n_frames:
+        raise InputError(f"Frames says {n_frames} but the file has {len(data)} frame lines", path=source,
+                         line=frames_line)
     return n_frames, frame_time, data
 
 
+# The plane (i, k) an axis rotation turns: R[i, i] = R[k, k] = cos, R[k, i] = sin, R[i, k] = -sin.
+_PLANE = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}
+
+
 def _forward_kinematics(joints: list[_Joint], data: np.ndarray) -> np.ndarray:
+    """Joint locations (T, J, 3) in the file's frame and units from frames (T, channels).
+
+    Rotations are kept as (3, 3, T) arrays (each entry one contiguous row of T values), so an
+    Euler channel is a mix of two columns and a product of rotations is 27 vector operations,
+    instead of T small matrix products.
+    """
     T = data.shape[0]
-    world_R = np.zeros((len(joints), T, 3, 3))
-    world_p = np.zeros((len(joints), T, 3))
+    channels = np.ascontiguousarray(data.T)  # (C, T): each channel one contiguous row
+    is_rot = np.array([ch.endswith("rotation") for j in joints for ch in j.channels])
+    angles = np.radians(channels[is_rot])
+    cos, sin = np.cos(angles), np.sin(angles)
+    rot_row = np.cumsum(is_rot) - 1  # channel -> its row in cos / sin
+    parents = {joint.parent for joint in joints}
+    world_R: list[np.ndarray | None] = [None] * len(joints)  # None: no rotation (identity)
+    world_p = np.empty((len(joints), 3, T))
     col = 0
     for j, joint in enumerate(joints):
-        t = np.broadcast_to(joint.offset, (T, 3)).copy()
-        R = np.broadcast_to(np.eye(3), (T, 3, 3)).copy()
+        t = np.repeat(np.asarray(joint.offset, np.float64)[:, None], T, axis=1)
+        R = None
         for ch in joint.channels:
-            v = data[:, col]
-            col += 1
             if ch.endswith("position"):
-                t[:, "XYZ".index(ch[0])] = v
-            else:
-                R = R @ axis_rotation(ch[0], np.radians(v))
-        if joint.parent < 0:
-            world_R[j], world_p[j] = R, t
-        else:
-            pR = world_R[joint.parent]
-            world_R[j] = pR @ R
-            world_p[j] = world_p[joint.parent] + np.einsum("tij,tj->ti", pR, t)
-    return world_p.transpose(1, 0, 2)
+                t["XYZ".index(ch[0])] = channels[col]
+                col += 1
+                continue
+            c, s = cos[rot_row[col]], sin[rot_row[col]]
+            col += 1
+            if R is None:
+                R = np.zeros((3, 3, T))
+                R[0, 0] = R[1, 1] = R[2, 2] = 1.0
+            i, k = _PLANE[ch[0]]
+            Ri = R[:, i].copy()
+            R[:, i] = c * Ri + s * R[:, k]  # R @ axis_rotation: columns i and k mix
+            R[:, k] = c * R[:, k] - s * Ri
+        pR = world_R[joint.parent] if joint.parent >= 0 else None
+        base = world_p[joint.parent] if joint.parent >= 0 else 0.0
+        world_p[j] = base + (t if pR is None else _apply(pR, t))
+        if j in parents:  # a leaf's rotation moves nothing
+            world_R[j] = R if pR is None else (pR if R is None else _compose(pR, R))
+    return world_p.transpose(2, 0, 1)
+
+
+def _compose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(3, 3, T) products A @ B."""
+    return A[:, 0, None] * B[None, 0] + A[:, 1, None] * B[None, 1] + A[:, 2, None] * B[None, 2]
+
+
+def _apply(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, T) products A @ v for A (3, 3, T), v (3, T)."""
+    return A[:, 0] * v[0] + A[:, 1] * v[1] + A[:, 2] * v[2]
 
 
 def write_bvh(motion: Motion, path, *, unit_scale: float = 0.01) -> Path:

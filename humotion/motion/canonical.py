@@ -96,19 +96,45 @@ JOINT_MAPS: dict[str, dict[str, str]] = {
         "r_shoulder": "RightArm", "r_elbow": "RightForeArm", "r_wrist": "RightHand",
         "l_hip": "LeftUpLeg", "l_knee": "LeftLeg", "l_ankle": "LeftFoot", "l_toe": "LeftToeBase",
         "r_hip": "RightUpLeg", "r_knee": "RightLeg", "r_ankle": "RightFoot", "r_toe": "RightToeBase",
+        "l_hand": "LeftHandMiddle1", "r_hand": "RightHandMiddle1",  # Mixamo's middle-finger base
     },
 }
 
 
+# Sources whose joints are named by index ("j0", "j1", ...): such names say nothing, so a
+# skeleton matches one of these maps only when its joint tree is that source's own.
+_BY_INDEX = ("cmu", "h36m")
+
+
+def _source_parents(name: str) -> np.ndarray:
+    from humotion.motion.cmu import load_cmu_skeleton
+    from humotion.motion.h36m import H36M_PARENTS
+
+    return load_cmu_skeleton()[0] if name == "cmu" else H36M_PARENTS
+
+
+def _matches(name: str, skeleton: Skeleton) -> bool:
+    """Whether JOINT_MAPS[name] may be tried on ``skeleton`` (by-index maps: same tree only)."""
+    if name not in _BY_INDEX:
+        return True
+    parents = _source_parents(name)
+    return len(skeleton.parents) == len(parents) and bool(np.array_equal(skeleton.parents, parents))
+
+
 def detect_joint_map(skeleton: Skeleton) -> str:
-    """Name of the JOINT_MAPS entry that covers most of ``skeleton``'s joints."""
+    """Name of the JOINT_MAPS entry that covers most of ``skeleton``'s joints (a by-index map,
+    CMU or H3.6M, only for a skeleton with that source's joint tree)."""
     names = set(skeleton.names)
-    scores = {k: sum(v in names for v in m.values()) for k, m in JOINT_MAPS.items()}
+    covered = {k: sum(v in names for v in m.values()) for k, m in JOINT_MAPS.items()}
+    scores = {k: n for k, n in covered.items() if _matches(k, skeleton)}
     best = max(scores, key=scores.get)
     if scores[best] < 8:
+        hint = ""
+        if any(covered[k] >= 8 for k in _BY_INDEX):
+            hint = " (joints named j0, j1, ... map as CMU or Human3.6M only with that source's joint tree)"
         raise InputError(
             "cannot map this skeleton onto the canonical joints; pass a joint map "
-            f"(canonical name -> source joint) for joints such as {', '.join(skeleton.names[:6])}"
+            f"(canonical name -> source joint) for joints such as {', '.join(skeleton.names[:6])}{hint}"
         )
     return best
 

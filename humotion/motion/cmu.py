@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from humotion import limits
 from humotion.errors import InputError
+from humotion.fileio import read_text
 from humotion.motion.motion import Motion
 from humotion.motion.rotations import Y_UP_TO_Z_UP, expmap_to_matrix
 from humotion.motion.skeleton import Skeleton
@@ -73,12 +75,8 @@ def read_cmu(path, *, action: str | None = None, skeleton_json=None) -> Motion:
         Motion with positions (T, 38, 3) float32, metres, z-up, +x forward, 120 fps.
     """
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except FileNotFoundError:
-        raise InputError("no such file", path=path) from None
-    except (UnicodeDecodeError, IsADirectoryError) as e:
-        raise InputError(f"cannot read as text ({type(e).__name__})", path=path) from None
+    lines = read_text(path, max_bytes=limits.MAX_MOTION_FILE_BYTES).splitlines()
+    limits.check_frames(len(lines), path=path, field="frames")
     rows = []
     for k, line in enumerate(lines, start=1):
         if not line.strip():

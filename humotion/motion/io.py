@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from humotion import limits
 from humotion.errors import InputError
-from humotion.fileio import atomic_write
+from humotion.fileio import atomic_write, input_file, load_npz
 from humotion.motion.canonical import to_canonical
 from humotion.motion.motion import Motion
 from humotion.motion.skeleton import Skeleton
@@ -36,8 +37,8 @@ def load_motion(path, *, canonical: bool = True, unit_scale: float | None = None
 
     path = Path(path)
     suffix = path.suffix.lower()
-    if not path.exists():
-        raise InputError("no such file", path=path)
+    # a regular file within the size limit, before any reader opens it (never /dev/zero or a pipe)
+    input_file(path, max_bytes=limits.MAX_NPZ_BYTES if suffix == ".npz" else limits.MAX_MOTION_FILE_BYTES)
     if suffix == ".bvh":
         motion = read_bvh(path, unit_scale=unit_scale, action=action or _bandai_label(path))
     elif suffix == ".txt":
@@ -48,7 +49,14 @@ def load_motion(path, *, canonical: bool = True, unit_scale: float | None = None
             motion.action = action
     else:
         raise InputError(f"unknown motion format {suffix!r}; supported: {', '.join(MOTION_SUFFIXES)}", path=path)
-    return to_canonical(motion) if canonical else motion
+    if not canonical:
+        return motion
+    try:
+        return to_canonical(motion)
+    except InputError as e:
+        if e.path is not None:
+            raise
+        raise InputError(e.reason, path=path, field=e.field) from None
 
 
 def _bandai_label(path: Path) -> str | None:
@@ -76,24 +84,29 @@ def save_motion(motion: Motion, path) -> Path:
 
 
 def read_motion_npz(path) -> Motion:
+    """A Motion saved by :func:`save_motion` (sizes and rate checked: :mod:`humotion.limits`)."""
     path = Path(path)
+    z = load_npz(path)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if "positions" not in z:
-                raise InputError("not a humotion Motion .npz (no 'positions')", path=path)
-            sk = Skeleton(tuple(str(n) for n in z["joint_names"]), z["parents"], z["offsets"])
-            return Motion(
-                z["positions"],
-                float(z["fps"]),
-                sk,
-                action=str(z["action"]) or None,
-                mask=z["mask"],
-                source=str(path),
-                meta=json.loads(str(z["meta_json"])) if "meta_json" in z else {},
-            )
+        if "positions" not in z:
+            raise InputError("not a humotion Motion .npz (no 'positions')", path=path)
+        fps = limits.check_fps(float(z["fps"]), path=path, field="fps")
+        limits.check_frames(len(z["positions"]), path=path, field="positions")
+        sk = Skeleton(tuple(str(n) for n in z["joint_names"]), z["parents"], z["offsets"])
+        return Motion(
+            z["positions"],
+            fps,
+            sk,
+            action=str(z["action"]) or None,
+            mask=z["mask"],
+            source=str(path),
+            meta=json.loads(str(z["meta_json"])) if "meta_json" in z else {},
+        )
     except InputError as e:
         if e.path is None:
             raise InputError(e.reason, path=path, field=e.field) from None
         raise
-    except (KeyError, ValueError, OSError) as e:
-        raise InputError(f"not a humotion Motion .npz ({e})", path=path) from None
+    except KeyError as e:
+        raise InputError(f"not a humotion Motion .npz (no {e.args[0]!r} array)", path=path) from None
+    except (ValueError, TypeError, IndexError, RecursionError) as e:
+        raise InputError(f"not a humotion Motion .npz ({type(e).__name__}: {e})", path=path) from None

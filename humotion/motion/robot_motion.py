@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from humotion import limits
 from humotion.errors import InputError
-from humotion.fileio import atomic_write
+from humotion.fileio import atomic_write, load_npz
 
 
 @dataclass
@@ -102,21 +103,33 @@ class RobotMotion:
 
     @classmethod
     def load(cls, path) -> "RobotMotion":
-        path = Path(path)
+        """Read a ``robot_motion.npz`` (sizes, rate and duration checked: :mod:`humotion.limits`)."""
+        return cls.from_arrays(load_npz(path), path)
+
+    @classmethod
+    def from_arrays(cls, z: dict, path=None) -> "RobotMotion":
+        """A RobotMotion from the arrays of a ``robot_motion.npz``; InputError naming ``path``
+        and the field for a missing array, a rate outside ``limits.FPS_RANGE``, too many
+        frames or a motion longer than ``limits.MAX_PLAN_DURATION_S``."""
         try:
-            with np.load(path, allow_pickle=False) as z:
-                return cls(
-                    qpos=z["qpos"],
-                    fps=float(z["fps"]),
-                    joint_names=tuple(str(s) for s in z["joint_names"]),
-                    robot=str(z["robot"]) if "robot" in z else "",
-                    has_free_joint=bool(z["has_free_joint"]) if "has_free_joint" in z else True,
-                    ik_residuals=z["ik_residuals"] if "ik_residuals" in z else None,
-                    meta=json.loads(str(z["meta_json"])) if "meta_json" in z else {},
-                )
-        except FileNotFoundError:
-            raise InputError("no such file", path=path) from None
-        except (KeyError, ValueError, OSError) as e:
-            if isinstance(e, InputError):
+            fps = limits.check_fps(float(z["fps"]), path=path, field="fps")
+            limits.check_frames(len(z["qpos"]), path=path, field="qpos")
+            rm = cls(
+                qpos=z["qpos"],
+                fps=fps,
+                joint_names=tuple(str(s) for s in z["joint_names"]),
+                robot=str(z["robot"]) if "robot" in z else "",
+                has_free_joint=bool(z["has_free_joint"]) if "has_free_joint" in z else True,
+                ik_residuals=z["ik_residuals"] if "ik_residuals" in z else None,
+                meta=json.loads(str(z["meta_json"])) if "meta_json" in z else {},
+            )
+            limits.check_plan_duration(rm.duration, path=path, field="qpos")
+            return rm
+        except InputError as e:
+            if e.path is None:
                 raise InputError(e.reason, path=path, field=e.field) from None
-            raise InputError(f"not a robot-motion .npz ({e})", path=path) from None
+            raise
+        except KeyError as e:
+            raise InputError(f"not a robot-motion .npz (no {e.args[0]!r} array)", path=path) from None
+        except (ValueError, TypeError, RecursionError) as e:
+            raise InputError(f"not a robot-motion .npz ({type(e).__name__}: {e})", path=path) from None

@@ -1,11 +1,14 @@
 """Rotation helpers on stacked arrays (no per-frame Python loops).
 
-All matrices act on column vectors: ``v_world = R @ v_local``.
+All matrices act on column vectors: ``v_world = R @ v_local``. The conversions call
+:class:`scipy.spatial.transform.Rotation`, except :func:`quat_from_matrix`, which stays
+hand-written because it is faster at every size its callers use (``benchmarks/rotations.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
@@ -17,21 +20,15 @@ def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
     Returns:
         (T, 3, 3) float64.
     """
-    c, s = np.cos(angle), np.sin(angle)
-    one, zero = np.ones_like(c), np.zeros_like(c)
-    if axis == "X":
-        rows = [[one, zero, zero], [zero, c, -s], [zero, s, c]]
-    elif axis == "Y":
-        rows = [[c, zero, s], [zero, one, zero], [-s, zero, c]]
-    elif axis == "Z":
-        rows = [[c, -s, zero], [s, c, zero], [zero, zero, one]]
-    else:
+    if axis not in ("X", "Y", "Z"):
         raise ValueError(f"axis must be X, Y or Z, got {axis!r}")
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    angle = np.asarray(angle, np.float64)
+    R = Rotation.from_euler(axis.lower(), angle.reshape(-1, 1)).as_matrix()
+    return R.reshape(angle.shape + (3, 3))
 
 
 def expmap_to_matrix(r: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula.
+    """Rotation matrices of axis-angle vectors.
 
     Args:
         r: (T, 3) axis-angle (exponential map) vectors, radians.
@@ -39,14 +36,7 @@ def expmap_to_matrix(r: np.ndarray) -> np.ndarray:
         (T, 3, 3) float64 rotation matrices.
     """
     r = np.asarray(r, np.float64)
-    theta = np.linalg.norm(r, axis=-1, keepdims=True)
-    k = np.divide(r, theta, out=np.zeros_like(r), where=theta > 1e-12)
-    K = np.zeros(r.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2] = -k[..., 2], k[..., 1]
-    K[..., 1, 0], K[..., 1, 2] = k[..., 2], -k[..., 0]
-    K[..., 2, 0], K[..., 2, 1] = -k[..., 1], k[..., 0]
-    th = theta[..., None]
-    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
+    return Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(r.shape[:-1] + (3, 3))
 
 
 # Source y-up frames (x left or right, z forward) -> ours: x forward, y left, z up.
@@ -58,7 +48,11 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
     """(N, 4) unit quaternions, w x y z with w >= 0, of (N, 3, 3) rotation matrices.
 
     Shepperd's method: each quaternion is computed from the largest of its four components,
-    the other three from the off-diagonal sums, so no branch divides by a small number."""
+    the other three from the off-diagonal sums, so no branch divides by a small number.
+    Hand-written, not scipy's ``Rotation.from_matrix(R).as_quat()`` (reordered to w x y z,
+    sign fixed): scipy took 1.1-1.6x as long for 1 and 8 matrices and 3.1-3.4x for 3000 on
+    this 2-core machine (``benchmarks/rotations.py``); ``retarget.targets`` converts every
+    target frame with it."""
     R = np.asarray(R, float).reshape(-1, 3, 3)
     m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
     d = np.stack([m00 + m11 + m22, m00 - m11 - m22, -m00 + m11 - m22, -m00 - m11 + m22], axis=1)
@@ -86,10 +80,4 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
 def matrix_from_quat(q: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotation matrices of (N, 4) quaternions w x y z (normalised here)."""
     q = np.asarray(q, float).reshape(-1, 4)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], axis=1).reshape(-1, 3, 3)
+    return Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # scipy takes x y z w

@@ -3,8 +3,9 @@
 Each stage owns its subcommands in ``humotion/<stage>/cli.py`` through a
 ``register(subparsers)`` function that adds parsers with ``set_defaults(func=run)``, where
 ``run(args) -> int`` returns the exit code. This module only collects them and maps errors to
-exit codes scripts can trust: 0 ok, 1 a plan or check failed validation, 2 bad input,
-3 a hardware fault.
+exit codes scripts can trust: 0 ok, 1 a plan or check did not pass (unsafe or unfaithful), 2 bad
+input, 3 a hardware fault, 4 a degraded stream (below the asked rate), 128 + N stopped by signal N
+(130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_HARDWARE = 0, 1, 2, 3
 STAGE_CLIS = (
     "humotion.pipeline.commands",
     "humotion.pipeline.teach",
+    "humotion.pipeline.export",
     "humotion.motion.cli",
     "humotion.model.cli",
     "humotion.retarget.cli",

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from humotion.fileio import prepare_out_dir
+from humotion.pipeline.bundled import bundled_keyframes, resolve_keyframes
 from humotion.pipeline.summary import print_table
-
-KEYFRAMES_DIR = Path(__file__).resolve().parents[1] / "assets" / "keyframes"
 
 
 def register(sub) -> None:
@@ -17,7 +17,9 @@ def register(sub) -> None:
         description="Synthesize candidate motions through the keyframes with the model, retarget each onto the "
         "robot, check each in physics, keep the best that passes (or repair it), and write plan.npz, plan.json "
         "and report.html.\n\n"
-        "exit codes: 0 the plan passed, 1 it failed validation (still written, with reasons), 2 bad input.\n\n"
+        "verdict: passed (safe in physics and faithful to the keys), unsafe, or unfaithful (which key, which "
+        "joint, by how much).\n"
+        "exit codes: 0 passed, 1 unsafe or unfaithful (still written, with reasons), 2 bad input.\n\n"
         "examples:\n"
         "  humotion plan humotion/assets/keyframes/wave.yaml --robot humo20 --out wave\n"
         "  humotion plan keys.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan\n"
@@ -25,7 +27,7 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("keyframes", help="keyframe YAML file (see the README's keyframe reference), the name of a "
-                   f"bundled one ({', '.join(sorted(f.stem for f in KEYFRAMES_DIR.glob('*.yaml')))}), or a recorded "
+                   f"bundled one ({', '.join(bundled_keyframes())}), or a recorded "
                    "motion (.bvh, CMU .txt, Motion .npz) to retarget for playback, check and repair")
     p.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or an MJCF path (default: humo20)")
     p.add_argument("--config", default=None, help="robot retarget config YAML, for an MJCF without a bundled one")
@@ -37,6 +39,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--no-render", action="store_true", help="skip the MP4 and plots (faster)")
     p.add_argument("--no-repair", action="store_true", help="do not try to repair a failing plan")
+    p.add_argument("--max-stretch", type=float, default=None,
+                   help="how many times the asked duration the plan may take before it is unfaithful "
+                        "(default: the check settings' fidelity.max_stretch, 1.25)")
     p.set_defaults(func=run_plan)
 
     p = sub.add_parser(
@@ -53,14 +58,6 @@ def register(sub) -> None:
     p.set_defaults(func=run_demo)
 
 
-def resolve_keyframes(name_or_path: str) -> Path:
-    p = Path(name_or_path)
-    if p.exists() or p.suffix in (".yaml", ".yml"):
-        return p
-    bundled = KEYFRAMES_DIR / f"{name_or_path}.yaml"
-    return bundled if bundled.exists() else p
-
-
 def _robot(args):
     from humotion.retarget.robots import load_robot
 
@@ -75,14 +72,16 @@ def run_plan(args) -> int:
 
         raise InputError("--samples must be at least 1", field="--samples")
     temperature = PLAN_TEMPERATURE if args.temperature is None else args.temperature
+    prepare_out_dir(args.out)
     result = plan(resolve_keyframes(args.keyframes), _robot(args), action=args.action, samples=args.samples,
                   seed=args.seed, out=args.out, render=not args.no_render, repair=not args.no_repair,
-                  temperature=temperature)
+                  temperature=temperature, max_stretch=args.max_stretch)
     print_table(result.summary(), Path(args.out))
-    return 0 if result.passed else 1
+    return 0 if result.passed else 1  # exit 0 only when safe and faithful
 
 
 def run_demo(args) -> int:
     from humotion.pipeline.demo import demo
 
+    prepare_out_dir(args.out)
     return demo(args.out, keyframes=resolve_keyframes(args.keyframes), samples=args.samples)

@@ -18,7 +18,9 @@ is over the origin (its height is kept). A key's ``joints`` may also sit beside 
 ``from_file`` to override single joints of that pose.
 
 Validated on load: unknown fields, joints or poses; times not increasing or beyond the
-duration; NaN; a position out of human reach. Every error names the file and line.
+duration; NaN; a position out of human reach; a duration or fps outside
+``humotion.limits.KEYFRAME_DURATION_S`` / ``FPS_RANGE``; two keys on one frame (a key would be
+lost). Every error names the file and line.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from humotion import limits
 from humotion.errors import InputError
 from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS
 from humotion.motion.motion import Motion
@@ -74,19 +77,46 @@ class Keyframes:
     action: str | None = None
     path: str = ""
     meta: dict = field(default_factory=dict)
+    action_line: int | None = None
 
     def num_frames(self, fps: float | None = None) -> int:
         return int(round(self.duration * (fps or self.fps))) + 1
 
-    def to_partial_motion(self, fps: float | None = None) -> Motion:
+    def key_frames(self, fps: float | None = None, rate_name: str = "the file's") -> list[int]:
+        """The frame of each key at ``fps`` (default: the file's); InputError naming the key
+        and its line when two keys fall on one frame (one of them would be lost)."""
+        fps = fps or self.fps
+        last = self.num_frames(fps) - 1
+        frames = [min(int(round(key.time * fps)), last) for key in self.keys]
+        for i in range(1, len(frames)):
+            if frames[i] == frames[i - 1]:
+                a, b = self.keys[i - 1], self.keys[i]
+                raise InputError(f"keys at {a.time:g} s and {b.time:g} s fall on the same frame at {fps:g} fps "
+                                 f"({rate_name} rate): one would be lost; move them apart or raise fps",
+                                 path=self.path or None, line=b.line, field=f"keys[{i}].time")
+        return frames
+
+    def check_action(self, action: str | None, known, *, from_file: bool | None = None) -> None:
+        """InputError when ``action`` is not one of ``known`` (a model's labels; None: any),
+        naming the file and line of ``action:`` when the label is the file's, else the
+        ``--action`` option."""
+        if action is None or known is None or action in known:
+            return
+        if from_file is None:
+            from_file = action == self.action
+        where = {"path": self.path or None, "line": self.action_line, "field": "action"} if from_file else \
+            {"field": "--action"}
+        raise InputError(f"unknown action label {action!r}; the model knows: {', '.join(known)}", **where)
+
+    def to_partial_motion(self, fps: float | None = None, rate_name: str = "the file's") -> Motion:
         """The keys as a masked canonical Motion at ``fps`` (default: the file's):
-        positions (T, 21, 3), mask True where a key gives the joint."""
+        positions (T, 21, 3), mask True where a key gives the joint. InputError when two keys
+        fall on one frame at that rate (see :meth:`key_frames`)."""
         fps = fps or self.fps
         T = self.num_frames(fps)
         pos = np.zeros((T, len(CANONICAL_JOINTS), 3), np.float32)
         mask = np.zeros((T, len(CANONICAL_JOINTS)), bool)
-        for key in self.keys:
-            t = min(int(round(key.time * fps)), T - 1)
+        for key, t in zip(self.keys, self.key_frames(fps, rate_name)):
             pos[t, key.given] = key.positions[key.given]
             mask[t, key.given] = True
         return Motion(pos, fps, CANONICAL, action=self.action, mask=mask, source=self.path or "keyframes",
@@ -105,7 +135,7 @@ def _err(msg, path, node: LineDict | None = None, key=None, field=None):
     return InputError(msg, path=path, line=line, field=field or (str(key) if key is not None else None))
 
 
-def _number(node, key, path, *, positive=False) -> float:
+def _number(node, key, path, *, positive=False, within: tuple[float, float] | None = None, unit: str = "") -> float:
     v = node[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise _err(f"must be a number, got {v!r}", path, node, key)
@@ -114,6 +144,8 @@ def _number(node, key, path, *, positive=False) -> float:
         raise _err("must be finite (NaN or infinity given)", path, node, key)
     if positive and v <= 0:
         raise _err(f"must be positive, got {v:g}", path, node, key)
+    if within is not None and not within[0] <= v <= within[1]:
+        raise _err(f"must lie in {within[0]:g}..{within[1]:g}{unit} (humotion.limits), got {v:g}", path, node, key)
     return v
 
 
@@ -130,8 +162,9 @@ def parse_keyframes(doc, path="<keyframes>") -> Keyframes:
     for req in ("duration", "keys"):
         if req not in doc:
             raise _err(f"missing required field '{req}'", path, doc, field=req)
-    duration = _number(doc, "duration", path, positive=True)
-    fps = _number(doc, "fps", path, positive=True) if "fps" in doc else DEFAULT_FPS
+    duration = _number(doc, "duration", path, positive=True, within=limits.KEYFRAME_DURATION_S, unit=" s")
+    fps = _number(doc, "fps", path, positive=True, within=limits.FPS_RANGE, unit=" fps") if "fps" in doc else DEFAULT_FPS
+    limits.check_frames(int(round(duration * fps)) + 1, path=path, line=doc.line_of("duration"), field="duration")
     action = doc.get("action")
     if action is not None and not isinstance(action, str):
         raise _err("must be a label string", path, doc, "action")
@@ -150,7 +183,10 @@ def parse_keyframes(doc, path="<keyframes>") -> Keyframes:
                              field=f"keys[{i}].time")
         last_time = key.time
         keys.append(key)
-    return Keyframes(duration=duration, fps=fps, keys=keys, action=action, path=str(path))
+    kf = Keyframes(duration=duration, fps=fps, keys=keys, action=action, path=str(path),
+                   action_line=doc.line_of("action") if action is not None else None)
+    kf.key_frames()
+    return kf
 
 
 def _as_linedict(d):

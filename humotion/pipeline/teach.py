@@ -104,17 +104,18 @@ def register(sub) -> None:
 def run_record_keys(args) -> int:
     from humotion.hardware.link import ServoLink
     from humotion.hardware.servo_map import default_servo_map_path, load_servo_map
-    from humotion.hardware.stream import VIRTUAL_LATENCY_MS
-    from humotion.hardware.virtual_bus import VirtualServoBus
+    from humotion.hardware.stream import open_link
 
     if args.spacing <= 0:
         raise InputError("--spacing must be positive", field="--spacing")
     servo_map = load_servo_map(args.servo_map or default_servo_map_path(args.robot))
     out = Path(args.out)
     if args.virtual:
-        with VirtualServoBus(servo_map.ids, baudrate=servo_map.baudrate) as bus:
-            link = ServoLink(servo_map, bus.port, latency_timer_ms=VIRTUAL_LATENCY_MS)
+        link, cleanup = open_link("virtual", servo_map)  # the virtual chain in its own process
+        try:
             poses = record_keys(link, args.robot, out, next_key=enter_pressed(), spacing_s=args.spacing, action=args.action)
+        finally:
+            cleanup()
     else:
         link = ServoLink(servo_map, args.port, baudrate=args.baud)
         poses = record_keys(link, args.robot, out, next_key=enter_pressed(), spacing_s=args.spacing, action=args.action)

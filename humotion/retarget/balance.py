@@ -13,7 +13,7 @@ from __future__ import annotations
 import mink
 import mujoco
 import numpy as np
-from mink.limits.limit import Constraint
+from mink import Constraint
 
 from humotion.geometry import convex_hull, edge_normals
 

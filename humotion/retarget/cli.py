@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from humotion.errors import InputError
+from humotion.fileio import prepare_out_dir
 
 
 def register(sub) -> None:
@@ -14,10 +14,15 @@ def register(sub) -> None:
         "retarget",
         help="retarget a motion file (or a folder of them) onto a robot MJCF with mink IK",
         description="Retarget human joint locations onto a robot with IK (joint, speed, self-collision and\n"
-        "floor limits on). Writes DIR/robot_motion.npz, DIR/robot_motion.csv, DIR/retarget_metrics.json;\n"
-        "for a folder, one sub-folder per clip, clips in parallel worker processes.\n\n"
+        "floor limits on). Writes DIR/robot_motion.npz, DIR/robot_motion.csv, DIR/retarget_metrics.json.\n"
+        "A folder is a batch: one output folder per clip (--recursive: the whole tree, mirrored), in\n"
+        "parallel workers (local processes, or a Ray cluster with --engine ray), one progress bar,\n"
+        "DIR/manifest.csv with each clip's status (ok / failed / skipped) and metrics. A re-run skips\n"
+        "the clips that are complete. Exit 0 when no clip failed, 1 when some did, 2 when all did (one\n"
+        "file with --check: 1 when it fails the physics check).\n\n"
         "examples:\n  humotion retarget walk.bvh --robot humo20 --out out/walk\n"
-        "  humotion retarget ../shared/data/cmu/test --robot g1 --out out/cmu --workers 2\n"
+        "  humotion retarget ../shared/data/cmu/test --recursive --robot g1 --out out/cmu --workers 2\n"
+        "  humotion retarget ../shared/data/cmu/test --recursive --out out/cmu-ray --check --engine ray\n"
         "  humotion retarget clip.bvh --robot my_robot.xml --config my_robot.yaml --out out/clip",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -25,10 +30,20 @@ def register(sub) -> None:
     p.add_argument("--robot", default="humo20", help="humo20, op3, g1, or an MJCF path (default: humo20)")
     p.add_argument("--config", default=None, help="robot config YAML (default: the bundled one for a known name)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--workers", type=int, default=None, help="worker processes for a folder (default: CPU count)")
     p.add_argument("--playback", action="store_true",
                    help="for a motion the robot will play: the config's playback speed and acceleration limits "
                         "(torque left to move the load; humotion plan uses them) instead of the servo's speeds")
+    p.add_argument("--check", action="store_true",
+                   help="also run the physics check on each clip: DIR/validation.json, the verdict in the manifest")
+    p.add_argument("--recursive", action="store_true", help="a folder: its sub-folders too, the tree mirrored")
+    p.add_argument("--engine", choices=("local", "ray"), default="local",
+                   help="where a folder's clips run: local worker processes, or Ray (pip install 'humotion[ray]') "
+                        "(default: local)")
+    p.add_argument("--address", default=None,
+                   help="with --engine ray: the cluster to join (auto, HOST:6379, ray://HOST:10001; "
+                        "default: $RAY_ADDRESS, else the Ray last started on this machine, else a new one)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="parallel workers for a folder (default: the CPUs of this machine, or of the Ray cluster)")
     p.set_defaults(func=run_retarget)
 
     p = sub.add_parser(
@@ -44,82 +59,81 @@ def register(sub) -> None:
     p.set_defaults(func=run_robot_config)
 
 
-def _clips(folder: Path) -> list[Path]:
-    from humotion.motion.io import MOTION_SUFFIXES
-
-    return sorted(p for p in folder.rglob("*") if p.suffix.lower() in MOTION_SUFFIXES and p.is_file())
-
-
-_WORKER = {}
-
-
-def _init_worker(robot, config, playback):
-    from humotion.retarget.ik import IkOptions
-    from humotion.retarget.retarget import Retargeter
-    from humotion.retarget.robots import load_robot
-
-    _WORKER["r"] = Retargeter(load_robot(robot, config), IkOptions(playback=playback))
-
-
-def _run_one(job):
-    from humotion.motion.io import load_motion
-    from humotion.retarget.output import write_result
-
-    path, out = job
-    try:
-        result = _WORKER["r"](load_motion(path))
-        write_result(result, out)
-        return str(path), None
-    except InputError as e:
-        return str(path), str(e)
-
-
 def run_retarget(args) -> int:
-    from humotion.motion.io import load_motion
-    from humotion.retarget.ik import IkOptions
-    from humotion.retarget.output import write_result
-    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.batch import BatchSettings, absolute_if_path
     from humotion.retarget.robots import load_robot
 
     src = Path(args.motion)
     if not src.exists():
         raise InputError("no such file or folder", path=src)
+    if args.address and args.engine != "ray":
+        raise InputError("--address is for --engine ray", field="--address")
+    if src.is_file() and (args.recursive or args.engine != "local" or args.workers):
+        raise InputError("--recursive, --engine and --workers are for a folder", path=src)
+    engine = _engine(args) if src.is_dir() else None  # before the robot: a missing Ray is said at once
     robot = load_robot(args.robot, args.config)  # fail early on a bad robot/config
-    if src.is_file():
-        result = Retargeter(robot, IkOptions(playback=args.playback))(load_motion(src))
-        metrics = write_result(result, args.out)
-        print(f"{src.name}: {metrics['frames']} frames onto {robot.name} at {metrics['frames_per_second']:.0f} frames/s; "
-              f"hand error {metrics['hand_error_mean_mm']:.1f} mm, limit violations {metrics['joint_limit_violations']}, "
-              f"velocity violations {metrics['velocity_limit_violations']}, self-collision frames "
-              f"{metrics['self_collision_frames']}, foot sliding {metrics['foot_sliding_mean_mm_per_frame']:.2f} mm/frame")
-        print(f"wrote {Path(args.out) / 'robot_motion.npz'}, robot_motion.csv, retarget_metrics.json")
+    prepare_out_dir(args.out)
+    settings = BatchSettings(robot=absolute_if_path(args.robot), config=absolute_if_path(args.config),
+                             playback=args.playback, check=args.check)
+    if engine is None:
+        return _retarget_file(src, robot, settings, Path(args.out))
+    return _retarget_folder(src, settings, engine, Path(args.out), args.recursive)
+
+
+def _engine(args):
+    from humotion.retarget.batch import LocalEngine, RayEngine
+
+    if args.engine == "ray":
+        return RayEngine(args.workers, args.address)
+    return LocalEngine(args.workers)
+
+
+def _retarget_file(src: Path, robot, settings, out: Path) -> int:
+    from humotion.fileio import prepare_out_dir
+    from humotion.motion.io import load_motion
+    from humotion.retarget.batch import ClipRunner
+
+    motion = load_motion(src)
+    with prepare_out_dir(out):
+        metrics, validation = ClipRunner(settings, robot).write(motion, out)
+    print(f"{src.name}: {metrics['frames']} frames onto {robot.name} at {metrics['frames_per_second']:.0f} frames/s; "
+          f"hand error {metrics['hand_error_mean_mm']:.1f} mm, limit violations {metrics['joint_limit_violations']}, "
+          f"velocity violations {metrics['velocity_limit_violations']}, self-collision frames "
+          f"{metrics['self_collision_frames']}, foot sliding {metrics['foot_sliding_mean_mm_per_frame']:.2f} mm/frame")
+    if validation is not None:
+        print(f"physics check: {'PASSED' if validation['passed'] else 'FAILED'}")
+        for reason in validation["reasons"]:
+            print(f"  - {reason}")
+    extra = ", validation.json" if validation is not None else ""
+    print(f"wrote {out / 'robot_motion.npz'}, robot_motion.csv, retarget_metrics.json{extra}")
+    return 1 if validation is not None and not validation["passed"] else 0
+
+
+def _retarget_folder(src: Path, settings, engine, out: Path, recursive: bool) -> int:
+    from humotion.retarget.batch import run_batch
+
+    report = run_batch(src, out, settings, engine, recursive=recursive)
+    for row in report.rows:
+        if row["status"] == "failed":
+            print(f"failed {row['clip']}: {row['error']}")
+    ok, failed, skipped = (report.count(s) for s in ("ok", "failed", "skipped"))
+    line = f"retargeted {ok} of {len(report.rows)} clips into {out} ({skipped} already complete, {failed} failed)"
+    if settings.check:
+        checked = [r for r in report.rows if r["check"] in ("passed", "failed")]
+        line += f"; physics check passed {sum(r['check'] == 'passed' for r in checked)} of {len(checked)}"
+    print(line)
+    print(f"wrote {report.manifest}")
+    if not failed:
         return 0
-    clips = _clips(src)
-    if not clips:
-        raise InputError("no motion files (.bvh, .txt, .npz) in this folder", path=src)
-    from multiprocessing import get_context
-
-    from tqdm import tqdm
-
-    out = Path(args.out)
-    jobs = [(c, out / c.relative_to(src).with_suffix("")) for c in clips]
-    workers = max(1, min(args.workers or os.cpu_count() or 1, len(jobs)))
-    failed = []
-    with get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(args.robot, args.config, args.playback)) as pool:
-        for path, err in tqdm(pool.imap_unordered(_run_one, jobs), total=len(jobs), desc=f"retarget -> {robot.name}",
-                              unit="clip"):
-            if err:
-                failed.append((path, err))
-    for path, err in failed:
-        print(f"skipped {path}: {err}")
-    print(f"retargeted {len(jobs) - len(failed)} of {len(jobs)} clips into {out}")
-    return 2 if failed and len(failed) == len(jobs) else 0
+    return 2 if failed == len(report.rows) else 1
 
 
 def run_robot_config(args) -> int:
-    from humotion.fileio import write_text
+    from humotion.fileio import check_writable_file, write_text
     from humotion.retarget.propose import propose_config
 
+    if args.out:
+        check_writable_file(args.out, field="--out")
     text = propose_config(args.mjcf)
     if args.out:
         write_text(args.out, text)

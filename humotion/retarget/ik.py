@@ -64,6 +64,17 @@ class IkOptions:
             of the pinned feet (:class:`humotion.retarget.balance.SupportLimit`).
         release_height: a pinned foot whose lowest point ends a frame higher than this (m) has
             left the floor (the leg could not hold it down): it is unpinned and lands again.
+        path_only: keep the human's path and leave the timing to the retimer
+            (:mod:`humotion.sim.retime`, time-optimal under the speed, acceleration and torque
+            limits): no acceleration bound and only a loose speed bound per step
+            (``path_speed_factor`` x the servo's, against a jump to another IK branch), where the
+            playback bounds would make the robot lag the path (and miss the keys) instead of
+            taking longer. Joint ranges, collisions, the feet and, with ``playback``, the CoM
+            bound stay.
+        reference_weight, key_reference_weight: posture cost (1/rad) toward a per-frame
+            reference posture (the key poses eased in joint space) halfway between keys, and at
+            the keys: there it holds each limb on its key's branch, between them it is small
+            beside a hand's position cost (:func:`humotion.retarget.keyposes.reference_weights`).
     """
 
     velocity_limit: bool = True
@@ -89,6 +100,10 @@ class IkOptions:
     limit_safety: float = 1e-3
     range_safety: float = 1e-5
     base_angular_speed: float = 2.0
+    path_only: bool = False
+    path_speed_factor: float = 2.0
+    reference_weight: float = 1.0
+    key_reference_weight: float = 1.0
 
 
 class IkSolver:
@@ -102,11 +117,18 @@ class IkSolver:
         self.posture_q = robot.posture()
         self.posture_task = mink.PostureTask(self.model, cost=robot.config.posture_weight)
         self.posture_task.set_target(self.posture_q)
-        self.velocity_limits = robot.velocity_limits(playback=self.options.playback)
+        o = self.options
+        if o.path_only:
+            # Loose per-step bounds: the retimer sets the pace; these only keep a limb from
+            # jumping to another branch of its IK between two frames.
+            self.velocity_limits = {j: v * o.path_speed_factor for j, v in robot.velocity_limits().items()}
+        else:
+            self.velocity_limits = robot.velocity_limits(playback=o.playback)
         self._box_limit = None
         hinges = [j for j in range(self.model.njnt) if int(self.model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)]
         self._hinge_dofs = self.model.jnt_dofadr[hinges]
         self._hinge_qadr = self.model.jnt_qposadr[hinges]
+        self.hinge_qadr = self._hinge_qadr
         o = self.options
         self.base_limits = [mink.ConfigurationLimit(self.model, min_distance_from_limits=o.range_safety)]
         groups = []
@@ -150,9 +172,9 @@ class IkSolver:
     def limits(self, targets: Targets, fps: float) -> list:
         """The QP limits for a clip: joint ranges, collisions, servo speeds, and a base speed
         limit (the root target's top speed with headroom: it only stops wild jumps)."""
-        if not (self.options.velocity_limit and self.velocity_limits):
-            return self.base_limits
         o = self.options
+        if not (o.velocity_limit and self.velocity_limits):
+            return self.base_limits + ([self._support] if o.path_only and o.playback else [])
         root = targets.frames[0].pose[:, 4:]
         top = float(np.linalg.norm(np.diff(root, axis=0), axis=1).max() * fps) if len(root) > 1 else 0.0
         if self._box_limit is None:
@@ -162,7 +184,7 @@ class IkSolver:
                 self.model, {j: v * (1.0 - o.limit_safety) for j, v in self.velocity_limits.items()},
                 base_linear=o.base_linear_speed, base_angular=o.base_angular_speed,
                 min_distance_from_limits=o.range_safety,
-                accelerations=self.robot.acceleration_limits() if o.playback else None)
+                accelerations=self.robot.acceleration_limits() if o.playback and not o.path_only else None)
         self._box_limit.base_linear = max(o.base_linear_speed, o.base_speed_headroom * top)
         return [self._box_limit] + self.base_limits[1:] + ([self._support] if o.playback else [])
 
@@ -201,12 +223,18 @@ class IkSolver:
             task.cost[k, 3:] = fr.orientation_weight
         return task
 
-    def solve(self, targets: Targets, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    def solve(self, targets: Targets, fps: float, reference: np.ndarray | None = None,
+              reference_weight: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Run the IK over all frames.
 
         Args:
             targets: scaled human targets (the last two frames are the left and right soles).
             fps: frames per second (the velocity limits act per frame, dt = 1 / fps).
+            reference: (T, nq) per-frame posture reference (the key poses eased in joint space,
+                :func:`humotion.retarget.keyposes.reference_posture`) instead of the fixed
+                posture; the first frame starts from it.
+            reference_weight: the posture cost toward ``reference``, one number or (T,) per frame
+                (default: the options').
         Returns:
             qpos (T, nq) float64, pinned (T, 2) bool (robot foot pinned on the floor).
         """
@@ -232,7 +260,11 @@ class IkSolver:
         rot = np.stack([matrix_from_quat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
         damping = self.robot.config.ik_damping
         conf = self.configuration
-        conf.update(self.initial_q(targets))
+        start = self.initial_q(targets)
+        if reference is not None:
+            start[self.hinge_qadr] = reference[0, self.hinge_qadr]
+            weights = np.broadcast_to(self.options.reference_weight if reference_weight is None else reference_weight, T)
+        conf.update(start)
         limits = self.limits(targets, fps)
 
         qpos = np.empty((T, self.model.nq))
@@ -243,6 +275,9 @@ class IkSolver:
         for t in range(T):
             task.pos_target[:] = pos[t]
             task.rot_target[:] = rot[t]
+            if reference is not None:
+                task.posture_target = reference[t]
+                task.posture_cost = float(weights[t])
             active = []
             for s in range(2 if o.pinned_feet else 0):
                 k = feet[s]

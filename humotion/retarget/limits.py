@@ -10,8 +10,9 @@ from __future__ import annotations
 import mink
 import mujoco
 import numpy as np
-from mink.limits.limit import Constraint
+from mink import Constraint
 
+from humotion.retarget import mink_compat
 from humotion.retarget.jacobians import PointJacobians
 from humotion.retarget.robots import Robot, collision_geoms
 
@@ -65,7 +66,8 @@ def _body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarra
 
 
 class CollisionLimit(mink.CollisionAvoidanceLimit):
-    """mink's CollisionAvoidanceLimit with its bound taken as a displacement per solve, per-group
+    """mink's CollisionAvoidanceLimit (its private broadphase through
+    :mod:`humotion.retarget.mink_compat`) with its bound taken as a displacement per solve, per-group
     margins, and only the rows of pairs within their detection distance.
 
     mink 1.3 bounds the QP variable (a displacement, ``v * dt``) by ``gain * (d - d_min) / dt``,
@@ -99,12 +101,12 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self.max_num_contacts = len(pairs)
         self.pair_min_distance = np.array(min_dist)
         self.pair_detection = np.array(detect)
-        self._init_broadphase(model)
-        self._ss_bound2 = (self._ss_rsum + self.pair_detection[self._ss_idx]) ** 2
-        self._pg_bound = self._pg_rother + self.pair_detection[self._pg_idx]
+        self._bp = bp = mink_compat.broadphase(self, model)
+        self._ss_bound2 = (bp.ss_rsum + self.pair_detection[bp.ss_idx]) ** 2
+        self._pg_bound = bp.pg_rother + self.pair_detection[bp.pg_idx]
         self._detect_list = self.pair_detection.tolist()
 
-        planes = np.unique(self._pg_plane)
+        planes = np.unique(bp.pg_plane)
         self._static_plane = None
         if len(planes) == 1 and model.body_weldid[model.geom_bodyid[planes[0]]] == 0:
             d = mujoco.MjData(model)
@@ -121,8 +123,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
 
     @staticmethod
     def _pairs_of(model, geom_pairs) -> list[tuple[int, int]]:
-        probe = mink.CollisionAvoidanceLimit(model, geom_pairs, broadphase=False)
-        return sorted(probe.geom_id_pairs)
+        return mink_compat.geom_id_pairs(model, geom_pairs)
 
     def _fallback_normal(self, data: mujoco.MjData, idx: int) -> np.ndarray:
         """Direction from geom 1 to geom 2 of a pair that touches exactly: a plane's normal
@@ -139,16 +140,16 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
     def _survivors(self, data: mujoco.MjData) -> np.ndarray:
         """Pairs not in :attr:`skip` whose bounding spheres (or, against a plane, the geom's
         bounding sphere) come within the pair's own detection distance."""
-        xpos = data.geom_xpos
-        diff = xpos[self._ss_g1] - xpos[self._ss_g2]
-        near = self._ss_idx[(diff * diff).sum(axis=1) <= self._ss_bound2]
+        xpos, bp = data.geom_xpos, self._bp
+        diff = xpos[bp.ss_g1] - xpos[bp.ss_g2]
+        near = bp.ss_idx[(diff * diff).sum(axis=1) <= self._ss_bound2]
         if self._static_plane is not None:  # one plane fixed to the world (the IK floor)
             point, up = self._static_plane
-            signed = (xpos[self._pg_other] - point) @ up
+            signed = (xpos[bp.pg_other] - point) @ up
         else:
-            up = data.geom_xmat[self._pg_plane][:, [2, 5, 8]]
-            signed = np.einsum("ij,ij->i", up, xpos[self._pg_other] - xpos[self._pg_plane])
-        out = np.concatenate([self._keep_idx, near, self._pg_idx[signed <= self._pg_bound]])
+            up = data.geom_xmat[bp.pg_plane][:, [2, 5, 8]]
+            signed = np.einsum("ij,ij->i", up, xpos[bp.pg_other] - xpos[bp.pg_plane])
+        out = np.concatenate([bp.keep_idx, near, bp.pg_idx[signed <= self._pg_bound]])
         return out[~self.skip[out]]
 
     def compute_qp_inequalities(self, configuration, dt):
@@ -250,6 +251,7 @@ class JointBoxLimit(mink.ConfigurationLimit):
         self._qadr = qadr[self._dofs][self._ranged]
         n = len(self._dofs)
         n_lin = 0 if self._lin_dofs is None else 3
+        self._ball_rows = len(mink_compat.ball_qposadr(self))
         self._G = np.zeros((2 * (n + n_lin), nv))
         self._G[np.arange(n), self._dofs] = 1.0
         self._G[n + np.arange(n), self._dofs] = -1.0
@@ -289,8 +291,8 @@ class JointBoxLimit(mink.ConfigurationLimit):
             self._G[2 * n:2 * n + 3, self._lin_dofs] = R.T
             self._G[2 * n + 3:, self._lin_dofs] = -R.T
             h[2 * n:] = self.base_linear * dt
-        if len(self._ball_qposadr):  # a limited ball joint's angle: mink's own rows, appended last
-            rows = len(self._ball_qposadr)
+        if self._ball_rows:  # a limited ball joint's angle: mink's own rows, appended last
+            rows = self._ball_rows
             ball = super().compute_qp_inequalities(configuration, dt)
             return Constraint(G=np.vstack([self._G, ball.G[-rows:]]), h=np.concatenate([h, ball.h[-rows:]]))
         return Constraint(G=self._G, h=h)

@@ -42,6 +42,13 @@ def _matches(name: str, keys) -> bool:
     return any(k in n for k in keys)
 
 
+def _below(m, body: int, top: int) -> bool:
+    """True when ``body`` is ``top`` or in its subtree."""
+    while body > 0 and body != top:
+        body = int(m.body_parentid[body])
+    return body == top
+
+
 def propose_config(mjcf) -> str:
     """YAML text of a proposed config for the robot in ``mjcf``."""
     path = Path(mjcf)
@@ -120,9 +127,17 @@ def propose_config(mjcf) -> str:
     legs = {side: [g for part in ("knee", "ankle") if f"{side}_{part}" in choice
                    for g in geoms_of(choice[f"{side}_{part}"])] + feet_geoms[side] for side in ("l", "r")}
     lines.append("collision_pairs:")
-    if legs["l"] and legs["r"]:
-        lines.append(f"  - [[{', '.join(dict.fromkeys(legs['l']))}], [{', '.join(dict.fromkeys(legs['r']))}]]")
-    else:
+    # The forearms against the trunk and the head (a clap, a hand to the chest), each side.
+    trunk = [g for b in dict.fromkeys(x for x in (root, torso) if x) for g in geoms_of(b)]
+    if head:  # the head's geoms may sit on a body below the one named head (pan -> tilt)
+        trunk += [g for b in range(m.nbody) if _below(m, b, m.body(head).id) for g in geoms_of(m.body(b).name)]
+    arms = {side: [g for part in ("elbow", "wrist") if f"{side}_{part}" in choice
+                   for g in geoms_of(choice[f"{side}_{part}"])] for side in ("l", "r")}
+    pairs = [(legs["l"], legs["r"])] + [(arms[side], trunk) for side in ("l", "r")]
+    for a, b in pairs:
+        if a and b:
+            lines.append(f"  - [[{', '.join(dict.fromkeys(a))}], [{', '.join(dict.fromkeys(b))}]]")
+    if lines[-1] == "collision_pairs:":
         lines[-1] = "collision_pairs: []"
     lines += ["actuators:", "  default: {kp: 40.0, damping: 2.0, force: 50.0}   # N m/rad, N m s/rad, N m"]
     if missing:

@@ -17,6 +17,7 @@ from humotion.motion.canonical import to_canonical
 from humotion.motion.motion import Motion
 from humotion.motion.robot_motion import RobotMotion
 from humotion.retarget.ik import IkOptions, IkSolver
+from humotion.retarget.keyposes import KeyPoses, KeyPoseSolver, reference_posture, reference_weights
 from humotion.retarget.metrics import MetricsEvaluator, RetargetMetrics
 from humotion.retarget.robots import Robot, load_robot
 from humotion.retarget.targets import Targets, build_targets
@@ -30,11 +31,13 @@ class RetargetResult:
         motion: the robot trajectory (qpos (T, nq), per-frame IK residuals in metres).
         metrics: its quality figures.
         targets: the scaled human targets and contacts it was solved against.
+        keys: the key poses the motion was anchored on (None when solved without keys).
     """
 
     motion: RobotMotion
     metrics: RetargetMetrics
     targets: Targets
+    keys: KeyPoses | None = None
 
 
 class Retargeter:
@@ -44,14 +47,28 @@ class Retargeter:
         self.robot = robot if isinstance(robot, Robot) else load_robot(robot)
         self.solver = IkSolver(self.robot, options)
         self.evaluator = MetricsEvaluator(self.robot, self.solver.model, self.solver.velocity_limits)
+        self.key_solver = KeyPoseSolver(self.solver)
 
-    def __call__(self, motion: Motion) -> RetargetResult:
+    def __call__(self, motion: Motion, key_frames: np.ndarray | None = None,
+                 key_hint: KeyPoses | None = None, hand_contact: bool = False) -> RetargetResult:
+        """Retarget ``motion``; with ``key_frames`` (K,) frame indices, each key is solved on
+        its own first (:mod:`humotion.retarget.keyposes`) and the motion tracked through them.
+        ``key_hint``: the same keys solved for another candidate through the same keyframes:
+        its solutions are the seeds (much faster than the full set of seeds). ``hand_contact``:
+        see :func:`humotion.retarget.targets.build_targets`."""
         start = time.perf_counter()
         canon = to_canonical(motion)
         if canon.num_frames < 1:
             raise InputError("motion has no frames", path=motion.source or None)
-        targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot)
-        qpos, pinned = self.solver.solve(targets, canon.fps)
+        targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact)
+        keys = reference = weights = None
+        if key_frames is not None and len(key_frames):
+            o = self.solver.options
+            keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint)
+            reference = reference_posture(keys, canon.num_frames, self.solver.hinge_qadr)
+            weights = reference_weights(keys.frames, canon.num_frames, canon.fps, o.reference_weight,
+                                        o.key_reference_weight)
+        qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference, reference_weight=weights)
         metrics, residuals = self.evaluator.evaluate(qpos, canon.fps, targets, pinned)
         elapsed = time.perf_counter() - start
         metrics.frames_per_second = canon.num_frames / max(elapsed, 1e-9)
@@ -65,7 +82,7 @@ class Retargeter:
             meta={"source": motion.source, "action": motion.action, "scale": targets.scale_info,
                   "mjcf": str(self.robot.mjcf)},
         )
-        return RetargetResult(motion=robot_motion, metrics=metrics, targets=targets)
+        return RetargetResult(motion=robot_motion, metrics=metrics, targets=targets, keys=keys)
 
 
 def retarget(motion: Motion, robot: Robot | str, options: IkOptions | None = None) -> RetargetResult:

@@ -33,10 +33,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
 from humotion.errors import ConfigError
 from humotion.motion.canonical import CANONICAL_JOINTS
+from humotion.yamlfile import load_yaml
 
 ORIENTATION_KINDS = ("pelvis", "trunk", "torso", "head", "hand")
 FRAME_TYPES = ("site", "body", "geom")
@@ -159,16 +159,7 @@ def load_robot_config(path) -> RobotConfig:
         ConfigError: naming the file and the field at fault.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError("no such config file", path=path) from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise ConfigError(f"not valid YAML: {e}", path=path, line=None if line is None else line + 1) from None
-    return parse_robot_config(raw, path=path)
+    return parse_robot_config(load_yaml(path), path=path)
 
 
 def parse_robot_config(raw, *, path=None) -> RobotConfig:

@@ -287,6 +287,27 @@ def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, trunk: np.ndarray, 
     return R @ Rotation.from_euler("y", -ref).as_matrix()
 
 
+# Hands closer than CONTACT_FAR (m) in the human are brought towards the human's own separation,
+# fully at CONTACT_NEAR: per-limb scaling would leave a clap's hands a hand's width apart.
+CONTACT_FAR, CONTACT_NEAR = 0.15, 0.06
+
+
+def keep_hand_contact(pos: dict[str, np.ndarray], p: np.ndarray, scale: float) -> None:
+    """Move the robot's wrist targets ``pos`` (joint -> (T, 3)) of frames where the human's
+    wrists (``p`` (T, 21, 3)) are close together so that they keep the human's separation, times
+    the forearm ``scale`` (robot / human: the robot's hands are that much smaller), about their
+    midpoint: hands that meet in the human meet on the robot (a clap, hands clasped)."""
+    if "l_wrist" not in pos or "r_wrist" not in pos:
+        return
+    rel = p[:, J["l_wrist"]] - p[:, J["r_wrist"]]
+    w = np.clip((CONTACT_FAR - np.linalg.norm(rel, axis=1)) / (CONTACT_FAR - CONTACT_NEAR), 0.0, 1.0)[:, None]
+    if not w.any():
+        return
+    mid = 0.5 * (pos["l_wrist"] + pos["r_wrist"])
+    pos["l_wrist"] = (1 - w) * pos["l_wrist"] + w * (mid + 0.5 * scale * rel)
+    pos["r_wrist"] = (1 - w) * pos["r_wrist"] + w * (mid - 0.5 * scale * rel)
+
+
 def _median_length(p, a, b):
     return float(np.median(np.linalg.norm(p[:, J[a]] - p[:, J[b]], axis=1)))
 
@@ -295,13 +316,17 @@ def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     return np.concatenate([quat_from_matrix(rot), pos], axis=1)
 
 
-def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot) -> Targets:
+def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot,
+                  hand_contact: bool = False) -> Targets:
     """Scaled, ground-aligned IK targets for ``robot``.
 
     Args:
         positions: (T, 21, 3) canonical joint locations (metres, z-up); mask (T, 21) bool.
         fps: frames per second.
         robot: the robot.
+        hand_contact: hands that come together in the human come together on the robot
+            (:func:`keep_hand_contact`): for keys that ask for it, like a clap. Off for mocap,
+            whose clasped hands would press into each other on a robot with thicker limbs.
     Returns:
         Targets (poses (T, 7) per driven frame, human contacts (T, 2)).
     """
@@ -375,6 +400,8 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         scale_info[j] = float(k)
         pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
 
+    if hand_contact:
+        keep_hand_contact(pos, p, 0.5 * (scale_info.get("l_wrist", 1.0) + scale_info.get("r_wrist", 1.0)))
     trunk = rule("trunk")
     frames: list[Frame] = []
     for j, t in mapped.items():

@@ -165,6 +165,27 @@ def _tracking(sim: SimRobot, pb: Playback | None) -> dict:
     }
 
 
+RANGE_TOLERANCE_RAD = 1e-3  # under one servo tick (2 pi / 4096 = 1.5 mrad)
+
+
+def range_violations(sim: SimRobot, qpos: np.ndarray):
+    """(frame, joint, value, lower, upper, frames outside) of the worst joint-range violation by
+    more than RANGE_TOLERANCE_RAD in ``qpos`` (T, nq), or None: what the servos would clamp."""
+    m = sim.model
+    joints = [m.joint(n).id for n in sim.joint_names]
+    limited = np.array([bool(m.jnt_limited[j]) for j in joints])
+    if not limited.any():
+        return None
+    lo, hi = m.jnt_range[joints, 0], m.jnt_range[joints, 1]
+    q = qpos[:, sim.qpos_adr]
+    excess = np.where(limited, np.maximum(lo - q, q - hi), -np.inf)
+    bad = excess > RANGE_TOLERANCE_RAD
+    if not bad.any():
+        return None
+    t, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    return int(t), sim.joint_names[j], float(q[t, j]), float(lo[j]), float(hi[j]), int(bad.any(axis=1).sum())
+
+
 def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
                dynamic: bool = True) -> Validation:
     """:func:`check` on model qpos (T, nq) at ``fps``."""
@@ -174,6 +195,12 @@ def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings |
     feas = analyse_feasibility(sim, qpos, fps, settings, qvel=qvel)
     pb = simulate(sim, qpos, fps, settings) if dynamic else None
     reasons, first = judge(sim, fps, balance, feas, pb, settings)
+    outside = range_violations(sim, qpos)
+    if outside:
+        t, name, value, lo, hi, frames = outside
+        reasons.append(f"{name} {value:.4f} rad is outside its range [{lo:.3f}, {hi:.3f}] at t={t / fps:.2f}s "
+                       f"({frames} frames; a servo would clamp it)")
+        first = t / fps if first is None else min(first, t / fps)
     T = len(qpos)
     finite_com = balance.com_margin[np.isfinite(balance.com_margin)]
     finite_zmp = balance.zmp_margin[np.isfinite(balance.zmp_margin)]
@@ -182,6 +209,10 @@ def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings |
         "max_floor_penetration_m": float(feas.floor_penetration.max(initial=0.0)),
         "max_self_penetration_m": float(feas.self_penetration.max(initial=0.0)),
         "dynamic_checked": dynamic,
+        # the tolerances the balance verdict used, so a reader can tell a -8 mm ZMP margin that passes
+        "com_margin_required_m": settings.com_margin_m,
+        "zmp_margin_allowed_m": settings.zmp_margin_m,
+        "zmp_outside_max_s": settings.zmp_outside_max_s,
     }
     if pb is not None:
         details.update(realtime_factor=pb.realtime_factor, simulated_s=pb.sim_s,

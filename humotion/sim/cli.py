@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from humotion.errors import InputError
+from humotion.fileio import check_writable_file, prepare_out_dir
 
 
 def _load_motion(path):
@@ -46,22 +47,41 @@ def _settings(args):
 def run_check(args) -> int:
     from humotion.fileio import write_json
     from humotion.sim.check import check
+    from humotion.sim.settings import default_settings
     from humotion.sim.plots import plot_all
     from humotion.sim.scene import build_sim_robot
 
+    from humotion.sim.fidelity import PASSED, measure_fidelity, plan_keys, verdict
+
     motion = _load_motion(args.robot_motion)
     settings = _settings(args)
-    sim = build_sim_robot(_robot(args, motion), settings)
+    robot = _robot(args, motion)
+    sim = build_sim_robot(robot, settings)
     v = check(motion, sim, settings, dynamic=not args.no_dynamic)
     out = Path(args.out)
-    v.save(out / "validation.json")
+    prepare_out_dir(args.out)
+    keys = plan_keys(args.robot_motion)
+    fid = None
+    if keys is not None:
+        from humotion.retarget.robots import load_robot
+
+        human, key_mask, key_qpos, asked, recorded = keys
+        fid = measure_fidelity(load_robot(robot), motion, human, key_mask, key_qpos, asked,
+                               (settings or default_settings()).fidelity, judge_final=not recorded)
+    result = v.to_dict()
+    result["fidelity"] = fid.to_dict() if fid is not None else {"faithful": None, "reason": "no keys in this file (a robot motion, not a plan)"}
+    result["verdict"] = verdict(v.passed, fid)
+    write_json(out / "validation.json", result)
     plot_all(v, out)
-    verdict = "PASSED" if v.passed else "FAILED"
-    print(f"{verdict}: min CoM margin {v.min_margin_m * 1000:.1f} mm, max torque {v.max_torque_ratio:.2f}x limit, "
-          f"fell at {'-' if v.fell_at_s is None else f'{v.fell_at_s:.2f}s'}")
-    for r in v.reasons:
+    print(f"{result['verdict'].upper()}: safe {'yes' if v.passed else 'NO'} (min CoM margin {v.min_margin_m * 1000:.1f} mm, "
+          f"min ZMP margin {v.min_zmp_margin_m * 1000:.1f} mm, max torque {v.max_torque_ratio:.2f}x limit, "
+          f"fell at {'-' if v.fell_at_s is None else f'{v.fell_at_s:.2f}s'}); faithful "
+          + ("not judged: " + result["fidelity"]["reason"] if fid is None else ("yes" if fid.faithful else "NO")
+             + f" (worst key limb direction {'-' if fid.worst_direction_deg is None else f'{fid.worst_direction_deg:.1f}'} deg, "
+               f"stretch {fid.stretch:.2f}x)"))
+    for r in v.reasons + (fid.reasons if fid is not None else []):
         print(f"  - {r}")
-    ok = v.passed
+    ok = result["verdict"] == PASSED
     if not v.passed and args.repair:
         from humotion.sim.repair import repair
 
@@ -89,6 +109,7 @@ def run_play(args) -> int:
         view(motion, robot, loop=args.loop)
         return 0
     out = Path(args.out or Path(args.file).with_suffix(".mp4"))
+    check_writable_file(out, field="--out")
     render_motion(motion, robot, out, human=human, side_by_side=args.side_by_side,
                   width=args.width, height=args.height, human_mode="overlay" if args.overlay else "beside",
                   settings=_settings(args))
@@ -98,9 +119,11 @@ def run_play(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "check", help="physics check of a robot motion: balance, torques, speeds, collisions, a fall test",
-        description="Validate a robot motion in MuJoCo. Writes DIR/validation.json and PNG plots; "
-                    "exit code 1 when it fails.")
+        "check", help="physics check of a robot motion (and, for a plan, its fidelity to the keys)",
+        description="Validate a robot motion in MuJoCo: balance, torques, speeds, collisions, a fall test; for a "
+                    "plan.npz also whether it does what its keys ask (every key, the last pose, the time stretch). "
+                    "Writes DIR/validation.json (with 'verdict': passed / unsafe / unfaithful) and PNG plots; exit "
+                    "code 1 unless passed.")
     p.add_argument("robot_motion", help="robot motion .npz")
     p.add_argument("--robot", help="robot name (humo20) or MJCF path (default: the one the motion names)")
     p.add_argument("--out", required=True, help="output folder")
@@ -118,8 +141,10 @@ def register(subparsers) -> None:
     p.add_argument("--side-by-side", action="store_true", help="plan beside its physics playback")
     p.add_argument("--human", help="human motion file (BVH ...) to draw as a skeleton")
     p.add_argument("--overlay", action="store_true", help="draw the skeleton on the robot instead of beside it")
-    p.add_argument("--width", type=int, default=320, help="panel width in pixels (multiple of 8)")
-    p.add_argument("--height", type=int, default=240, help="panel height in pixels (multiple of 8)")
+    p.add_argument("--width", type=int, default=640,
+                   help="panel width in pixels, a multiple of 8 (default: 640, as in report.html)")
+    p.add_argument("--height", type=int, default=480,
+                   help="panel height in pixels, a multiple of 8 (default: 480, as in report.html)")
     p.add_argument("--loop", action="store_true", help="viewer: loop until closed")
     p.add_argument("--settings", help="thresholds YAML for the physics playback")
     p.set_defaults(func=run_play)

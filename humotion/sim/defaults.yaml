@@ -40,3 +40,13 @@ repair:
   stretch_factor: 1.5          # each round slows offending segments by this factor more
   max_stretch: 4.0             # ... up to this many times slower than planned
   stretch_pad_s: 0.25          # segments widen by this much on each side
+
+# Fidelity: does the plan do what its keys ask? (humotion.sim.fidelity)
+fidelity:
+  limb_direction_deg: 15.0     # at a key: shoulder->wrist, hip->ankle, pelvis->head within this of the key's
+  hand_error_m: 0.03           # at a key: a hand within this of its target (after the retarget scaling)
+  final_joint_rad: 0.1         # the last frame within this of the last key's IK solution, every joint
+  max_stretch: 1.25            # the plan may take at most this many times the asked duration (--max-stretch)
+  tracking_direction_deg_mean: 25.0   # between keys: mean limb direction error against the synthesized human
+  reachable_error_m: 0.02      # a key whose best IK solution misses a hand by more is out of reach ...
+  reachable_direction_deg: 5.0 # ... or a limb direction by more: the nearest reachable pose is judged instead

@@ -7,8 +7,11 @@ Two moves, repeated for a few rounds while the plan still fails:
    CoM projection ``support_shrink_m`` inside the support polygon (shifted further where the ZMP
    is outside), frame tasks pinning the stance feet where the plan puts them, a posture task
    toward the original frame, joint limits.
-2. **Slow down** (torque or speed over the limit, ZMP outside, a fall): stretch the offending
-   segments in time (:mod:`humotion.sim.retime`).
+2. **Retime** (:func:`humotion.sim.retime.retime`): keep the path, slow it only where the
+   check's speed and torque limits force it (time-optimal path parameterisation under the
+   servos' limits). Where the ZMP stays outside or the robot falls, the next round caps the
+   path speed there (by ``stretch_factor`` more per round, cosine-ramped over
+   ``stretch_pad_s``, at most ``max_stretch`` times slower) and retimes again.
 
 The outcome says what changed and by how much; a plan still failing after the last round is
 reported as unrepairable (``repaired`` False), never as passed.
@@ -23,7 +26,7 @@ import numpy as np
 from humotion.sim.check import Validation, check_qpos
 from humotion.sim.derivatives import smooth
 from humotion.sim.ik import BalanceIK
-from humotion.sim.retime import segment_factors, source_times, stretch
+from humotion.sim.retime import Limits, retime, source_times_of
 from humotion.sim.scene import SIDES, SimRobot, build_sim_robot
 from humotion.sim.settings import Settings, default_settings
 from humotion.sim.support import shrink_target
@@ -164,26 +167,27 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     if before.passed:
         return qpos, before, before, changes
     ik = BalanceIK(sim, rs)
+    limits = Limits.of_check(sim, settings)
     original = np.asarray(qpos, float)
     T = len(original)
-    factors = np.ones(max(T - 1, 0))
+    cap = np.ones(T)
     balance_issue = _has(before.reasons, "CoM", "ZMP", "fell", "no foot")
     best = (_score(before), original, before, dict(changes))
     for rnd in range(rs.max_rounds):
         changes["rounds"] = rnd + 1
         # Every round starts from the original plan (stance feet where it puts them), with a
-        # wider inset than the last, and slows (more) what still failed in the last round.
+        # wider inset than the last, and caps the path speed (more) where it still failed.
         base = original
         if balance_issue:
             base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik)
             changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
                            mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
-        current = stretch(sim.model, base, fps, factors) if (factors > 1).any() else base
+        timed = retime(sim, base, fps, limits, cap=cap, settings=settings)
+        current = timed.qpos
         v = check_qpos(sim, current, fps, settings)
-        changes["duration_after_s"] = len(current) / fps
+        changes.update(duration_after_s=len(current) / fps, stretched_segments=timed.segments)
         if _score(v) > best[0]:
-            best = (_score(v), current, v, {**changes, "stretched_segments": list(changes["stretched_segments"]),
-                                             "_source_times": source_times(factors, fps, len(current))})
+            best = (_score(v), current, v, {**changes, "_source_times": timed.source_time_s})
         if v.passed:
             break
         # Slowing can expose a balance problem (resampled frames between a foot's lift-off
@@ -192,17 +196,27 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
         mask_new = _offending_frames(v, fps, settings)
         if not mask_new.any():
             continue
-        # Offending frames of the stretched plan, back on the original time line.
-        t_src = np.concatenate([[0.0], np.cumsum(factors)])
-        src = np.clip(np.searchsorted(t_src, np.flatnonzero(mask_new), side="right") - 1, 0, T - 1)
+        # Offending frames of the retimed plan, back on the original time line.
+        src = np.clip(np.round(timed.source_time_s[mask_new] * fps).astype(int), 0, T - 1)
         mask = np.zeros(T, bool)
         mask[src] = True
-        grow = segment_factors(T, fps, mask, rs.stretch_factor, rs.stretch_pad_s)
-        factors = np.minimum(factors * grow, rs.max_stretch)
-        changes["stretched_segments"].append(
-            {"from_s": float(src.min() / fps), "to_s": float(src.max() / fps), "factor": float(factors.max())})
+        cap = np.maximum(cap / slow_down(T, fps, mask, rs.stretch_factor, rs.stretch_pad_s), 1.0 / rs.max_stretch)
     _, current, v, changes = best
     return current, before, v, changes
+
+
+def slow_down(T: int, fps: float, mask: np.ndarray, factor: float, pad_s: float) -> np.ndarray:
+    """(T,) slow-down factors: ``factor`` on the True frames of ``mask`` (T,) and ``pad_s`` on
+    each side of them, with a cosine ramp back to 1 over another ``pad_s``."""
+    f = np.ones(T)
+    hit = np.flatnonzero(np.asarray(mask, bool))
+    if len(hit) == 0:
+        return f
+    pad = max(int(round(pad_s * fps)), 1)
+    dist = np.min(np.abs(np.arange(T)[:, None] - hit[None, :]), axis=1).astype(float)
+    w = np.clip(1.0 - (dist - pad) / pad, 0.0, 1.0)
+    w = np.where(w < 1.0, 0.5 - 0.5 * np.cos(np.pi * w), 1.0)
+    return 1.0 + (factor - 1.0) * w
 
 
 def _score(v: Validation) -> tuple:
@@ -221,6 +235,6 @@ def repair(robot_motion, robot, settings: Settings | None = None, before: Valida
     src_t = changes.pop("_source_times", None)
     meta = dict(robot_motion.meta, repaired=after.passed, repair_changes=changes)
     if src_t is not None and changes["duration_after_s"] > changes["duration_before_s"]:
-        meta["source_time_s"] = np.round(src_t, 5).tolist()  # original-plan time of each frame
+        meta["source_time_s"] = np.round(source_times_of(robot_motion, src_t), 5).tolist()
     motion = sim.robot_motion(q, robot_motion.fps, meta=meta)
     return Repair(after.passed, motion, before, after, changes)

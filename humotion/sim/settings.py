@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
-import yaml
 
 from humotion.errors import ConfigError
+from humotion.yamlfile import load_yaml
 
 DEFAULTS_PATH = Path(__file__).with_name("defaults.yaml")
 
@@ -30,6 +30,19 @@ class RepairSettings:
     stretch_factor: float
     max_stretch: float
     stretch_pad_s: float
+
+
+@dataclass(frozen=True)
+class FidelitySettings:
+    """When a plan does what its keys ask (:mod:`humotion.sim.fidelity`; see defaults.yaml)."""
+
+    limb_direction_deg: float
+    hand_error_m: float
+    final_joint_rad: float
+    max_stretch: float
+    tracking_direction_deg_mean: float
+    reachable_error_m: float
+    reachable_direction_deg: float
 
 
 @dataclass(frozen=True)
@@ -56,6 +69,7 @@ class Settings:
     kv_ratio: float
     armature: float
     repair: RepairSettings = field(repr=False)
+    fidelity: FidelitySettings = field(repr=False)
 
     def with_(self, **changes) -> "Settings":
         """A copy with some fields replaced."""
@@ -74,8 +88,8 @@ def _parse(cls, raw, path, prefix=""):
         if name not in raw:
             raise ConfigError("missing key", path=path, field=prefix + name)
         value = raw[name]
-        if f.type in ("RepairSettings",):
-            values[name] = _parse(RepairSettings, value, path, prefix + name + ".")
+        if f.type in _SECTIONS:
+            values[name] = _parse(_SECTIONS[f.type], value, path, prefix + name + ".")
             continue
         want = int if f.type == "int" else float
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -86,16 +100,13 @@ def _parse(cls, raw, path, prefix=""):
     return cls(**values)
 
 
+_SECTIONS = {"RepairSettings": RepairSettings, "FidelitySettings": FidelitySettings}
+
+
 def load_settings(path=None) -> Settings:
     """Read and validate a settings YAML (the bundled defaults when ``path`` is None)."""
     path = Path(path) if path is not None else DEFAULTS_PATH
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError("no such file", path=path) from None
-    except yaml.YAMLError as e:
-        line = getattr(getattr(e, "problem_mark", None), "line", None)
-        raise ConfigError(f"not valid YAML ({e})", path=path, line=None if line is None else line + 1) from None
+    raw = load_yaml(path)
     settings = _parse(Settings, raw, path)
     if not 0 < settings.fall_height_fraction < 1:
         raise ConfigError("must be between 0 and 1", path=path, field="fall_height_fraction")

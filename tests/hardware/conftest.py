@@ -28,16 +28,23 @@ def link(bus, servo_map):
     lk.close()
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "time_limit(seconds): fail the test after this long instead of 60 s")
+
+
 @pytest.fixture(autouse=True)
-def _no_hang():
-    """Fail a test that runs over 60 s instead of hanging the suite (pty reads, threads)."""
+def _no_hang(request):
+    """Fail a test that runs over 60 s (or its ``time_limit``) instead of hanging the suite."""
     import signal
 
+    marker = request.node.get_closest_marker("time_limit")
+    limit = int(marker.args[0]) if marker else 60
+
     def expired(signum, frame):
-        raise TimeoutError("hardware test ran over 60 s")
+        raise TimeoutError(f"hardware test ran over {limit} s")
 
     previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
+    signal.alarm(limit)
     yield
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)

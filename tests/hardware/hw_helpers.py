@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
 
 from humotion.motion.robot_motion import RobotMotion
@@ -29,3 +32,18 @@ def make_motion(servo_map, seconds=1.0, fps=30.0, *, amplitude=0.3, freq=0.5, fr
         root[:, 3] = 1.0
         q = np.concatenate([root, q], axis=1)
     return RobotMotion(qpos=q, fps=fps, joint_names=servo_map.joints, robot="humo20", has_free_joint=free_joint)
+
+
+def when_streaming(bus, action, *, goals=20, timeout=30.0) -> threading.Thread:
+    """Call ``action()`` from a thread once ``bus`` has received ``goals`` goal writes (the
+    stream is under way), or after ``timeout`` seconds. Returns the started thread."""
+
+    def wait():
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and len(bus.instructions("SYNC_WRITE")) < goals:
+            time.sleep(0.01)
+        action()
+
+    thread = threading.Thread(target=wait, daemon=True)
+    thread.start()
+    return thread

@@ -28,12 +28,41 @@ def test_dry_run_prints_packets_and_writes_the_report(motion_file, tmp_path, cap
 
 
 def test_virtual_bus_stream(motion_file, tmp_path, capsys):
+    # --accept-degraded: this machine's load is not what is tested here.
     report, log = tmp_path / "r.json", tmp_path / "log.csv"
-    assert main(["stream", motion_file, "--virtual", "--rate", "100", "--report", str(report), "--log", str(log)]) == 0
+    assert main(["stream", motion_file, "--virtual", "--rate", "100", "--report", str(report), "--log", str(log),
+                 "--accept-degraded"]) == 0
     data = json.loads(report.read_text())
     assert data["target"] == "virtual" and data["rate_hz"] == 100 and data["cycles"] > 40
-    assert data["stopped_reason"] == "completed" and data["bytes_received"] > 0
-    assert "stream virtual:" in capsys.readouterr().out and log.exists()
+    assert data["stopped_reason"] in ("completed", "degraded") and data["bytes_received"] > 0
+    assert data["status_timeout_ms"] == 20.0  # two 10 ms cycles: the bus models a 1 ms adapter, no long timeout
+    assert data["end_action"] == "holding the last goal"
+    captured = capsys.readouterr()
+    assert "stream virtual:" in captured.out + captured.err and log.exists()
+
+
+def test_a_degraded_run_exits_4_unless_accepted(servo_map, motion_file, tmp_path, capsys):
+    # Every reply of servo 20 comes 9 ms late: no cycle fits its 8 ms slot.
+    report = tmp_path / "r.json"
+    with VirtualServoBus(servo_map.ids) as bus:
+        bus.delay_reply(20, 0.009, count=10**6)
+        assert main(["stream", motion_file, "--port", bus.port, "--report", str(report)]) == 4
+        err = capsys.readouterr().err
+        assert "humotion stream: degraded: ran at" in err and "stopped: degraded (ran at" in err
+        data = json.loads(report.read_text())
+        assert data["stopped_reason"] == "degraded" and not data["degraded_accepted"]
+        assert main(["stream", motion_file, "--port", bus.port, "--accept-degraded", "--report", str(report)]) == 0
+    data = json.loads(report.read_text())
+    assert data["stopped_reason"] == "degraded" and data["degraded_accepted"]
+
+
+def test_the_summary_names_clamped_goals(servo_map, tmp_path, capsys):
+    path = str(make_motion(servo_map, seconds=0.4, amplitude=1.5).save(tmp_path / "wide.npz"))
+    assert main(["stream", path, "--dry-run"]) == 0
+    captured = capsys.readouterr()
+    assert "target values of the motion were outside the servo limits and were clamped" in captured.err
+    clamped = int(captured.out.split("goals clamped ")[1].split(",")[0])
+    assert clamped > 0 and "goals out of limits" not in captured.out
 
 
 def test_missing_servo_exits_3_with_the_servo_named(servo_map, motion_file, tmp_path, capsys):
@@ -41,9 +70,11 @@ def test_missing_servo_exits_3_with_the_servo_named(servo_map, motion_file, tmp_
     with VirtualServoBus([i for i in servo_map.ids if i != 20]) as bus:
         code = main(["stream", motion_file, "--port", bus.port, "--report", str(report)])
     assert code == 3
-    assert "servo 20 (head_tilt) did not answer a ping" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "servo 20 (head_tilt) did not answer a ping" in err and "stopped: fault before streaming" in err
     data = json.loads(report.read_text())
     assert data["stopped_reason"] == "fault" and data["cycles"] == 0
+    assert data["fault_cycle"] is None and data["fault_phase"] == "before streaming"
 
 
 def test_bad_inputs_exit_2(servo_map, motion_file, tmp_path, capsys):

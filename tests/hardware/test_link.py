@@ -115,3 +115,36 @@ def test_dry_run_link_builds_the_same_bytes_the_sdk_sends(link, bus, servo_map):
     link.read_present()
     assert dry.sent[-1] == bus.instructions("SYNC_WRITE")[-1].raw
     assert dry.read_present() == goals
+
+
+def test_the_status_timeout_is_two_cycles_unless_the_adapter_needs_more(servo_map):
+    from humotion.hardware.link import status_timeout_ms
+
+    replies = 15 * 20  # bytes of a 20-servo present-position sync read: 1.5 ms at 2 Mbps
+    assert status_timeout_ms(replies, 2_000_000, 1.0, 8.0) == 16.0  # 125 Hz, adapter at 1 ms
+    assert status_timeout_ms(replies, 2_000_000, 16.0, 8.0) == pytest.approx(1.5 + 32 + 2)  # FTDI default
+    assert servo_map.status_timeout_cycles == 2.0
+    assert status_timeout_ms(replies, 2_000_000, 1.0, 8.0, cycles=4) == 32.0  # a map's status_timeout_cycles: 4
+    link = ServoLink(servo_map, "/dev/null", latency_timer_ms=1.0)
+    link.set_rate(1000.0)
+    assert link.status_timeout_ms(replies) == pytest.approx(1.5 + 2 + 2)  # 2 x 1 ms is less than the wire needs
+
+
+def test_time_the_host_did_not_run_us_is_not_held_against_the_servos(servo_map):
+    # A 60 ms stall (the receive loop looks at the clock every 0.5 ms when it runs) against a
+    # 16 ms timeout: the SDK's port calls it a timeout; ours does not count the stall.
+    import time
+
+    import dynamixel_sdk as sdk
+
+    from humotion.hardware.link import _PortHandler
+
+    ours, plain = _PortHandler("/dev/null", 1.0, 8.0), sdk.PortHandler("/dev/null")
+    for port in (ours, plain):
+        port.baudrate, port.tx_time_per_byte = 2_000_000, 0.005
+        port.setPacketTimeout(300)
+    time.sleep(0.06)
+    assert plain.isPacketTimeout() and not ours.isPacketTimeout()
+    end = time.monotonic() + 5.0
+    while not ours.isPacketTimeout():  # listening again (looking all the time): it does expire
+        assert time.monotonic() < end

@@ -33,8 +33,9 @@ def test_goals_stay_in_limits_and_under_the_speed_cap(servo_map, wanted, max_spe
 
 def test_counts_what_it_changed(servo_map):
     limiter = GoalLimiter(servo_map, DT)
-    limiter.reset(np.zeros(20))
-    limiter.step(np.full(20, 0.001))  # small: untouched
+    middle = (limiter.lower + limiter.upper) / 2
+    limiter.reset(middle)
+    limiter.step(middle + 0.001)  # small: untouched
     assert limiter.clamped == 0 and limiter.speed_capped == 0
     limiter.step(np.full(20, 10.0))  # far: every joint capped
     assert limiter.speed_capped == 20

@@ -27,10 +27,51 @@ joints:
 def test_bundled_map_follows_the_op3_id_table(servo_map):
     assert {s.joint: s.id for s in servo_map.servos} == OP3_IDS
     assert servo_map.baudrate == 2_000_000 and servo_map.control_rate_hz == 125
+    assert servo_map.on_end == "hold"  # a standing robot keeps its final pose
     for s in servo_map.servos:
         lo, hi = s.limits
-        assert -3.0 < lo < 0.1 and -0.1 < hi < 3.0  # conservative, and 0 rad is reachable
+        assert -3.1 < lo <= 0.0 <= hi < 3.1  # 0 rad is reachable
         assert s.model.name == "XM430-W350"
+
+
+def test_bundled_map_limits_are_the_robot_models_ranges(servo_map):
+    # One source of truth: the plan is retargeted and checked in the MJCF ranges, so the map
+    # must stream exactly those (its old limits, 0.05-0.2 rad inside, clamped passed plans).
+    from humotion.hardware.servo_map import mjcf_joint_ranges
+
+    assert servo_map.mjcf == str(HUMO20_XML)
+    ranges = mjcf_joint_ranges(str(HUMO20_XML))
+    for s in servo_map.servos:
+        assert (s.lower, s.upper) == pytest.approx(ranges[s.joint], abs=1e-9), s.joint
+
+
+def _map_with_model(tmp_path, limits="lower: -0.2, upper: 0.2", joint="a"):
+    (tmp_path / "robot.xml").write_text(
+        '<mujoco><compiler angle="radian"/><worldbody><body><joint name="a" range="-0.2 0.2"/>'
+        '<geom size="0.1"/></body><body><joint name="free" limited="false"/><geom size="0.1"/></body>'
+        "</worldbody></mujoco>")
+    path = tmp_path / "map.yaml"
+    path.write_text(f"robot: test\nmjcf: robot.xml\njoints:\n  {joint}: {{id: 1, {limits}}}\n")
+    return path
+
+
+def test_limits_that_disagree_with_the_robot_model_are_refused_on_load(tmp_path):
+    assert load_servo_map(_map_with_model(tmp_path)).mjcf == str(tmp_path / "robot.xml")
+    assert load_servo_map(_map_with_model(tmp_path, "lower: -0.2004, upper: 0.2")).mjcf  # within 1 mrad
+    with pytest.raises(ConfigError) as e:
+        load_servo_map(_map_with_model(tmp_path, "lower: -0.2, upper: 0.15"))
+    assert e.value.path == str(tmp_path / "map.yaml") and e.value.line == 4 and e.value.field == "joints.a.upper"
+    assert "robot.xml joint a has range=\"-0.2 0.2\"" in str(e.value) and "set upper: 0.2" in str(e.value)
+    with pytest.raises(ConfigError, match="not a hinge joint of the robot model") as e:
+        load_servo_map(_map_with_model(tmp_path, joint="b"))
+    assert e.value.field == "joints.b"
+    with pytest.raises(ConfigError, match="no range to agree with") as e:
+        load_servo_map(_map_with_model(tmp_path, joint="free"))
+    bad = tmp_path / "map.yaml"
+    bad.write_text(bad.read_text().replace("robot.xml", "nope.xml"))
+    with pytest.raises(ConfigError, match="cannot load the robot model") as e:
+        load_servo_map(bad)
+    assert e.value.field == "mjcf" and e.value.line == 2
 
 
 def test_defaults_apply_and_joint_fields_override():

@@ -187,3 +187,48 @@ def test_unknown_instruction_gets_an_instruction_error(chain):
     port.setPacketTimeout(11)
     rx, result = ph.rxPacket(port, False)
     assert result == 0 and rx[8] == P.ERR_INSTRUCTION
+
+
+def test_the_modelled_adapter_latency_decides_whether_a_reply_is_in_time(servo_map):
+    # The bus holds every reply 40 ms (an adapter's latency timer): a link that assumes a 1 ms
+    # adapter (16 ms timeout at 125 Hz) misses it, one that knows the 40 ms waits for it.
+    from humotion.errors import HardwareError
+    from humotion.hardware.link import ServoLink
+
+    with VirtualServoBus(servo_map.ids, latency_ms=40.0) as bus:
+        fast = ServoLink(servo_map, bus.port, latency_timer_ms=1.0)
+        with fast, pytest.raises(HardwareError, match=r"servo 1 \(r_sho_pitch\) did not answer a ping"):
+            fast.identify()
+        bus.wait_idle(quiet=0.1)
+        with ServoLink(servo_map, bus.port, latency_timer_ms=40.0) as knows:
+            assert set(knows.identify()) == set(servo_map.ids)
+
+
+@pytest.mark.parametrize("transport", ["tcp", "pty"])
+def test_a_bus_in_a_child_process_serves_the_sdk_and_goes_when_its_pipe_closes(servo_map, transport):
+    from humotion.hardware.link import ServoLink
+    from humotion.hardware.virtual_bus import VirtualBusProcess
+
+    bus = VirtualBusProcess(servo_map.ids, positions={1: 1000}, transport=transport)
+    port = bus.start()
+    assert port.startswith("socket://127.0.0.1:" if transport == "tcp" else "/dev/")
+    proc = bus.proc
+    with ServoLink(servo_map, port, latency_timer_ms=100.0) as link:
+        link.identify()
+        assert link.read_present()[1] == 1000
+    bus.stop()
+    assert proc.returncode == 0 and bus.proc is None
+
+
+def test_a_bus_process_ignores_the_stop_signals_meant_for_its_parent(servo_map):
+    import signal
+
+    from humotion.hardware.virtual_bus import VirtualBusProcess
+
+    with VirtualBusProcess([1]) as bus:
+        bus.proc.send_signal(signal.SIGTERM)
+        bus.proc.send_signal(signal.SIGHUP)
+        with pytest.raises(Exception, match="timed out"):
+            bus.proc.wait(timeout=0.3)  # still serving: only its pipe's end stops it
+        proc = bus.proc
+    assert proc.returncode == 0

@@ -64,3 +64,40 @@ def test_action_model_needs_a_classifier(tmp_path, shared_data):
     with pytest.raises(ConfigError) as e:
         train(tiny_config(tmp_path), quiet=True)
     assert e.value.field == "train.classifier"
+
+
+def test_resume_after_a_crash_does_not_repeat_logged_steps(tmp_path, shared_data):
+    """A run that died after logging steps 5 and 6 but before its step-6 checkpoint resumes
+    from step 4: the log keeps one row per step."""
+    import shutil
+
+    cfg = tiny_config(tmp_path, model={"actions": False},
+                      train={"max_steps": 4, "checkpoint_every": 2, "log_every": 1})
+    train(cfg, quiet=True)
+    last = tmp_path / "cvae" / "last.pt"
+    shutil.copy(last, tmp_path / "step4.pt")
+    cfg["train"]["max_steps"] = 6
+    train(cfg, quiet=True)
+    shutil.copy(tmp_path / "step4.pt", last)  # the step-6 checkpoint never made it to disk
+    cfg["train"]["max_steps"] = 8
+    train(cfg, quiet=True)
+    assert _losses(tmp_path / "cvae" / "log.csv", "step") == [1, 2, 3, 4, 5, 6, 7, 8]
+
+
+def test_a_resume_checkpoint_whose_pickle_runs_code_is_refused(tmp_path, shared_data):
+    import os
+
+    from humotion.errors import ModelError
+
+    marker = tmp_path / "ran"
+
+    class RunsCode:
+        def __reduce__(self):
+            return os.system, (f"touch {marker}",)
+
+    cfg = tiny_config(tmp_path, model={"actions": False})
+    (tmp_path / "cvae").mkdir()
+    torch.save({"kind": "cvae", "state": RunsCode()}, tmp_path / "cvae" / "last.pt")
+    with pytest.raises(ModelError, match="would run code"):
+        train(cfg, quiet=True)
+    assert not marker.exists()

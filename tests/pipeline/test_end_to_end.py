@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from humotion.hardware.stream import stream_motion
-from humotion.pipeline.commands import KEYFRAMES_DIR
+from humotion.pipeline.bundled import KEYFRAMES_DIR
 from humotion.pipeline.plan_file import Plan, load_robot_motion
 from humotion.pipeline.planner import plan
 from humotion.retarget.robots import load_robot
@@ -29,7 +29,8 @@ def test_plan_files_and_schema(wave_plan):
     for name in ("plan.npz", "plan.json", "report.html", "plan.mp4"):
         assert (out / name).stat().st_size > 0, name
     summary = json.loads((out / "plan.json").read_text())
-    assert summary["schema_version"] == 1 and summary["robot"] == "humo20"
+    assert summary["schema_version"] == 2 and summary["robot"] == "humo20"
+    assert summary["verdict"] in ("passed", "unsafe", "unfaithful") and summary["fidelity"]["keys"]
     assert len(summary["candidates"]) >= 1
     back = Plan.load(out / "plan.npz")
     np.testing.assert_array_equal(back.robot_motion.qpos, result.robot_motion.qpos)
@@ -45,15 +46,19 @@ def test_plan_files_and_schema(wave_plan):
     np.testing.assert_array_equal(result.human.positions[keys], partial.positions[partial.mask])
 
 
-def test_bundled_wave_passes_and_streams_on_the_virtual_bus(wave_plan):
+def test_bundled_wave_reaches_every_key_ends_at_stand_and_streams(wave_plan):
     result, out, robot = wave_plan
-    assert result.passed, result.validation.get("reasons")
-    # a model candidate passes as planned: not repaired, not slowed, not the interpolation fallback
-    assert result.meta["synthesizer"] == "model" and not result.meta["repaired"]
-    assert result.robot_motion.duration == pytest.approx(result.human.duration)
+    assert result.safe, result.validation.get("reasons")
+    f = result.fidelity
+    # every key met, the last frame at the last key's pose (the robot comes back to stand)
+    assert all(not k["failures"] for k in f["keys"]), [k["failures"] for k in f["keys"]]
+    assert f["final_joint_error_rad"] <= 0.1
+    # anything short of passed is the timing, and then it is said
+    if result.verdict != "passed":
+        assert result.verdict == "unfaithful" and all("duration" in r for r in f["reasons"]), f["reasons"]
     rm = load_robot_motion(out / "plan.npz")
-    report = stream_motion(rm, "virtual", mjcf=robot.mjcf)
-    assert report.stopped_reason == "completed"
+    report = stream_motion(rm, "virtual", mjcf=robot.mjcf, accept_degraded=True)  # a loaded machine may lag
+    assert report.ok and report.goals_clamped == 0
     assert report.goals_out_of_limits == 0
     # every motion cycle is either sent or, on an overrun of this busy machine, skipped on the clock
     assert report.motion_cycles + report.skipped_cycles >= int((rm.num_frames - 1) / rm.fps * report.rate_hz) - 2

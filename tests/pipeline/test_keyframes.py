@@ -70,11 +70,11 @@ def test_cli_exit_code_2(tmp_path):
 
 
 def test_bundled_gestures_plan_without_repair():
-    """Every bundled keyframe file gives model candidates that pass the physics check as planned
-    (planted feet, torque-aware playback limits): the plan keeps the keyframes' timing."""
+    """Every bundled keyframe file gives model candidates that pass as planned: safe in physics
+    and faithful to every key, without repair, at most a little slower than asked."""
     import warnings
 
-    from humotion.pipeline.commands import KEYFRAMES_DIR
+    from humotion.pipeline.bundled import KEYFRAMES_DIR
     from humotion.pipeline.planner import plan
     from humotion.retarget.robots import load_robot
 
@@ -83,4 +83,5 @@ def test_bundled_gestures_plan_without_repair():
     for path in sorted(KEYFRAMES_DIR.glob("*.yaml")):
         p = plan(path, robot, samples=2, out=None, render=False, progress=False)
         assert p.passed and not p.meta["repaired"] and p.meta["synthesizer"] == "model", path.name
-        assert sum(c["passed"] for c in p.candidates) >= 1, path.name
+        assert sum(c["verdict"] == "passed" for c in p.candidates) >= 1, path.name
+        assert p.fidelity["stretch"] <= 1.25 and p.fidelity["final_joint_error_rad"] <= 0.1, path.name

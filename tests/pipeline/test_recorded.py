@@ -18,10 +18,12 @@ def test_a_recorded_bow_plans_to_a_playable_motion(shared_data, tmp_path):
     result = plan(clip, "humo20", out=None, render=False, progress=False)
     human = to_canonical(load_motion(clip))
     assert result.meta["synthesizer"] == "recorded motion" and len(result.candidates) == 1
-    assert result.human.num_frames == human.num_frames and result.key_mask is None
-    assert result.passed, result.validation["reasons"]
+    assert result.human.num_frames == human.num_frames
+    # evenly spaced frames of the recording stand in for keys: the robot follows them
+    assert result.fidelity["keys"] and result.fidelity["final_joint_error_rad"] is None
+    assert result.passed, result.validation["reasons"] + result.fidelity["reasons"]
     speeds = abs(result.robot_motion.joint_angles[1:] - result.robot_motion.joint_angles[:-1]).max()
-    assert speeds * result.robot_motion.fps <= 3.0 + 1e-6 or result.meta["repaired"]  # playback limits
+    assert speeds * result.robot_motion.fps <= 4.8 * 1.001 or result.meta["repaired"]  # the servo's speed
 
 
 def test_motion_files_are_told_from_keyframes(tmp_path):
@@ -31,4 +33,4 @@ def test_motion_files_are_told_from_keyframes(tmp_path):
 
 def test_a_folder_is_bad_input(tmp_path, capsys):
     assert main(["plan", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "is a folder" in capsys.readouterr().err

@@ -55,6 +55,16 @@ def test_retarget_playback_uses_the_playback_limits(tmp_path):
     assert json.loads((out_play / "retarget_metrics.json").read_text())["velocity_limit_violations"] == 0
 
 
+def test_retarget_check_writes_the_verdict(tmp_path, capsys):
+    from humotion.retarget.retarget import stand_motion
+
+    clip = save_motion(stand_motion(20), tmp_path / "stand.npz")
+    out = tmp_path / "out"
+    assert main(["retarget", str(clip), "--check", "--out", str(out)]) == 0
+    verdict = json.loads((out / "validation.json").read_text())
+    assert verdict["passed"] and verdict["details"]["frames"] == 20 and "physics check: PASSED" in capsys.readouterr().out
+
+
 def test_retarget_folder_in_worker_processes(clip, tmp_path, capsys):
     save_motion(motion_from(standing(15)), clip.parent / "still.npz")
     out = tmp_path / "many"
@@ -62,6 +72,34 @@ def test_retarget_folder_in_worker_processes(clip, tmp_path, capsys):
     for name in ("sway", "still"):
         assert (out / name / "robot_motion.npz").exists() and (out / name / "retarget_metrics.json").exists()
     assert "retargeted 2 of 2" in capsys.readouterr().out
+    assert (out / "manifest.csv").read_text().count("\n") == 3
+
+
+def test_retarget_tree_mirrors_it_and_exits_1_when_a_clip_fails(tmp_path, capsys):
+    src = tmp_path / "clips"
+    save_motion(motion_from(standing(10)), src / "sub" / "still.npz")
+    (src / "sub" / "deeper").mkdir()
+    (src / "sub" / "deeper" / "broken.bvh").write_text("HIERARCHY\nROOT hips\n{\n")
+    out = tmp_path / "out"
+    assert main(["retarget", str(src), "--out", str(out)]) == 2
+    assert "add --recursive" in capsys.readouterr().err
+    assert main(["retarget", str(src), "--recursive", "--out", str(out), "--workers", "2"]) == 1
+    text = capsys.readouterr().out
+    assert "failed sub/deeper/broken.bvh" in text and "retargeted 1 of 2 clips" in text
+    assert (out / "sub" / "still" / "robot_motion.npz").exists() and not (out / "sub" / "deeper" / "broken").exists()
+    rows = (out / "manifest.csv").read_text().splitlines()
+    assert rows[1].startswith("sub/deeper/broken.bvh,sub/deeper/broken,failed,") and ",ok,," in rows[2]
+
+
+def test_engine_ray_without_ray_is_a_clear_error(clip, tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # as where the package is not installed
+    out = tmp_path / "out"
+    assert main(["retarget", str(clip.parent), "--engine", "ray", "--out", str(out)]) == 2
+    assert "pip install 'humotion[ray]'" in capsys.readouterr().err and not out.exists()
+    assert main(["retarget", str(clip.parent), "--address", "auto", "--out", str(out)]) == 2
+    assert "--address is for --engine ray" in capsys.readouterr().err
 
 
 def test_bad_inputs_exit_2_with_a_message(tmp_path, capsys):
@@ -84,3 +122,6 @@ def test_robot_config_proposal_loads_and_retargets(tmp_path, clip):
     robot = load_robot(xml, out)
     assert main(["retarget", str(clip), "--robot", str(xml), "--config", str(out), "--out", str(tmp_path / "o")]) == 0
     assert robot.config.feet[0].geoms == ("l_foot_long", "l_foot_wide")
+    # the forearms are kept off the trunk and the head
+    trunk_pairs = [(a, b) for a, b in robot.config.collision_pairs if {"torso", "head"} <= set(b)]
+    assert {"l_forearm", "r_forearm"} <= {g for a, _ in trunk_pairs for g in a}

@@ -50,3 +50,20 @@ def test_wrong_joint_names_are_reported(sim, standing):
     bad = RobotMotion(standing.qpos, standing.fps, ("nope",) + standing.joint_names[1:])
     with pytest.raises(InputError, match="nope"):
         check(bad, sim)
+
+
+def test_a_joint_outside_its_range_fails_the_check(sim, standing):
+    """What a servo would clamp is not what was checked: a plan outside a joint's range fails."""
+    import numpy as np
+
+    from humotion.motion.robot_motion import RobotMotion
+
+    q = standing.joint_angles.copy()
+    j = list(standing.joint_names).index("r_el")
+    lo = sim.model.jnt_range[sim.model.joint("r_el").id, 0]
+    q[5:9, j] = lo - 0.05
+    qpos = np.concatenate([standing.qpos[:, :7], q], axis=1)
+    v = check(RobotMotion(qpos, standing.fps, standing.joint_names, robot=standing.robot), sim, dynamic=False)
+    assert not v.passed and any("r_el" in r and "outside its range" in r and "4 frames" in r for r in v.reasons)
+    ok = check(standing, sim, dynamic=False)
+    assert not any("outside its range" in r for r in ok.reasons)

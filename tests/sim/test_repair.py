@@ -55,3 +55,32 @@ def test_slowed_plan_records_original_times(sim):
     src = np.asarray(r.motion.meta["source_time_s"])
     assert len(src) == r.motion.num_frames and src[0] == 0.0
     assert np.all(np.diff(src) >= 0) and src[-1] <= fast.duration
+
+
+def test_slow_down_keeps_the_path_and_slows_only_where_needed(sim):
+    """A plan too fast for the servos is retimed along its own path (not stretched by fixed
+    factors): the same frames before the slowed stretch, each slowed stretch named with the
+    limit that binds, and the duration what the frames say."""
+    fast = scenarios.gesture(sim, seconds=1.5, amplitude=1.2, frequency=3.0)
+    r = repair(fast, sim)
+    assert r.repaired and r.changes["frames_resolved"] == 0  # nothing to rebalance: only the timing
+    seg = r.changes["stretched_segments"]
+    assert seg and all(s["factor"] > 1.0 and s["from_s"] < s["to_s"] and s["limit"] for s in seg)
+    assert r.changes["duration_after_s"] == r.motion.num_frames / fast.fps
+    q0, q1 = sim.model_qpos(fast), sim.model_qpos(r.motion)
+    first = int(seg[0]["from_s"] * fast.fps)
+    assert first >= 1 and np.array_equal(q1[:first], q0[:first])
+    src = np.asarray(r.motion.meta["source_time_s"])
+    assert np.all(np.diff(src) <= 1 / fast.fps + 1e-5)  # never faster than planned
+    assert "slowed" in r.summary()
+
+
+def test_slow_down_ramps_back_to_one():
+    from humotion.sim.repair import slow_down
+
+    mask = np.zeros(40, bool)
+    mask[20] = True
+    f = slow_down(40, 10.0, mask, 2.0, 0.3)  # 3 frames at 2x on each side, then a 3-frame ramp
+    assert f[17:24].tolist() == [2.0] * 7 and f[:15].tolist() == [1.0] * 15 and f[26:].tolist() == [1.0] * 14
+    assert np.all(np.diff(f[14:18]) > 0) and np.all(np.diff(f[23:27]) < 0)
+    assert slow_down(5, 10.0, np.zeros(5, bool), 2.0, 0.3).tolist() == [1.0] * 5

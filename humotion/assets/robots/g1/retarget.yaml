@@ -42,8 +42,8 @@ velocity_limits:
 collision_pairs:
   - [[left_thigh_collision, left_shin_collision, left_linkage_brace_collision, left_foot4_collision],
      [right_thigh_collision, right_shin_collision, right_linkage_brace_collision, right_foot4_collision]]
-  - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [torso_collision, pelvis_collision, left_thigh_collision, left_hip_collision]]
-  - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
+  - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [torso_collision, head_collision, pelvis_collision, left_thigh_collision, left_hip_collision]]
+  - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, head_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
   - [[left_wrist_collision, left_hand_collision], [right_wrist_collision, right_hand_collision]]
 
 # Position servos the physics check adds (the MJCF has none): kp N m/rad, damping (kv) N m s/rad,

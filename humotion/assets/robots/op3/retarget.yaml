@@ -96,6 +96,8 @@ collision_pairs:
   - [[l_sho_roll_link, l_el_link], [l_hip_roll_link, l_hip_pitch_link]]
   - [[r_sho_roll_link, r_el_link], [r_hip_roll_link, r_hip_pitch_link]]
   - [[l_el_link], [r_el_link]]
+  - [[l_el_link], [body_link, head_tilt_link]]   # a clap's forearm across the chest (51 mm clear at stand)
+  - [[r_el_link], [body_link, head_tilt_link]]
 
 actuators:
   default: {kp: 21.1, damping: 1.084, force: 4.1}

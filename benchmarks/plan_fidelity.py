@@ -1,0 +1,106 @@
+"""Do plans do what their keys ask? Fidelity of ``humotion plan`` over many keyframe files and robots.
+
+For the bundled keyframe files and the extra ones in ``benchmarks/keyframes/`` (claps, arms up
+and down, pointing then arms sideways, hands on hips, a bow with a nod, a crouch, one-arm waves
+with the other arm moving), on each robot, prints per plan: the verdict, the worst key limb
+direction and hand error, how close a clap's hands come at its clap keys, the last frame
+against the last key's pose, the time stretch, and whether the model or the interpolation
+fallback made it; then pass counts against the targets, and the wave's planning time with 8
+candidates beside a 1-candidate run in the same process (median of --repeat, no rendering).
+
+    python benchmarks/plan_fidelity.py [--robots humo20 op3 g1] [--samples 8] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from humotion.pipeline.bundled import KEYFRAMES_DIR
+from humotion.pipeline.keyframes import load_keyframes
+from humotion.pipeline.planner import plan
+from humotion.retarget.robots import frame_type_of, load_robot
+from humotion.retarget.targets import frame_pose
+
+EXTRA = Path(__file__).with_name("keyframes")
+STRETCH_TARGET = {"humo20": 1.25, "op3": 1.25, "g1": 1.5}
+
+
+def clap_gap_mm(robot, p, kf) -> float | None:
+    """Smallest hand-to-hand distance (mm) of the plan at the keys that put both wrists within
+    8 cm of each other (None when no key does)."""
+    from humotion.motion.canonical import CANONICAL_INDEX
+
+    J = {j: CANONICAL_INDEX[j] for j in ("l_wrist", "r_wrist")}
+    claps = [k for k in kf.keys if all(k.given[i] for i in J.values())
+             and np.linalg.norm(k.positions[J["l_wrist"]] - k.positions[J["r_wrist"]]) < 0.08]
+    if not claps:
+        return None
+    m, d = robot.model, mujoco.MjData(robot.model)
+    frames = [robot.config.target(j) for j in J]
+    src = p.robot_motion.meta.get("source_time_s")
+    gaps = []
+    for k in claps:
+        f = int(np.argmin(np.abs(np.asarray(src) - k.time))) if src else int(round(k.time * p.robot_motion.fps))
+        d.qpos[:] = p.robot_motion.qpos[min(f, p.robot_motion.num_frames - 1)]
+        mujoco.mj_kinematics(m, d)
+        a, b = (frame_pose(m, d, t.frame, frame_type_of(m, t.frame, t.frame_type))[0] for t in frames)
+        gaps.append(float(np.linalg.norm(a - b)) * 1000)
+    return min(gaps)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--robots", nargs="+", default=["humo20", "op3", "g1"])
+    ap.add_argument("--samples", type=int, default=8)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--files", nargs="*", default=None, help="keyframe files (default: bundled + benchmarks/keyframes)")
+    ap.add_argument("--no-timing", action="store_true", help="skip the wave planning-time comparison")
+    args = ap.parse_args()
+    files = [Path(f) for f in args.files] if args.files else sorted(KEYFRAMES_DIR.glob("*.yaml")) + sorted(EXTRA.glob("*.yaml"))
+    for name in args.robots:
+        robot = load_robot(name)
+        rows, passed = [], 0
+        for f in files:
+            kf = load_keyframes(f)
+            t = time.perf_counter()
+            p = plan(kf, robot, samples=args.samples, out=None, render=False, progress=False)
+            fid = p.fidelity
+            gap = clap_gap_mm(robot, p, kf)
+            passed += p.passed
+            rows.append((f.stem, p.verdict, fid["worst_direction_deg"], fid["worst_hand_error_m"], gap,
+                         fid["final_joint_error_rad"], fid["stretch"], p.meta["synthesizer"], time.perf_counter() - t,
+                         "; ".join((p.validation.get("reasons") or []) + fid["reasons"])[:90]))
+        print(f"\n== {name}: {passed}/{len(files)} plans passed (stretch target <= {STRETCH_TARGET.get(name, 1.25)})")
+        print(f"{'keys':24s} {'verdict':10s} {'dir deg':>7s} {'hand mm':>7s} {'clap mm':>7s} {'last rad':>8s} "
+              f"{'stretch':>7s} {'made by':12s} {'s':>5s}  reasons")
+        for r in rows:
+            print(f"{r[0]:24s} {r[1]:10s} {_f(r[2]):>7s} {_f(None if r[3] is None else r[3] * 1000):>7s} {_f(r[4]):>7s} "
+                  f"{_f(r[5], 3):>8s} {_f(r[6], 2):>7s} {r[7][:12]:12s} {r[8]:5.1f}  {r[9]}")
+    if args.no_timing:
+        return
+    robot = load_robot("humo20")
+    wave = load_keyframes(KEYFRAMES_DIR / "wave.yaml")
+    times = {}
+    for n in (1, args.samples):
+        runs = []
+        for _ in range(args.repeat):
+            t = time.perf_counter()
+            plan(wave, robot, samples=n, out=None, render=False, progress=False)
+            runs.append(time.perf_counter() - t)
+        times[n] = statistics.median(runs)
+    print(f"\nwave on humo20, no rendering, median of {args.repeat}: {args.samples} candidates {times[args.samples]:.2f} s, "
+          f"1 candidate {times[1]:.2f} s ({times[args.samples] / times[1]:.2f}x); target <= 3 s for 8")
+
+
+def _f(v, n: int = 1) -> str:
+    return "-" if v is None else f"{v:.{n}f}"
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,375 @@
+"""Key poses: each key solved on its own, as a small global problem, before the motion.
+
+Greedy IK warm-started frame by frame follows the nearest local solution. An arm that swings
+over the top can end on the far branch of the shoulder (pitch near +-pi, roll flipped) and
+stay there, at its limits, long after the human's arm is down; the hands of a clap can stop a
+hand's width apart because the elbow took the wrong way round. So every key frame is solved
+first, from several seeds, with the joint ranges and self-collision as limits and no speed
+bound:
+
+* the robot's standing posture (placed at the key's root target),
+* the previous key's solution,
+* that solution with one arm replaced by the mirror image of the other,
+* the solution of the library pose nearest the key (``humotion/motion/poses.yaml``),
+* the greedy solution, when one is given.
+
+The best collision-free solution (smallest weighted task residual, the posture term
+included) is kept, with a note when even it misses the key: the key is then out of the
+robot's reach or limits, and its nearest reachable pose is what the motion passes through.
+The frames between keys are tracked with a posture reference interpolated in joint space
+between the key solutions (:func:`reference_posture`), so the robot passes through every key
+and comes back to where the keys end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mink
+import mujoco
+import numpy as np
+
+from humotion.motion.canonical import CANONICAL_INDEX
+
+SEED_ITERATIONS = 40
+SEED_DT = 0.2
+# Levenberg-Marquardt damping of the static solves: the tracking IK's 1e-3 lets a near-singular
+# arm (straight elbow, wrist at a range end) swing back and forth by a radian per solve.
+SEED_DAMPING = 0.01
+CONVERGED = 1e-4  # relative residual improvement per solve below which a seed has settled
+# Solutions whose residual is this close to the best reach the key equally well (a hand 1 cm
+# off at the wrist weight 3 adds 9e-4): the one nearest the previous key's wins.
+TIE_RELATIVE, TIE_ABSOLUTE = 0.1, 1e-3
+
+
+@dataclass
+class KeyPoses:
+    """The solved keys of one clip.
+
+    Attributes:
+        frames: (K,) int frame index of each key, increasing.
+        qpos: (K, nq) float64 the chosen solution of each key.
+        seeds: (K,) name of the seed each solution came from.
+        residual: (K,) float weighted task residual of each solution (lower is better).
+        notes: key index -> why the key could not be met exactly (out of reach or limits).
+    """
+
+    frames: np.ndarray
+    qpos: np.ndarray
+    seeds: list[str]
+    residual: np.ndarray
+    notes: dict[int, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"frames": self.frames.tolist(), "qpos": np.round(self.qpos, 6).tolist(),
+                "seeds": list(self.seeds), "residual": np.round(self.residual, 6).tolist(),
+                "notes": {str(k): v for k, v in self.notes.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "KeyPoses":
+        return cls(np.asarray(d["frames"], int), np.asarray(d["qpos"], float), list(d["seeds"]),
+                   np.asarray(d["residual"], float), {int(k): v for k, v in (d.get("notes") or {}).items()})
+
+
+def key_frames_of(key_mask: np.ndarray) -> np.ndarray:
+    """(K,) indices of the frames where ``key_mask`` (T, 21) constrains any joint."""
+    return np.flatnonzero(np.asarray(key_mask, bool).any(axis=1))
+
+
+def anchor_frames(num_frames: int, fps: float, every_s: float = 0.5) -> np.ndarray:
+    """(K,) evenly spaced anchor frames (first and last included), for a recorded motion that
+    has no keys of its own."""
+    step = max(int(round(every_s * fps)), 1)
+    frames = list(range(0, num_frames, step))
+    if frames[-1] != num_frames - 1:
+        frames.append(num_frames - 1)
+    return np.asarray(frames, int)
+
+
+def mirror_map(model: mujoco.MjModel) -> list[tuple[int, int, float]]:
+    """(qpos address, mirrored partner's qpos address, sign) for every hinge of a left/right
+    symmetric robot, from the joint names (``l_``/``left``, ``r_``/``right``) and the axes in the
+    zero pose: the mirror image (y -> -y) of a turn about axis a is a turn by minus the angle about
+    the mirrored axis, so a partner whose axis is the mirror of a gets -q and one whose axis is
+    its negation gets +q. Hinges without a partner are left out."""
+    d = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, d)
+    hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
+    axes, names = {}, {}
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) == hinge:
+            names[model.joint(j).name] = j
+            axes[j] = d.xaxis[j] / np.linalg.norm(d.xaxis[j])
+    flip = np.array([1.0, -1.0, 1.0])
+    out = []
+    for name, j in names.items():
+        partner = names.get(_mirror_name(name))
+        if partner is None:
+            continue
+        dot = float(axes[partner] @ (flip * axes[j]))
+        if abs(abs(dot) - 1.0) > 1e-3:
+            continue
+        out.append((int(model.jnt_qposadr[j]), int(model.jnt_qposadr[partner]), -1.0 if dot > 0 else 1.0))
+    return out
+
+
+_SIDE_PREFIXES = (("l_", "r_"), ("left_", "right_"), ("L_", "R_"))
+_SIDE_SUFFIXES = (("_l", "_r"), ("_left", "_right"))
+
+
+def _mirror_name(name: str) -> str | None:
+    """The left/right partner's name (``l_sho_roll`` -> ``r_sho_roll``), or None."""
+    for a, b in _SIDE_PREFIXES:
+        for x, y in ((a, b), (b, a)):
+            if name.startswith(x):
+                return y + name[len(x):]
+    for a, b in _SIDE_SUFFIXES:
+        for x, y in ((a, b), (b, a)):
+            if name.endswith(x):
+                return name[: -len(x)] + y
+    for x, y in (("left", "right"), ("right", "left")):
+        if x in name:
+            return name.replace(x, y, 1)
+    return None
+
+
+def arm_qadr(robot) -> dict[str, np.ndarray]:
+    """{"l": ..., "r": ...} qpos addresses of each arm's hinges, from the kinematic tree: the
+    hinges between a wrist target's body and the lowest body the two wrists share (the torso)."""
+    m = robot.model
+    wrists = {s: _target(robot, f"{s}_wrist") for s in ("l", "r")}
+    if any(t is None for t in wrists.values()):
+        return {"l": np.zeros(0, int), "r": np.zeros(0, int)}
+    chains = {s: _ancestors(m, _body_of(m, t.frame, t.frame_type)) for s, t in wrists.items()}
+    common = next(b for b in chains["l"] if b in chains["r"])
+    out = {}
+    for side, chain in chains.items():
+        bodies = chain[:chain.index(common)]
+        out[side] = np.asarray(sorted(int(m.jnt_qposadr[j]) for b in bodies
+                                      for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
+                                      if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)), int)
+    return out
+
+
+def _ancestors(m: mujoco.MjModel, body: int) -> list[int]:
+    """[body, its parent, ..., world]."""
+    out = [body]
+    while body > 0:
+        body = int(m.body_parentid[body])
+        out.append(body)
+    return out
+
+
+def _target(robot, joint: str):
+    return next((t for t in robot.config.targets if t.joint == joint), None)
+
+
+def _body_of(m: mujoco.MjModel, name: str, kind: str | None) -> int:
+    from humotion.retarget.robots import frame_type_of
+
+    kind = frame_type_of(m, name, kind)
+    if kind == "site":
+        return int(m.site_bodyid[m.site(name).id])
+    if kind == "geom":
+        return int(m.geom_bodyid[m.geom(name).id])
+    return int(m.body(name).id)
+
+
+class KeyPoseSolver:
+    """Solves key frames of a clip for one robot (shares the IK solver's model, task and limits)."""
+
+    def __init__(self, ik):
+        self.ik = ik
+        self.model = ik.model
+        self.mirror = mirror_map(self.model)
+        self.arms = arm_qadr(ik.robot)
+        self._library: list[tuple[str, np.ndarray, np.ndarray]] | None = None
+
+    # -- seeds ---------------------------------------------------------------------------------
+
+    def mirrored_arm(self, q: np.ndarray, into: str) -> np.ndarray:
+        """``q`` with the ``into`` arm ("l" or "r") set to the mirror image of the other arm."""
+        out = q.copy()
+        dest = set(self.arms.get(into, np.zeros(0, int)).tolist())
+        for a, b, sign in self.mirror:
+            if b in dest:
+                out[b] = sign * q[a]
+        return out
+
+    def library(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(name, human pose (21, 3), robot solution (nq,)) of every library pose, solved once."""
+        if self._library is None:
+            from humotion.motion.poses import pose, pose_names
+            from humotion.retarget.targets import build_targets
+
+            lib = []
+            for name in pose_names():
+                p = pose(name)[None].astype(np.float64)
+                targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, self.ik.robot)
+                q, _ = self.solve_from(targets, 0, self.ik.initial_q(targets))
+                lib.append((name, p[0], q))
+            self._library = lib
+        return self._library
+
+    # -- solving -------------------------------------------------------------------------------
+
+    def solve_from(self, targets, t: int, seed: np.ndarray) -> tuple[np.ndarray, float]:
+        """The static IK solution of frame ``t`` of ``targets`` from ``seed`` (nq,) and its
+        task residual without the posture term (inf when it ends in self-collision)."""
+        ik = self.ik
+        task = self._task(targets, t)
+        conf = ik.configuration
+        conf.update(self._placed(seed, targets, t))
+        residual = np.inf
+        for it in range(SEED_ITERATIONS):
+            try:
+                v = mink.solve_ik(conf, [task], SEED_DT, "daqp", damping=SEED_DAMPING, limits=ik.base_limits)
+            except mink.NoSolutionFound:
+                break
+            conf.integrate_inplace(v, SEED_DT)
+            _, err, _ = task.compute_qp_residual(conf)
+            previous, residual = residual, float(err @ err)
+            if it > 2 and previous - residual < CONVERGED * previous:
+                break
+        if ik._penetrating(conf):
+            return conf.q.copy(), np.inf
+        _, err, _ = task.compute_qp_residual(conf)
+        frames = 6 * len(targets.frames)  # the posture rows are left out: reaching the key is what counts
+        return conf.q.copy(), float(err[:frames] @ err[:frames])
+
+    def solve(self, targets, frames: np.ndarray, human: np.ndarray | None = None,
+              greedy: np.ndarray | None = None, hint: KeyPoses | None = None) -> KeyPoses:
+        """Solve every key frame of ``targets``.
+
+        Args:
+            targets: the clip's IK targets (:func:`humotion.retarget.targets.build_targets`).
+            frames: (K,) key frame indices.
+            human: (T, 21, 3) the human positions the targets came from (to pick the nearest
+                library pose); None skips the library seed.
+            greedy: (T, nq) a greedy solution of the clip, used as one more seed.
+            hint: these keys solved for another motion through the same keyframes: each key's
+                solution there is its only seed (the other motion met the same keys).
+        Returns:
+            KeyPoses.
+        """
+        frames = np.asarray(frames, int)
+        stand = self.ik.posture_q
+        qs, seeds, residuals = [], [], []
+        prev = None
+        use_hint = hint is not None and np.array_equal(hint.frames, frames)
+        for k, t in enumerate(frames):
+            if use_hint:
+                q, r = self.solve_from(targets, int(t), hint.qpos[k])
+                qs.append(q)
+                residuals.append(r)
+                seeds.append(f"hint ({hint.seeds[k]})")
+                prev = q
+                continue
+            cands = [("stand", stand)]
+            if prev is not None:
+                cands += [("previous key", prev), ("previous key, left arm mirrored", self.mirrored_arm(prev, "r")),
+                          ("previous key, right arm mirrored", self.mirrored_arm(prev, "l"))]
+            if human is not None:
+                name, q_lib = self._nearest_library(human[t])
+                cands.append((f"library pose {name}", q_lib))
+            if greedy is not None:
+                cands.append(("greedy", greedy[t]))
+            solved = [(name, *self.solve_from(targets, int(t), seed)) for name, seed in cands]
+            name, q, r = self._choose(solved, stand if prev is None else prev)
+            residuals.append(r)
+            qs.append(q)
+            seeds.append(name)
+            prev = q
+        return KeyPoses(frames, np.array(qs).reshape(len(frames), self.model.nq), seeds, np.array(residuals))
+
+    def _choose(self, solved: list, previous: np.ndarray) -> tuple[str, np.ndarray, float]:
+        """The solution that reaches the key (task residual within ``TIE`` of the best) with the
+        least joint motion from ``previous``: of two shoulder branches that put the hand on the
+        key, the one the arm is already on. A solution in self-collision is taken only when
+        every seed ends in one."""
+        ok = [s for s in solved if np.isfinite(s[2])] or [(n, q, r) for n, q, r in solved]
+        best = min(r for _, _, r in ok)
+        near = [s for s in ok if s[2] <= best * (1.0 + TIE_RELATIVE) + TIE_ABSOLUTE]
+        qadr = self.ik.hinge_qadr
+        return min(near, key=lambda s: float(np.sum((s[1][qadr] - previous[qadr]) ** 2)))
+
+    def _nearest_library(self, human_t: np.ndarray) -> tuple[str, np.ndarray]:
+        """The library pose closest to ``human_t`` (21, 3) in arm and leg directions."""
+        J = CANONICAL_INDEX
+        limbs = [("l_shoulder", "l_wrist"), ("r_shoulder", "r_wrist"), ("l_shoulder", "l_elbow"),
+                 ("r_shoulder", "r_elbow"), ("pelvis", "head"), ("l_hip", "l_ankle"), ("r_hip", "r_ankle")]
+
+        def dirs(p):
+            v = np.array([p[J[b]] - p[J[a]] for a, b in limbs])
+            return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
+
+        d = dirs(human_t)
+        scores = [float(np.sum((dirs(p) - d) ** 2)) for _, p, _ in self.library()]
+        name, _, q = self.library()[int(np.argmin(scores))]
+        return name, q
+
+    def _task(self, targets, t: int):
+        """The IK's stacked task set to frame ``t``: planted feet weigh as much as pins."""
+        ik = self.ik
+        task = ik.stacked_task(targets)
+        for k, fr in enumerate(targets.frames):
+            task.pos_target[k] = fr.pose[t, 4:]
+            task.rot_target[k] = _rot(fr.pose[t, :4])
+        K = len(targets.frames)
+        for s, k in enumerate((K - 2, K - 1)):
+            if targets.contacts[t, s]:
+                task.cost[k] *= np.array([1, 1, 4, 2, 2, 1]) * 20.0
+        return task
+
+    def _placed(self, seed: np.ndarray, targets, t: int) -> np.ndarray:
+        """``seed``'s joint angles with its base at the key's root target (position and yaw)."""
+        q = np.asarray(seed, float).copy()
+        if self.ik.robot.has_free_joint:
+            q[:7] = self.ik.initial_q(_one_frame(targets, t))[:7]
+        return q
+
+
+def _rot(quat: np.ndarray) -> np.ndarray:
+    from humotion.motion.rotations import matrix_from_quat
+
+    return matrix_from_quat(np.asarray(quat)[None])[0]
+
+
+def _one_frame(targets, t: int):
+    from humotion.retarget.targets import Frame, Targets
+
+    frames = [Frame(f.name, f.kind, f.joint, f.position_weight, f.orientation_weight, f.pose[t:t + 1])
+              for f in targets.frames]
+    return Targets(frames, targets.contacts[t:t + 1], targets.scale_info, targets.human[t:t + 1])
+
+
+def reference_posture(keys: KeyPoses, num_frames: int, qadr: np.ndarray) -> np.ndarray:
+    """(T, nq) posture reference: the key solutions' hinge angles (``qadr``) eased in joint
+    space from one key to the next (smoothstep: at rest at each key), held before the first
+    key and after the last. Other columns are copied from the nearest key."""
+    T = num_frames
+    f = keys.frames
+    ref = np.empty((T, keys.qpos.shape[1]))
+    t = np.arange(T)
+    i = np.clip(np.searchsorted(f, t, side="right") - 1, 0, len(f) - 1)
+    j = np.minimum(i + 1, len(f) - 1)
+    span = np.maximum(f[j] - f[i], 1)
+    u = np.clip((t - f[i]) / span, 0.0, 1.0)
+    u = np.where(j == i, 0.0, u * u * (3.0 - 2.0 * u))
+    ref[:] = keys.qpos[i]
+    ref[:, qadr] = keys.qpos[i][:, qadr] + u[:, None] * (keys.qpos[j][:, qadr] - keys.qpos[i][:, qadr])
+    return ref
+
+
+def reference_weights(frames: np.ndarray, num_frames: int, fps: float, low: float, high: float,
+                      width_s: float = 0.15) -> np.ndarray:
+    """(T,) posture-reference cost per frame: ``high`` at a key (the key solution and the key's
+    targets agree there, so it only picks the branch), falling to ``low`` halfway between keys
+    (where the human's path, not the joint-space interpolation, should lead), and ``high``
+    before the first key and after the last (the robot holds where the keys end)."""
+    t = np.arange(num_frames)
+    f = np.asarray(frames, int)
+    dist = np.min(np.abs(t[:, None] - f[None, :]), axis=1) / fps
+    w = low + (high - low) * np.exp(-0.5 * (dist / width_s) ** 2)
+    w[(t < f.min()) | (t > f.max())] = high
+    return w

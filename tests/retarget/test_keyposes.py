@@ -1,0 +1,85 @@
+"""Key poses: mirrored arms by forward kinematics, the reference between keys, and an
+arms-up -> stand -> arms-up motion that never leaves a shoulder at its limit."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from humotion.motion.canonical import CANONICAL
+from humotion.motion.motion import Motion
+from humotion.motion.poses import pose
+from humotion.retarget.ik import IkOptions
+from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_posture, reference_weights,
+                                        _mirror_name)
+from humotion.retarget.retarget import Retargeter
+from humotion.retarget.robots import frame_type_of, load_robot
+from humotion.retarget.targets import frame_pose
+
+
+def test_mirror_names():
+    assert _mirror_name("l_sho_roll") == "r_sho_roll"
+    assert _mirror_name("right_elbow_joint") == "left_elbow_joint"
+    assert _mirror_name("knee_l") == "knee_r"
+    assert _mirror_name("head_pan") is None
+
+
+@pytest.mark.parametrize("name", ["humo20", "g1"])
+def test_mirrored_arm_is_the_mirror_image(name):
+    robot = load_robot(name)
+    rt = Retargeter(robot, IkOptions(playback=True, path_only=True))
+    ks = rt.key_solver
+    m = robot.model
+    q = robot.posture().copy()
+    rng = np.random.default_rng(0)
+    for adr in ks.arms["l"]:
+        j = int(np.flatnonzero(m.jnt_qposadr == adr)[0])
+        lo, hi = m.jnt_range[j]
+        q[adr] = rng.uniform(lo, hi) * 0.5 if m.jnt_limited[j] else rng.uniform(-1, 1)
+    mirrored = ks.mirrored_arm(q, "r")
+    d = mujoco.MjData(m)
+
+    def wrist(qq, side):
+        t = robot.config.target(f"{side}_wrist")
+        d.qpos[:] = qq
+        d.qpos[:7] = (0, 0, 0, 1, 0, 0, 0)
+        mujoco.mj_kinematics(m, d)
+        return frame_pose(m, d, t.frame, frame_type_of(m, t.frame, t.frame_type))[0]
+
+    np.testing.assert_allclose(wrist(mirrored, "r"), wrist(q, "l") * [1, -1, 1], atol=2e-3)
+    assert len(mirror_map(m)) >= 6
+
+
+def test_reference_eases_between_key_solutions():
+    keys = KeyPoses(np.array([0, 10]), np.array([[0.0, 0.0], [1.0, 2.0]]), ["a", "b"], np.zeros(2))
+    ref = reference_posture(keys, 15, np.array([1]))
+    assert ref[0, 1] == 0.0 and ref[10, 1] == 2.0 and ref[14, 1] == 2.0  # held after the last key
+    assert ref[5, 1] == pytest.approx(1.0)  # smoothstep midpoint
+    assert ref[1, 1] < 0.1 * 2.0  # at rest at the key
+    w = reference_weights(np.array([5, 20]), 30, 25.0, 0.05, 1.0)
+    assert w[5] == pytest.approx(1.0) and w[0] == 1.0 and w[25] == 1.0 and w[12] < 0.25
+
+
+def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
+    robot = load_robot("humo20")
+    fps = 25.0
+    up, stand = pose("arms-up").astype(np.float64), pose("stand").astype(np.float64)
+    keys_at = [0, 30, 55, 85, 125]
+    key_poses = [stand, up, stand, up, stand]
+    t = np.arange(126)
+    p = np.empty((126, 21, 3))
+    for (a, pa), (b, pb) in zip(zip(keys_at, key_poses), zip(keys_at[1:], key_poses[1:])):
+        u = ((t[a:b + 1] - a) / (b - a))[:, None, None]
+        p[a:b + 1] = pa + (pb - pa) * u
+    motion = Motion(p.astype(np.float32), fps, CANONICAL)
+    r = Retargeter(robot, IkOptions(playback=True, path_only=True))(motion, np.array(keys_at))
+    m = robot.model
+    shoulders = [robot.model.joint(n).id for n in robot.joint_names if "sho" in n]
+    for k, f in zip(range(len(keys_at)), keys_at):
+        q = r.motion.qpos[f]
+        np.testing.assert_allclose(q[7:], r.keys.qpos[k, 7:], atol=0.1)
+        if key_poses[k] is stand:
+            for j in shoulders:
+                lo, hi = m.jnt_range[j]
+                v = q[m.jnt_qposadr[j]]
+                assert lo + 0.05 < v < hi - 0.05, (m.joint(j).name, v, lo, hi)
+    assert np.abs(r.motion.qpos[-1, 7:] - r.keys.qpos[-1, 7:]).max() <= 0.1
