@@ -46,7 +46,7 @@ def demo(out, *, keyframes, samples: int = 4, robot: str = "humo20") -> int:
         print("[2/2] not streaming: the plan is unsafe (see report.html)")
     extra["demo time (s)"] = round(time.perf_counter() - t0, 1)
     print_table(result.summary(), None, extra)
-    files = sorted(p.name for p in out.iterdir() if p.is_file())
+    files = sorted(p.name for p in out.iterdir() if p.is_file() and not p.name.startswith("."))
     print(f"output folder: {out.resolve()}  ({', '.join(files)})")
     print(f"open {out.resolve() / 'report.html'} in a browser")
     if not result.passed:

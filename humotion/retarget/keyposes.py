@@ -11,11 +11,12 @@ bound:
 * the previous key's solution,
 * that solution with one arm replaced by the mirror image of the other,
 * the solution of the library pose nearest the key (``humotion/motion/poses.yaml``),
-* the greedy solution, when one is given.
+* or, for another candidate through the same keys, that candidate's solution alone (``hint``).
 
-The best collision-free solution (smallest weighted task residual, the posture term
-included) is kept, with a note when even it misses the key: the key is then out of the
-robot's reach or limits, and its nearest reachable pose is what the motion passes through.
+The best collision-free solution (smallest weighted task residual; of equally good ones the
+nearest the previous key's) is kept. When even it misses the key, the key is out of the robot's
+reach or limits, and this nearest reachable pose is what the motion passes through (and what
+:mod:`humotion.sim.fidelity` judges it against).
 The frames between keys are tracked with a posture reference interpolated in joint space
 between the key solutions (:func:`reference_posture`), so the robot passes through every key
 and comes back to where the keys end.
@@ -23,7 +24,7 @@ and comes back to where the keys end.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mink
 import mujoco
@@ -50,25 +51,18 @@ class KeyPoses:
         frames: (K,) int frame index of each key, increasing.
         qpos: (K, nq) float64 the chosen solution of each key.
         seeds: (K,) name of the seed each solution came from.
-        residual: (K,) float weighted task residual of each solution (lower is better).
-        notes: key index -> why the key could not be met exactly (out of reach or limits).
+        residual: (K,) float weighted task residual of each solution (lower is better; how far it
+            is from the key is judged by :mod:`humotion.sim.fidelity`).
     """
 
     frames: np.ndarray
     qpos: np.ndarray
     seeds: list[str]
     residual: np.ndarray
-    notes: dict[int, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"frames": self.frames.tolist(), "qpos": np.round(self.qpos, 6).tolist(),
-                "seeds": list(self.seeds), "residual": np.round(self.residual, 6).tolist(),
-                "notes": {str(k): v for k, v in self.notes.items()}}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "KeyPoses":
-        return cls(np.asarray(d["frames"], int), np.asarray(d["qpos"], float), list(d["seeds"]),
-                   np.asarray(d["residual"], float), {int(k): v for k, v in (d.get("notes") or {}).items()})
+                "seeds": list(self.seeds), "residual": np.round(self.residual, 6).tolist()}
 
 
 def key_frames_of(key_mask: np.ndarray) -> np.ndarray:
@@ -238,7 +232,7 @@ class KeyPoseSolver:
         return conf.q.copy(), float(err[:frames] @ err[:frames])
 
     def solve(self, targets, frames: np.ndarray, human: np.ndarray | None = None,
-              greedy: np.ndarray | None = None, hint: KeyPoses | None = None) -> KeyPoses:
+              hint: KeyPoses | None = None) -> KeyPoses:
         """Solve every key frame of ``targets``.
 
         Args:
@@ -246,7 +240,6 @@ class KeyPoseSolver:
             frames: (K,) key frame indices.
             human: (T, 21, 3) the human positions the targets came from (to pick the nearest
                 library pose); None skips the library seed.
-            greedy: (T, nq) a greedy solution of the clip, used as one more seed.
             hint: these keys solved for another motion through the same keyframes: each key's
                 solution there is its only seed (the other motion met the same keys).
         Returns:
@@ -267,13 +260,11 @@ class KeyPoseSolver:
                 continue
             cands = [("stand", stand)]
             if prev is not None:
-                cands += [("previous key", prev), ("previous key, left arm mirrored", self.mirrored_arm(prev, "r")),
-                          ("previous key, right arm mirrored", self.mirrored_arm(prev, "l"))]
+                cands += [("previous key", prev), ("previous key, right arm mirroring the left", self.mirrored_arm(prev, "r")),
+                          ("previous key, left arm mirroring the right", self.mirrored_arm(prev, "l"))]
             if human is not None:
                 name, q_lib = self._nearest_library(human[t])
                 cands.append((f"library pose {name}", q_lib))
-            if greedy is not None:
-                cands.append(("greedy", greedy[t]))
             solved = [(name, *self.solve_from(targets, int(t), seed)) for name, seed in cands]
             name, q, r = self._choose(solved, stand if prev is None else prev)
             residuals.append(r)
