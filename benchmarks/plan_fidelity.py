@@ -56,7 +56,7 @@ def clap_gap_mm(robot, p, kf) -> float | None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--robots", nargs="+", default=["humo20", "op3", "g1"])
+    ap.add_argument("--robots", nargs="*", default=["humo20", "op3", "g1"])
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--files", nargs="*", default=None, help="keyframe files (default: bundled + benchmarks/keyframes)")

@@ -61,8 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_OK
+        parser.print_help(sys.stderr)  # no command is a usage error, as argparse's own
+        return EXIT_BAD_INPUT
     try:
         return int(args.func(args) or 0)
     except InputError as e:

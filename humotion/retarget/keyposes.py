@@ -177,7 +177,7 @@ class KeyPoseSolver:
         self.model = ik.model
         self.mirror = mirror_map(self.model)
         self.arms = arm_qadr(ik.robot)
-        self._library: list[tuple[str, np.ndarray, np.ndarray]] | None = None
+        self._library: dict[str, np.ndarray] = {}
 
     # -- seeds ---------------------------------------------------------------------------------
 
@@ -190,20 +190,16 @@ class KeyPoseSolver:
                 out[b] = sign * q[a]
         return out
 
-    def library(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """(name, human pose (21, 3), robot solution (nq,)) of every library pose, solved once."""
-        if self._library is None:
-            from humotion.motion.poses import pose, pose_names
+    def library_solution(self, name: str) -> np.ndarray:
+        """(nq,) the robot's solution of the library pose ``name``, solved on first use."""
+        if name not in self._library:
+            from humotion.motion.poses import pose
             from humotion.retarget.targets import build_targets
 
-            lib = []
-            for name in pose_names():
-                p = pose(name)[None].astype(np.float64)
-                targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, self.ik.robot)
-                q, _ = self.solve_from(targets, 0, self.ik.initial_q(targets))
-                lib.append((name, p[0], q))
-            self._library = lib
-        return self._library
+            p = pose(name)[None].astype(np.float64)
+            targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, self.ik.robot)
+            self._library[name] = self.solve_from(targets, 0, self.ik.initial_q(targets))[0]
+        return self._library[name]
 
     # -- solving -------------------------------------------------------------------------------
 
@@ -294,10 +290,12 @@ class KeyPoseSolver:
             v = np.array([p[J[b]] - p[J[a]] for a, b in limbs])
             return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-9)
 
+        from humotion.motion.poses import pose, pose_names
+
         d = dirs(human_t)
-        scores = [float(np.sum((dirs(p) - d) ** 2)) for _, p, _ in self.library()]
-        name, _, q = self.library()[int(np.argmin(scores))]
-        return name, q
+        names = pose_names()
+        name = names[int(np.argmin([float(np.sum((dirs(pose(n)) - d) ** 2)) for n in names]))]
+        return name, self.library_solution(name)
 
     def _task(self, targets, t: int):
         """The IK's stacked task set to frame ``t``: planted feet weigh as much as pins."""

@@ -104,3 +104,8 @@ def test_stream_refuses_a_failed_plan_on_a_real_port(wave_plan, tmp_path):
     assert r.returncode == 2 and "failed its physics check" in r.stderr
     r = _cli("stream", str(path), "--dry-run")
     assert r.returncode == 0 and "warning" in r.stderr
+
+
+def test_humotion_alone_prints_help_and_exits_2():
+    r = _cli()
+    assert r.returncode == 2 and "COMMAND" in r.stderr
