@@ -65,23 +65,22 @@ def main() -> None:
     files = [Path(f) for f in args.files] if args.files else sorted(KEYFRAMES_DIR.glob("*.yaml")) + sorted(EXTRA.glob("*.yaml"))
     for name in args.robots:
         robot = load_robot(name)
-        rows, passed = [], 0
+        passed = 0
+        print(f"\n== {name} (stretch target <= {STRETCH_TARGET.get(name, 1.25)})")
+        print(f"{'keys':24s} {'verdict':10s} {'dir deg':>7s} {'hand mm':>7s} {'clap mm':>7s} {'last rad':>8s} "
+              f"{'stretch':>7s} {'made by':12s} {'s':>5s}  reasons", flush=True)
         for f in files:
             kf = load_keyframes(f)
             t = time.perf_counter()
             p = plan(kf, robot, samples=args.samples, out=None, render=False, progress=False)
             fid = p.fidelity
-            gap = clap_gap_mm(robot, p, kf)
             passed += p.passed
-            rows.append((f.stem, p.verdict, fid["worst_direction_deg"], fid["worst_hand_error_m"], gap,
-                         fid["final_joint_error_rad"], fid["stretch"], p.meta["synthesizer"], time.perf_counter() - t,
-                         "; ".join((p.validation.get("reasons") or []) + fid["reasons"])[:90]))
-        print(f"\n== {name}: {passed}/{len(files)} plans passed (stretch target <= {STRETCH_TARGET.get(name, 1.25)})")
-        print(f"{'keys':24s} {'verdict':10s} {'dir deg':>7s} {'hand mm':>7s} {'clap mm':>7s} {'last rad':>8s} "
-              f"{'stretch':>7s} {'made by':12s} {'s':>5s}  reasons")
-        for r in rows:
-            print(f"{r[0]:24s} {r[1]:10s} {_f(r[2]):>7s} {_f(None if r[3] is None else r[3] * 1000):>7s} {_f(r[4]):>7s} "
-                  f"{_f(r[5], 3):>8s} {_f(r[6], 2):>7s} {r[7][:12]:12s} {r[8]:5.1f}  {r[9]}")
+            hand = None if fid["worst_hand_error_m"] is None else fid["worst_hand_error_m"] * 1000
+            reasons = "; ".join((p.validation.get("reasons") or []) + fid["reasons"])[:90]
+            print(f"{f.stem:24s} {p.verdict:10s} {_f(fid['worst_direction_deg']):>7s} {_f(hand):>7s} "
+                  f"{_f(clap_gap_mm(robot, p, kf)):>7s} {_f(fid['final_joint_error_rad'], 3):>8s} {_f(fid['stretch'], 2):>7s} "
+                  f"{p.meta['synthesizer'][:12]:12s} {time.perf_counter() - t:5.1f}  {reasons}", flush=True)
+        print(f"{name}: {passed}/{len(files)} plans passed", flush=True)
     if args.no_timing:
         return
     robot = load_robot("humo20")
