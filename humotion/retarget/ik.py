@@ -71,10 +71,12 @@ class IkOptions:
             playback bounds would make the robot lag the path (and miss the keys) instead of
             taking longer. Joint ranges, collisions, the feet and, with ``playback``, the CoM
             bound stay.
-        reference_weight, key_reference_weight: posture cost (1/rad) toward a per-frame
-            reference posture (the key poses eased in joint space) halfway between keys, and at
-            the keys: there it holds each limb on its key's branch, between them it is small
-            beside a hand's position cost (:func:`humotion.retarget.keyposes.reference_weights`).
+        reference_weight: posture cost (1/rad) toward a per-frame reference posture (the key
+            poses eased in joint space, :func:`humotion.retarget.keyposes.reference_posture`):
+            it holds each limb on its keys' IK branch (on six bundled and benchmark gestures, at
+            0.05 and without a per-step bound the tracking jumped to another shoulder branch
+            between keys at up to 58 rad/s; at 1.0 with the 2x bound the peak was 6 rad/s), while
+            the hands' position cost (3/m) still shapes the path.
     """
 
     velocity_limit: bool = True
@@ -103,7 +105,6 @@ class IkOptions:
     path_only: bool = False
     path_speed_factor: float = 2.0
     reference_weight: float = 1.0
-    key_reference_weight: float = 1.0
 
 
 class IkSolver:

@@ -349,16 +349,3 @@ def reference_posture(keys: KeyPoses, num_frames: int, qadr: np.ndarray) -> np.n
     ref[:, qadr] = keys.qpos[i][:, qadr] + u[:, None] * (keys.qpos[j][:, qadr] - keys.qpos[i][:, qadr])
     return ref
 
-
-def reference_weights(frames: np.ndarray, num_frames: int, fps: float, low: float, high: float,
-                      width_s: float = 0.15) -> np.ndarray:
-    """(T,) posture-reference cost per frame: ``high`` at a key (the key solution and the key's
-    targets agree there, so it only picks the branch), falling to ``low`` halfway between keys
-    (where the human's path, not the joint-space interpolation, should lead), and ``high``
-    before the first key and after the last (the robot holds where the keys end)."""
-    t = np.arange(num_frames)
-    f = np.asarray(frames, int)
-    dist = np.min(np.abs(t[:, None] - f[None, :]), axis=1) / fps
-    w = low + (high - low) * np.exp(-0.5 * (dist / width_s) ** 2)
-    w[(t < f.min()) | (t > f.max())] = high
-    return w

@@ -17,7 +17,7 @@ from humotion.motion.canonical import to_canonical
 from humotion.motion.motion import Motion
 from humotion.motion.robot_motion import RobotMotion
 from humotion.retarget.ik import IkOptions, IkSolver
-from humotion.retarget.keyposes import KeyPoses, KeyPoseSolver, reference_posture, reference_weights
+from humotion.retarget.keyposes import KeyPoses, KeyPoseSolver, reference_posture
 from humotion.retarget.metrics import MetricsEvaluator, RetargetMetrics
 from humotion.retarget.robots import Robot, load_robot
 from humotion.retarget.targets import Targets, build_targets
@@ -61,14 +61,11 @@ class Retargeter:
         if canon.num_frames < 1:
             raise InputError("motion has no frames", path=motion.source or None)
         targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact)
-        keys = reference = weights = None
+        keys = reference = None
         if key_frames is not None and len(key_frames):
-            o = self.solver.options
             keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint)
             reference = reference_posture(keys, canon.num_frames, self.solver.hinge_qadr)
-            weights = reference_weights(keys.frames, canon.num_frames, canon.fps, o.reference_weight,
-                                        o.key_reference_weight)
-        qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference, reference_weight=weights)
+        qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference)
         metrics, residuals = self.evaluator.evaluate(qpos, canon.fps, targets, pinned)
         elapsed = time.perf_counter() - start
         metrics.frames_per_second = canon.num_frames / max(elapsed, 1e-9)

@@ -9,7 +9,7 @@ from humotion.motion.canonical import CANONICAL
 from humotion.motion.motion import Motion
 from humotion.motion.poses import pose
 from humotion.retarget.ik import IkOptions
-from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_posture, reference_weights,
+from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_posture,
                                         _mirror_name)
 from humotion.retarget.retarget import Retargeter
 from humotion.retarget.robots import frame_type_of, load_robot
@@ -55,8 +55,6 @@ def test_reference_eases_between_key_solutions():
     assert ref[0, 1] == 0.0 and ref[10, 1] == 2.0 and ref[14, 1] == 2.0  # held after the last key
     assert ref[5, 1] == pytest.approx(1.0)  # smoothstep midpoint
     assert ref[1, 1] < 0.1 * 2.0  # at rest at the key
-    w = reference_weights(np.array([5, 20]), 30, 25.0, 0.05, 1.0)
-    assert w[5] == pytest.approx(1.0) and w[0] == 1.0 and w[25] == 1.0 and w[12] < 0.25
 
 
 def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
