@@ -303,12 +303,11 @@ def _choose(candidates: list[Candidate], robot, max_repairs: int, key_mask, aske
     best, info = ranked[0], None
     if best.validation.passed or max_repairs < 1:
         return best, info
-    from dataclasses import replace as copy
     from humotion.sim.repair import repair as repair_motion
 
     for cand in ranked[:max_repairs]:
         fixed = repair_motion(cand.robot_motion, robot)
-        attempt = copy(cand, robot_motion=fixed.robot_motion, validation=fixed.validation)
+        attempt = replace(cand, robot_motion=fixed.robot_motion, validation=fixed.validation)
         attempt.fidelity = measure_fidelity(robot, fixed.robot_motion, cand.human, key_mask,
                                             None if cand.keys is None else cand.keys.qpos, asked_s, fid_settings,
                                             judge_final=cand.fidelity.final_joint_error_rad is not None)

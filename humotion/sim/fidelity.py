@@ -162,10 +162,16 @@ def limb_directions(points: dict[str, np.ndarray], human: np.ndarray, limbs) -> 
 def robot_frame_for_time(robot_motion, t_s: float) -> int:
     """The plan frame that plays the asked time ``t_s`` (through ``meta['source_time_s']`` when
     the plan was retimed)."""
+    return int(np.argmin(np.abs(asked_times(robot_motion) - t_s)))
+
+
+def asked_times(robot_motion) -> np.ndarray:
+    """(T',) the asked time (s) each plan frame plays: ``meta['source_time_s']`` when the plan
+    was retimed, else frame / fps."""
     src = robot_motion.meta.get("source_time_s") if robot_motion.meta else None
     if src is not None and len(src) == robot_motion.num_frames:
-        return int(np.argmin(np.abs(np.asarray(src) - t_s)))
-    return int(np.clip(round(t_s * robot_motion.fps), 0, robot_motion.num_frames - 1))
+        return np.asarray(src, float)
+    return np.arange(robot_motion.num_frames) / robot_motion.fps
 
 
 def measure_fidelity(robot, robot_motion, human, key_mask: np.ndarray, key_qpos: np.ndarray | None = None,
@@ -299,10 +305,8 @@ def _tracking(robot_motion, human, fk: _Frames, target_pos: dict) -> dict:
     """Limb direction and hand errors of every plan frame against the human at its asked time."""
     pos = human.positions.astype(np.float64)
     dirs, hands = [], []
-    for f in range(robot_motion.num_frames):
-        src = robot_motion.meta.get("source_time_s") if robot_motion.meta else None
-        t_s = src[f] if src is not None and len(src) == robot_motion.num_frames else f / robot_motion.fps
-        t = int(np.clip(round(t_s * human.fps), 0, human.num_frames - 1))
+    human_frames = np.clip(np.round(asked_times(robot_motion) * human.fps).astype(int), 0, human.num_frames - 1)
+    for f, t in enumerate(human_frames):
         pts = fk.positions(robot_motion.qpos[f])
         d = limb_directions(pts, pos[t], LIMBS)
         dirs += [v for v in d.values() if np.isfinite(v)]
