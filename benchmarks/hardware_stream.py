@@ -3,7 +3,7 @@
 Streams a constructed 20-joint motion with :func:`humotion.hardware.stream.stream_motion`
 through the official dynamixel_sdk to the virtual Protocol 2.0 bus, which runs in its own
 process (as real servos are not in ours, :class:`~humotion.hardware.virtual_bus.
-VirtualBusProcess`, on a loopback socket as ``humotion stream --virtual``) and delays every
+VirtualBusProcess`, on a private AF_UNIX socket as ``humotion stream --virtual``) and delays every
 reply by its physical wire time plus a 1 ms adapter latency.
 
 Figures: achieved rate, p99 / max period jitter, drift (lateness of the last cycle against
@@ -124,8 +124,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     servo_map = load_servo_map()
-    bus = VirtualBusProcess(servo_map.ids, baudrate=args.baud, latency_ms=VIRTUAL_LATENCY_MS, realtime=args.realtime,
-                            transport="tcp")  # the bus asks for SCHED_FIFO itself
+    # The bus asks for SCHED_FIFO itself; the AF_UNIX socket, as `humotion stream --virtual`.
+    bus = VirtualBusProcess(servo_map.ids, baudrate=args.baud, latency_ms=VIRTUAL_LATENCY_MS, realtime=args.realtime)
     bus.start()
     realtime = args.realtime and use_realtime_priority()
     try:

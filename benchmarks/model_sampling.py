@@ -3,7 +3,8 @@ per-joint linear interpolation of the same 50 windows in the same process.
 
     python benchmarks/model_sampling.py [--checkpoint PATH] [--reps 10] [--threads 1]
 
-Target (issue 3): 50 x 64 frames in <= 0.3 s on this machine's CPU; load < 1 s.
+Target (issue 12): 50 x 64 frames in <= 0.1 s on one CPU thread; load < 1 s. Also times
+classifier-free guidance (--guidance, a second decoder pass), reported beside it.
 """
 
 import argparse
@@ -46,6 +47,7 @@ def main() -> int:
     ap.add_argument("--reps", type=int, default=10)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("-n", type=int, default=50)
+    ap.add_argument("--guidance", type=float, default=2.0, help="scale for the guided timing")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     path = args.checkpoint or BUNDLED
@@ -62,6 +64,12 @@ def main() -> int:
         t0 = time.perf_counter()
         model.sample(partial, n=args.n, seed=r)
         t_model.append(time.perf_counter() - t0)
+    t_guided = []
+    for r in range(args.reps):
+        t0 = time.perf_counter()
+        model.sample(partial, n=args.n, seed=r, action=model.actions[0] if model.uses_actions else None,
+                     guidance=args.guidance)
+        t_guided.append(time.perf_counter() - t0)
     t_lin = []
     for _ in range(args.reps):
         t0 = time.perf_counter()
@@ -73,11 +81,12 @@ def main() -> int:
     size_mb = __import__("os").path.getsize(path) / 1e6
     print(f"checkpoint {path} ({size_mb:.1f} MB, {params / 1e6:.2f} M parameters), input: {what}")
     print(f"load:                       {load_s:.3f} s   (target < 1 s)")
-    print(f"CVAE {args.n} x 64 frames:       {m:.3f} s   median of {args.reps}, {args.threads} thread(s)  (target <= 0.3 s)")
+    print(f"CVAE {args.n} x 64 frames:       {m:.3f} s   median of {args.reps}, {args.threads} thread(s)  (target <= 0.1 s)")
+    print(f"  with guidance {args.guidance:g}:         {statistics.median(t_guided):.3f} s   (two decoder passes)")
     print(f"linear interpolation x {args.n}:  {lin:.3f} s   same windows, same process")
     print(f"ratio CVAE / linear:        {m / lin:.1f}x")
     print(f"per sample:                 {1000 * m / args.n:.2f} ms")
-    return 0 if m <= 0.3 and load_s < 1.0 else 1
+    return 0 if m <= 0.1 and load_s < 1.0 else 1
 
 
 if __name__ == "__main__":

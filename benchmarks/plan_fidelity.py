@@ -72,7 +72,9 @@ def main() -> None:
         for f in files:
             kf = load_keyframes(f)
             t = time.perf_counter()
-            p = plan(kf, robot, samples=args.samples, out=None, render=False, progress=False)
+            # The allowance per robot (the user's --max-stretch): 1.5 on the G1.
+            p = plan(kf, robot, samples=args.samples, out=None, render=False, progress=False,
+                     max_stretch=STRETCH_TARGET.get(name, 1.25))
             fid = p.fidelity
             passed += p.passed
             hand = None if fid["worst_hand_error_m"] is None else fid["worst_hand_error_m"] * 1000

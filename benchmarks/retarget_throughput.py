@@ -105,16 +105,25 @@ def aggregate(rows: list[dict]) -> dict:
     out = {}
     frames = np.array([r["frames"] for r in rows], float)
     for k in SHOWN:
-        vals = np.array([r[k] for r in rows], float)
+        # A figure with nothing to measure on a clip (None) is left out of its aggregate.
+        vals = np.array([np.nan if r[k] is None else r[k] for r in rows], float)
+        ok = np.isfinite(vals)
+        if not ok.any():
+            out[k] = None
+            continue
+        vals, w = vals[ok], frames[ok]
         out[k] = float(vals.sum()) if k in ("joint_limit_violations", "velocity_limit_violations", "self_collision_frames") \
             else float(vals.max()) if k in ("max_velocity_ratio", "contact_height_max_mm", "floor_penetration_mm") \
-            else float((vals * frames).sum() / frames.sum())
+            else float((vals * w).sum() / w.sum())
     return out
 
 
 def check(agg: dict) -> str:
     bad = []
     for k, (op, bound) in TARGETS.items():
+        if agg[k] is None:
+            bad.append(f"{k}=not measured")
+            continue
         ok = agg[k] == bound if op == "==" else agg[k] <= bound
         if not ok:
             bad.append(f"{k}={agg[k]:.3g}")

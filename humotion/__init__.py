@@ -23,37 +23,52 @@ so ``import humotion`` stays light (no torch, no mujoco). Reference: docs/api.md
 __version__ = "0.1.0"
 
 _API = {
-    "plan": ("humotion.pipeline.planner", "plan"),
-    "load_keyframes": ("humotion.pipeline.keyframes", "load_keyframes"),
-    "load_motion": ("humotion.motion.io", "load_motion"),
-    "load_robot": ("humotion.retarget.robots", "load_robot"),
-    "load_model": ("humotion.model", "load_model"),
-    "check": ("humotion.sim.check", "check"),
-    "stream": ("humotion.hardware.stream", "stream_motion"),
-    "Motion": ("humotion.motion.motion", "Motion"),
-    "RobotMotion": ("humotion.motion.robot_motion", "RobotMotion"),
-    "Plan": ("humotion.pipeline.plan_file", "Plan"),
-    "export": ("humotion.pipeline.export", "export"),
+    "plan": "humotion.pipeline.planner:plan",
+    "load_keyframes": "humotion.pipeline.keyframes:load_keyframes",
+    "load_motion": "humotion.motion.io:load_motion",
+    "load_robot": "humotion.retarget.robots:load_robot",
+    "load_model": "humotion.model:load_model",
+    "check": "humotion.sim.check:check",
+    "stream": "humotion.hardware.stream:stream_motion",
+    "Motion": "humotion.motion.motion:Motion",
+    "RobotMotion": "humotion.motion.robot_motion:RobotMotion",
+    "Plan": "humotion.pipeline.plan_file:Plan",
+    "export": "humotion.pipeline.export:export",
+    # The subpackage is itself callable (humotion/retarget/__init__.py), so importing it is the function.
+    "retarget": "humotion.retarget",
 }
-# The subpackage is itself callable (humotion/retarget/__init__.py), so importing it is the function.
-_CALLABLE_PACKAGES = ("retarget",)
 
-__all__ = sorted([*_API, *_CALLABLE_PACKAGES])
+__all__ = sorted(_API)
 
 
-def __getattr__(name):
-    # Imported on first use, so `import humotion` stays light (no torch, no mujoco).
+def lazy_attributes(package: str, names: dict[str, str]):
+    """``(__getattr__, __dir__)`` for a package whose public names are imported on first use.
+
+    Args:
+        package: the package's ``__name__``.
+        names: {attribute: "module:attr"} (a name bound to an object of a module), or
+            {attribute: "module"} (the name is that module itself).
+    Returns:
+        the two module-level functions; assign them in the package's ``__init__``.
+    """
     import importlib
+    import sys
 
-    if name in _CALLABLE_PACKAGES:
-        return importlib.import_module(f"{__name__}.{name}")  # the import binds it in this namespace
-    if name in _API:
-        module, attr = _API[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
+    def __getattr__(name):
+        if name not in names:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        module, _, attr = names[name].partition(":")
+        value = importlib.import_module(module)
+        if attr:
+            value = getattr(value, attr)
+            setattr(sys.modules[package], name, value)  # later lookups skip __getattr__
         return value
-    raise AttributeError(f"module 'humotion' has no attribute {name!r}")
+
+    def __dir__():
+        return sorted(set(vars(sys.modules[package])) | set(names))
+
+    return __getattr__, __dir__
 
 
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+# Each name is imported on first use, so `import humotion` stays light (no torch, no mujoco).
+__getattr__, __dir__ = lazy_attributes(__name__, _API)

@@ -379,7 +379,7 @@ def test_a_read_only_output_folder_is_refused_before_any_work(read_only_dir, tmp
     partial = tmp_path / "partial.npz"
     np.savez(partial, positions=np.zeros((20, 21, 3), np.float32), fps=np.float32(25))
     r = _cli("sample", partial, "-o", read_only_dir / "s.npz")
-    _one_line_error(r, "s.npz", "[-o]")
+    _one_line_error(r, "s.npz", "[--out]")
 
 
 def test_out_naming_an_existing_file_is_refused(tmp_path):

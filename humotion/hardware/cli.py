@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from humotion.hardware.servo_map import default_servo_map_path, load_servo_map
-
 DESCRIPTION = """\
 Stream a RobotMotion .npz (or the robot motion of a plan.npz) to the robot's servos over
 Dynamixel Protocol 2.0.
@@ -20,18 +18,17 @@ it is found (no further goal; the next bus action is the stop) and exits with co
 Exit codes: 0 done, 2 bad input, 3 hardware fault, 4 degraded (below 95 % of the rate or
 more than 1 % of the motion's cycles skipped; --accept-degraded makes it 0), 128 + the
 signal's number when stopped by one (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
+A progress bar of the cycles is shown on stderr when it is a terminal (--quiet: none).
 
-  humotion stream walk.npz --dry-run                 # opens no port, prints the packets
-  humotion stream walk.npz --virtual --report r.json # against the emulated servo chain
-  humotion stream walk.npz --port /dev/ttyUSB0 --baud 2000000
+examples:
+  humotion stream wave-plan/plan.npz --dry-run                   # opens no port, prints the packets
+  humotion stream wave-plan/plan.npz --virtual --report r.json   # against the emulated servo chain
+  humotion stream out/walk/robot_motion.npz --port /dev/ttyUSB0 --baud 2000000
 """
 
 
 def register(subparsers) -> None:
-    from humotion.pipeline.cli import _Formatter
-
-    p = subparsers.add_parser("stream", help="stream a robot motion to Dynamixel servos",
-                              description=DESCRIPTION, formatter_class=_Formatter)
+    p = subparsers.add_parser("stream", help="stream a robot motion to Dynamixel servos", description=DESCRIPTION)
     p.add_argument("file", metavar="FILE", help="RobotMotion .npz (RobotMotion.save) or a plan.npz")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--port", metavar="DEV", help="serial device of the servo bus, e.g. /dev/ttyUSB0")
@@ -42,7 +39,7 @@ def register(subparsers) -> None:
                    help="control rate in Hz, or 'motion' for the motion's fps (default: the map's, 125)")
     p.add_argument("--report", metavar="JSON", help="write the stream report here")
     p.add_argument("--log", metavar="CSV|NPZ", help="write the per-cycle goal/present log here")
-    p.add_argument("--servo-map", metavar="YAML", default=str(default_servo_map_path()), help="servo map")
+    p.add_argument("--servo-map", metavar="YAML", default=None, help="servo map (default: the bundled humo20 map)")
     p.add_argument("--mjcf", metavar="XML", help="also clamp goals to this MJCF's joint ranges")
     p.add_argument("--on-end", choices=("hold", "torque_off"), default=None,
                    help="at the end, on a stop signal and on a fault: hold the last pose or go limp "
@@ -52,6 +49,7 @@ def register(subparsers) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="run the control loop under SCHED_FIFO (root or CAP_SYS_NICE); steadier timing under load")
     p.add_argument("--verbose", action="store_true", help="dry run: print every packet")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--accept-degraded", action="store_true",
                    help="exit 0 for a run that reached its end below 95 %% of the rate or skipping cycles "
                         "(it is still reported degraded)")
@@ -76,8 +74,10 @@ def run(args) -> int:
     import signal
 
     from humotion.errors import InputError
+    from humotion.hardware.servo_map import load_servo_map
     from humotion.hardware.stream import load_stream_input, stream_motion
     from humotion.pipeline.plan_file import plan_verdict
+    from humotion.progress import wanted
 
     motion = load_stream_input(args.file)
     if plan_verdict(args.file) is False:
@@ -90,7 +90,8 @@ def run(args) -> int:
     try:
         report = stream_motion(motion, target, servo_map=servo_map, rate_hz=args.rate, on_end=args.on_end,
                                max_speed=args.max_speed, baudrate=args.baud, log_path=args.log,
-                               realtime=args.realtime, verbose=args.verbose, accept_degraded=args.accept_degraded)
+                               realtime=args.realtime, verbose=args.verbose, accept_degraded=args.accept_degraded,
+                               progress=wanted(args.quiet) and not args.verbose)
     except (Exception, KeyboardInterrupt) as e:
         report = getattr(e, "report", None)
         if report is not None:

@@ -24,9 +24,12 @@ adapter latency need if that is more, so a missing reply is found within two cyc
 
 from __future__ import annotations
 
+import fcntl
 import select
 import socket
+import struct
 import sys
+import termios
 import time
 from dataclasses import replace
 
@@ -165,16 +168,13 @@ class _PortHandler(sdk.PortHandler):
         self.poll_s = poll_s
 
     def setupPort(self, cflag_baud):  # noqa: N802 (SDK name)
-        """A device path as the SDK opens it; a pyserial URL (``socket://127.0.0.1:PORT``, the
-        virtual bus's TCP transport) through ``serial_for_url``, without Nagle's delay."""
+        """A device path as the SDK opens it; a socket URL of the virtual bus
+        (``unix:///path/bus.sock`` or ``socket://127.0.0.1:PORT``) as a :class:`_SocketSerial`."""
         if "://" not in self.port_name:
             return super().setupPort(cflag_baud)
-        import serial
-
         if self.is_open:
             self.closePort()
-        self.ser = serial.serial_for_url(self.port_name, baudrate=self.baudrate, timeout=0)
-        self.ser._socket.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.ser = _SocketSerial(connect_socket_url(self.port_name))
         self.is_open = True
         self.ser.reset_input_buffer()
         self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
@@ -207,6 +207,74 @@ class _PortHandler(sdk.PortHandler):
         return super().isPacketTimeout()
 
 
+def connect_socket_url(url: str) -> socket.socket:
+    """A connected stream socket for ``unix://PATH`` (AF_UNIX) or ``socket://HOST:PORT``
+    (TCP, without Nagle's delay). Raises OSError (or ValueError for another scheme)."""
+    scheme, _, rest = url.partition("://")
+    if scheme == "unix":
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            sock.connect(rest)
+        except OSError:
+            sock.close()
+            raise
+        return sock
+    if scheme == "socket":
+        host, _, port = rest.rpartition(":")
+        sock = socket.create_connection((host, int(port)))
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        return sock
+    raise ValueError(f"unknown port URL scheme {scheme!r} (unix:// or socket://)")
+
+
+class _SocketSerial:
+    """What the SDK's PortHandler (and :class:`_PortHandler`) use of a pyserial ``Serial``,
+    on a connected stream socket: the virtual bus's AF_UNIX or TCP transport.
+
+    Reads never block (the SDK's ``timeout=0``); writes hand every byte to the kernel, so
+    ``flush`` has nothing left to wait for. A peer that has gone reads as silence (the link
+    then reports the missing status packets) and takes no bytes (the SDK reports a failed
+    transmission)."""
+
+    def __init__(self, sock: socket.socket):
+        self.sock = sock
+        sock.setblocking(True)
+
+    @property
+    def is_open(self) -> bool:
+        return self.sock.fileno() >= 0
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def read(self, size: int = 1) -> bytes:
+        try:
+            return self.sock.recv(size, socket.MSG_DONTWAIT)
+        except (BlockingIOError, InterruptedError, ConnectionError):
+            return b""
+
+    def write(self, data) -> int:
+        try:
+            self.sock.sendall(bytes(data))
+        except OSError:  # the bus has gone
+            return 0
+        return len(data)
+
+    def flush(self) -> None:
+        """Nothing to do: :meth:`write` returns once the kernel has every byte."""
+
+    @property
+    def in_waiting(self) -> int:
+        return struct.unpack("i", fcntl.ioctl(self.sock.fileno(), termios.FIONREAD, b"\0\0\0\0"))[0]
+
+    def reset_input_buffer(self) -> None:
+        while self.read(65536):
+            pass
+
+    def close(self) -> None:
+        self.sock.close()
+
+
 def adapter_latency_ms(port: str) -> float | None:
     """The FTDI latency timer (ms) of a USB serial ``port`` such as /dev/ttyUSB0, if Linux
     exposes it; None otherwise (a pty, another OS)."""
@@ -236,11 +304,12 @@ class PacketHandler2(sdk.Protocol2PacketHandler):
 
 
 class ServoLink(Link):
-    """The real link: ``dynamixel_sdk`` Protocol 2.0 on a serial port (or a virtual bus pty).
+    """The real link: ``dynamixel_sdk`` Protocol 2.0 on a serial port (or the virtual bus's
+    ``unix://`` socket, TCP ``socket://`` or pty).
 
     Args:
         servo_map: which servos, with their limits.
-        port: device, e.g. ``/dev/ttyUSB0``.
+        port: device, e.g. ``/dev/ttyUSB0``, or a virtual bus URL (``unix:///tmp/.../bus.sock``).
         baudrate: bit/s (default: the map's).
         latency_timer_ms: USB latency for the status timeout (default: the adapter's own
             latency timer where Linux shows it, /sys/bus/usb-serial/devices/ttyUSB*/latency_timer,

@@ -28,6 +28,10 @@ KeyboardInterrupt (with ``.report``, whose ``stop_signal`` names the signal).
 A run that completes but falls below ``min_rate_fraction`` of the asked rate, or skips more
 than ``max_skipped_fraction`` of its motion cycles, is ``"degraded"``, not ``"completed"``.
 
+With ``progress``, a bar on stderr follows the cycles (:class:`humotion.progress.Watch`): a
+background thread at normal priority reads the cycle counter five times a second, so the loop
+itself does no terminal I/O and no extra work.
+
 The loop runs with the cyclic garbage collector frozen (:func:`~humotion.hardware.timing.
 no_gc_pauses`) and keeps no per-cycle record unless a log file is asked for
 (:class:`~humotion.hardware.cycle_stats.CycleStats` holds the report's figures in fixed memory).
@@ -59,6 +63,7 @@ from humotion.hardware.timing import (
     restore_normal_priority,
     use_realtime_priority,
 )
+from humotion.progress import Watch
 
 APPROACH, SETTLE, MOTION = 0, 1, 2
 PHASE_NAMES = {APPROACH: "approach", SETTLE: "settle", MOTION: "motion"}
@@ -245,7 +250,7 @@ def ramp(start: np.ndarray, end: np.ndarray, speed: float, rate_hz: float) -> np
 def open_link(target, servo_map: ServoMap, *, baudrate: int | None = None, verbose: bool = False):
     """(link, cleanup) for a target: a :class:`Link`, ``"dry-run"``, ``"virtual"`` (a
     :class:`~humotion.hardware.virtual_bus.VirtualBusProcess`: the virtual chain in a child
-    process on a loopback socket, modelling a 1 ms adapter latency) or a port path.
+    process on a private AF_UNIX socket, modelling a 1 ms adapter latency) or a port path.
     ``cleanup()`` closes what this call opened."""
     if isinstance(target, Link):
         return target, (lambda: None)
@@ -255,7 +260,7 @@ def open_link(target, servo_map: ServoMap, *, baudrate: int | None = None, verbo
         from humotion.hardware.virtual_bus import VirtualBusProcess
 
         bus = VirtualBusProcess(servo_map.ids, baudrate=baudrate or servo_map.baudrate, latency_ms=VIRTUAL_LATENCY_MS,
-                                positions={s.id: s.to_ticks(0.0) for s in servo_map.servos}, transport="tcp")
+                                positions={s.id: s.to_ticks(0.0) for s in servo_map.servos})
         try:
             bus.start()
         except (OSError, RuntimeError) as e:
@@ -290,6 +295,7 @@ def stream_motion(
     accept_degraded: bool = False,
     min_rate_fraction: float = MIN_RATE_FRACTION,
     max_skipped_fraction: float = MAX_SKIPPED_FRACTION,
+    progress: bool = False,
 ) -> StreamReport:
     """Stream ``robot_motion`` to ``link_or_target``; returns a :class:`StreamReport`.
 
@@ -313,6 +319,7 @@ def stream_motion(
         accept_degraded: a degraded run still counts as done (``report.ok``); it is reported
             ``"degraded"`` all the same.
         min_rate_fraction, max_skipped_fraction: the degraded thresholds.
+        progress: show a progress bar of the cycles on stderr (the CLI: when it is a terminal).
     """
     if servo_map is None:
         servo_map = link_or_target.servo_map if isinstance(link_or_target, Link) else load_servo_map()
@@ -358,7 +365,9 @@ def stream_motion(
             targets, speeds, phases = _schedule(limiter.previous, motion_targets, link.servo_map, rate, settle_s)
             if log is not None:
                 log = CycleLog(servo_map.joints, capacity=len(targets))
-            _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, stats, log, report, cycle)
+            # The bar's thread is started from this (maybe SCHED_FIFO) thread: it goes back to normal.
+            with Watch(lambda: stats.cycles, len(targets), "stream", enabled=progress, on_start=restore_normal_priority):
+                _run_cycles(link, limiter, targets, speeds, phases, clock, 1.0 / rate, stats, log, report, cycle)
             report.stopped_reason = "completed"
         except HardwareError as e:
             report.stopped_reason, report.fault = "fault", str(e)

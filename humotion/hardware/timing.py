@@ -4,7 +4,9 @@ Cycle ``k`` starts at ``t0 + k * period``; a late cycle does not push later ones
 drift). :class:`MonotonicClock` sleeps to a little before a deadline, then spins the rest,
 which keeps the period jitter well under a millisecond on a normal Linux kernel.
 :class:`SimulatedClock` jumps straight to each deadline (the dry run: instant, deterministic).
-:func:`no_gc_pauses` keeps Python's cyclic garbage collector out of the loop.
+:func:`no_gc_pauses` keeps Python's cyclic garbage collector out of the loop;
+:func:`use_realtime_priority` and :func:`lock_memory` keep the scheduler and page faults out;
+:func:`pin_to_cpus` keeps a process on chosen CPUs.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import sys
 import time
 
 import numpy as np
@@ -25,6 +28,31 @@ def use_realtime_priority(priority: int = 40, pid: int = 0) -> bool:
         os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(priority))
         return True
     except (AttributeError, PermissionError, OSError):
+        return False
+
+
+def lock_memory() -> bool:
+    """``mlockall(MCL_CURRENT | MCL_FUTURE)``: keep every page of this process in RAM, so a
+    page the kernel reclaimed under memory pressure cannot stall a real-time loop on a
+    fault. Needs root, CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK; returns False (and
+    changes nothing) where it is not allowed or not available (not Linux)."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+        return sys.platform.startswith("linux") and libc.mlockall(1 | 2) == 0  # MCL_CURRENT | MCL_FUTURE
+    except (OSError, AttributeError):
+        return False
+
+
+def pin_to_cpus(cpus, pid: int = 0) -> bool:
+    """Run ``pid`` (0: this process's calling thread) only on the CPUs ``cpus`` (ints).
+    Returns False (and changes nothing) where it is not allowed or not available."""
+    try:
+        os.sched_setaffinity(pid, set(cpus))
+        return True
+    except (AttributeError, PermissionError, OSError, ValueError):
         return False
 
 

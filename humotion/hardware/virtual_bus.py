@@ -1,7 +1,9 @@
-"""A virtual chain of Dynamixel servos on a pseudo-terminal, speaking Protocol 2.0 byte for byte.
+"""A virtual chain of Dynamixel servos on a local socket or a pseudo-terminal, speaking Protocol 2.0
+byte for byte.
 
-The official ``dynamixel_sdk`` opens the pty's slave side like a USB serial adapter; this
-emulator reads the master side, parses instruction packets (header, CRC-16, byte stuffing),
+The official ``dynamixel_sdk`` talks to it through the link's port handler: on an AF_UNIX
+socket (the default, ``unix:///tmp/humotion-bus-*/bus.sock``), a loopback TCP socket, or a
+pty whose slave side it opens like a USB serial adapter. This emulator reads its end, parses instruction packets (header, CRC-16, byte stuffing),
 executes PING, READ, WRITE, SYNC_READ, SYNC_WRITE, BULK_READ, BULK_WRITE and REBOOT
 against one :class:`~humotion.hardware.virtual_servo.VirtualServo` per ID (XM430-W350
 control table, first-order speed-limited motion), and answers with status packets (error
@@ -23,7 +25,7 @@ recorded in :attr:`VirtualServoBus.packets`.
 Use::
 
     with VirtualServoBus(ids=range(1, 21)) as bus:      # serves in a background thread
-        port = bus.port                                # e.g. /dev/pts/5, for PortHandler
+        port = bus.port                                # e.g. unix:///tmp/humotion-bus-x/bus.sock
         ...
 
 or from a shell: ``python -m humotion.hardware.virtual_bus --ids 1-20`` prints the port.
@@ -37,10 +39,12 @@ import argparse
 import heapq
 import os
 import select
+import shutil
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import tty
@@ -48,7 +52,10 @@ from dataclasses import dataclass
 
 from humotion.hardware import protocol as P
 from humotion.hardware.control_table import XM430_W350, ServoModel
-from humotion.hardware.timing import no_gc_pauses, use_realtime_priority
+from humotion.hardware.timing import lock_memory, no_gc_pauses, pin_to_cpus, use_realtime_priority
+
+TRANSPORTS = ("unix", "tcp", "pty")
+BUS_PRIORITY = 45  # SCHED_FIFO priority of the serving thread; the streaming loop runs at 40
 from humotion.hardware.virtual_servo import VirtualServo
 
 
@@ -67,7 +74,7 @@ class Fault:
 
 
 class VirtualServoBus:
-    """A chain of :class:`VirtualServo` behind a pty (or a loopback TCP socket).
+    """A chain of :class:`VirtualServo` behind an AF_UNIX socket (or a loopback TCP socket, or a pty).
 
     Args:
         ids: servo IDs on the chain.
@@ -77,21 +84,28 @@ class VirtualServoBus:
         positions: optional {id: ticks} start positions (default 2048).
         latency_ms: the USB adapter's latency timer: every reply reaches the host this much
             after its last byte was on the wire (a U2D2 set to 1 ms, as the OP3 runs it: 1.0).
-        realtime: serve under SCHED_FIFO where the OS allows it (it mostly sleeps in select);
-            afterwards the attribute says whether it was granted.
-        transport: ``"pty"`` (``port`` is a device path, e.g. /dev/pts/5: a real tty, as a USB
-            adapter is) or ``"tcp"`` (``port`` is ``socket://127.0.0.1:N``, which the link
-            opens through pyserial). A tty moves bytes through a kernel worker of normal
-            priority: on a loaded machine that adds 4 ms at the 99th percentile and up to
-            ~20 ms to a round trip (measured here at load 7.5 on 2 cores), where a socket
-            wakes the reader directly (0.23 ms p99): ``"tcp"`` for long runs on a busy host.
+        realtime: serve under SCHED_FIFO (``BUS_PRIORITY``) where the OS allows it (it mostly
+            sleeps in select); afterwards the attribute says whether it was granted.
+        transport: ``"unix"`` (default; ``port`` is ``unix://PATH``, an AF_UNIX stream socket
+            in a private temporary folder), ``"tcp"`` (``socket://127.0.0.1:N``) or ``"pty"``
+            (``port`` is a device path, e.g. /dev/pts/5: a real tty, as a USB adapter is, which
+            a plain ``dynamixel_sdk.PortHandler`` can open too). A tty moves bytes through a
+            kernel worker of normal priority and loopback TCP through the network softirq,
+            which under load can fall to a kernel thread of normal priority; an AF_UNIX write
+            wakes the reader directly (benchmarks/virtual_bus_latency.py measures all three).
+            The socket transports are opened by :class:`~humotion.hardware.link.ServoLink`.
+        late_log: a text file to note each reply written over ``LATE_MS`` after it was due
+            (``monotonic_s late_ms`` a line: the bus itself was held up, not a servo); the count
+            and the worst are in :attr:`late_replies` and :attr:`late_max_ms` either way.
     """
+
+    LATE_MS = 2.0
 
     def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, wire_timing: bool = True,
                  record: bool = True, positions: dict[int, int] | None = None, model: ServoModel = XM430_W350,
-                 realtime: bool = True, latency_ms: float = 0.0, transport: str = "pty"):
-        if transport not in ("pty", "tcp"):
-            raise ValueError(f"transport must be pty or tcp, got {transport!r}")
+                 realtime: bool = True, latency_ms: float = 0.0, transport: str = "unix", late_log=None):
+        if transport not in TRANSPORTS:
+            raise ValueError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
         self.transport = transport
         positions = positions or {}
         self.servos: dict[int, VirtualServo] = {
@@ -107,12 +121,16 @@ class VirtualServoBus:
         self.reader = P.PacketReader()
         self.bytes_in = 0
         self.bytes_out = 0
+        self.late_log = late_log
+        self.late_replies = 0
+        self.late_max_ms = 0.0
         self._lock = threading.RLock()
         self._out: list[tuple[float, int, bytes]] = []  # heap of (due, seq, bytes)
         self._seq = 0
         self._bus_free_at = 0.0
-        self._master = self._slave = None  # pty fds; with tcp, _master is the client socket's
+        self._master = self._slave = None  # pty fds; with a socket, _master is the client's
         self._listen: socket.socket | None = None
+        self._socket_dir: str | None = None  # the unix socket's private folder
         self._conn: socket.socket | None = None
         self._thread = None
         self._stop = threading.Event()
@@ -144,6 +162,9 @@ class VirtualServoBus:
             self._master = None
         if self._listen is not None:
             self._listen.close()
+        if self._socket_dir is not None:
+            shutil.rmtree(self._socket_dir, ignore_errors=True)
+            self._socket_dir = None
         for fd in (self._master, self._slave, self._wake_r, self._wake_w):
             if fd is not None:
                 try:
@@ -166,6 +187,14 @@ class VirtualServoBus:
             self._listen = socket.create_server(("127.0.0.1", 0))
             self.port = f"socket://127.0.0.1:{self._listen.getsockname()[1]}"
             return
+        if self.transport == "unix":
+            self._socket_dir = tempfile.mkdtemp(prefix="humotion-bus-")  # 0700: only this user connects
+            path = os.path.join(self._socket_dir, "bus.sock")
+            self._listen = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            self._listen.bind(path)
+            self._listen.listen(1)
+            self.port = f"unix://{path}"
+            return
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)  # no echo, no line editing, before any client opens it
         tty.setraw(self._master)
@@ -173,9 +202,10 @@ class VirtualServoBus:
         self.port = os.ttyname(self._slave)
 
     def _accept(self) -> None:
-        """A TCP client connects: it replaces any earlier one (one host on the bus)."""
+        """A socket client connects: it replaces any earlier one (one host on the bus)."""
         conn, _ = self._listen.accept()
-        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        if conn.family != socket.AF_UNIX:
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         conn.setblocking(False)
         if self._conn is not None:
             self._conn.close()
@@ -192,8 +222,10 @@ class VirtualServoBus:
     def _serve(self) -> None:
         if self.realtime:
             # A servo answers whatever else the host is doing: SCHED_FIFO where allowed
-            # (root / CAP_SYS_NICE), so a loaded machine does not fake a timeout.
-            self.realtime = use_realtime_priority(priority=30)
+            # (root / CAP_SYS_NICE), so a loaded machine does not fake a timeout; above the
+            # streaming loop's 40 (any host's: other real-time streams share this machine),
+            # which it does not delay: it works while the loop waits for its replies.
+            self.realtime = use_realtime_priority(priority=BUS_PRIORITY)
         try:
             # select, not poll: its timeout has microseconds, poll's whole milliseconds.
             listen = self._listen.fileno() if self._listen is not None else None
@@ -218,14 +250,20 @@ class VirtualServoBus:
             data = os.read(self._master, 65536)
         except (BlockingIOError, InterruptedError):
             return
-        except OSError:  # pty EIO: no client has the slave open right now
-            time.sleep(0.001)
+        except OSError:
+            if self._conn is not None:  # a reset socket: the client is gone
+                self._drop_client()
+            else:  # pty EIO: no client has the slave open right now
+                time.sleep(0.001)
             return
         if data:
             self._receive(data)
-        elif self._conn is not None:  # the TCP client closed
-            self._conn.close()
-            self._conn = self._master = None
+        elif self._conn is not None:  # the socket client closed
+            self._drop_client()
+
+    def _drop_client(self) -> None:
+        self._conn.close()
+        self._conn = self._master = None
 
     def _flush_due(self) -> float:
         """Write every reply whose time has come; returns the wait in seconds until the next
@@ -238,7 +276,17 @@ class VirtualServoBus:
                     return min(0.05, due - now)
                 heapq.heappop(self._out)
                 self._write(data)
+                self._note_lateness(now, (now - due) * 1e3)
         return 0.05
+
+    def _note_lateness(self, now: float, late_ms: float) -> None:
+        if late_ms <= self.LATE_MS:
+            return
+        self.late_replies += 1
+        self.late_max_ms = max(self.late_max_ms, late_ms)
+        if self.late_log is not None:
+            self.late_log.write(f"{now:.6f} {late_ms:.3f}\n")
+            self.late_log.flush()
 
     def _write(self, data: bytes) -> None:
         if self._master is None:  # no client connected: the bytes go nowhere, as on a cut bus
@@ -490,7 +538,7 @@ class VirtualServoBus:
 
 
 class VirtualBusProcess:
-    """``python -m humotion.hardware.virtual_bus`` in a child process; ``.port`` is its pty.
+    """``python -m humotion.hardware.virtual_bus`` in a child process; ``.port`` is its port.
 
     The child serves until this process closes its stdin pipe, or dies: it ignores
     SIGINT, SIGTERM and SIGHUP and runs in its own session, so a Ctrl-C, ``kill`` or closed
@@ -498,11 +546,17 @@ class VirtualBusProcess:
     stop reaches them.
 
     Args: as :class:`VirtualServoBus` (``ids``, ``baudrate``, ``positions``, ``latency_ms``,
-        ``realtime``, ``transport``).
+        ``realtime``, ``transport``); ``late_log``: a path for the child's late-reply notes;
+        ``cpus``: CPUs the child may run on (None: any). On a virtual machine whose host
+        deschedules a virtual CPU now and then, pinning the bus to the streaming process's
+        CPU makes such a pause hold both at once, which the link sees and does not blame on
+        the servos (:class:`~humotion.hardware.link._PortHandler`): a real servo does not
+        pause with the host, and on a CPU of its own the virtual one would pause alone.
     """
 
     def __init__(self, ids=range(1, 21), *, baudrate: int = 2_000_000, positions: dict[int, int] | None = None,
-                 latency_ms: float = 0.0, realtime: bool = True, transport: str = "pty"):
+                 latency_ms: float = 0.0, realtime: bool = True, transport: str = "unix", late_log: str | None = None,
+                 cpus=None):
         self.cmd = [sys.executable, "-m", "humotion.hardware.virtual_bus", "--ids", ",".join(str(int(i)) for i in ids),
                     "--baud", str(baudrate), "--latency-ms", repr(float(latency_ms)), "--transport", transport,
                     "--exit-on-eof"]
@@ -510,6 +564,10 @@ class VirtualBusProcess:
             self.cmd += ["--positions", ",".join(f"{int(i)}={int(t)}" for i, t in positions.items())]
         if not realtime:
             self.cmd.append("--no-realtime")
+        if late_log is not None:
+            self.cmd += ["--late-log", str(late_log)]
+        if cpus is not None:
+            self.cmd += ["--cpus", ",".join(str(int(c)) for c in cpus)]
         self.proc: subprocess.Popen | None = None
         self.port: str | None = None
 
@@ -560,24 +618,34 @@ def _parse_ids(text: str) -> list[int]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m humotion.hardware.virtual_bus",
-                                     description="Serve a virtual Dynamixel chain on a pty; prints the port.")
+                                     description="Serve a virtual Dynamixel chain; prints the port.")
     parser.add_argument("--ids", default="1-20", help="servo IDs, e.g. 1-20 or 1,2,5")
     parser.add_argument("--baud", type=int, default=2_000_000)
     parser.add_argument("--no-wire-timing", action="store_true")
-    parser.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO")
+    parser.add_argument("--no-realtime", action="store_true",
+                        help="do not ask for SCHED_FIFO, nor lock the process's memory in RAM")
     parser.add_argument("--latency-ms", type=float, default=0.0, help="USB adapter latency timer to model, ms")
     parser.add_argument("--positions", default="", help="start positions, e.g. 1=2048,2=1900")
-    parser.add_argument("--transport", choices=("pty", "tcp"), default="pty",
-                        help="a pty (a tty device path) or a loopback TCP socket (socket://127.0.0.1:N)")
+    parser.add_argument("--transport", choices=TRANSPORTS, default="unix",
+                        help="an AF_UNIX socket (unix://PATH), a loopback TCP socket (socket://127.0.0.1:N) "
+                             "or a pty (a tty device path)")
+    parser.add_argument("--late-log", metavar="TXT",
+                        help=f"note each reply written over {VirtualServoBus.LATE_MS:g} ms late: monotonic s, ms late")
+    parser.add_argument("--cpus", default="", help="CPUs to run on, e.g. 1 or 0,1 (default: any)")
     parser.add_argument("--exit-on-eof", action="store_true",
                         help="serve until stdin closes (the parent is done or gone); ignore SIGINT, SIGTERM, SIGHUP")
     args = parser.parse_args(argv)
+    late_log = open(args.late_log, "w") if args.late_log else None
     bus = VirtualServoBus(_parse_ids(args.ids), baudrate=args.baud, wire_timing=not args.no_wire_timing, record=False,
                           realtime=not args.no_realtime, latency_ms=args.latency_ms,
-                          positions=_parse_positions(args.positions), transport=args.transport)
+                          positions=_parse_positions(args.positions), transport=args.transport, late_log=late_log)
     if args.exit_on_eof:
         for name in ("SIGINT", "SIGTERM", "SIGHUP"):
             signal.signal(getattr(signal, name), signal.SIG_IGN)
+    if args.cpus:
+        pin_to_cpus(_parse_ids(args.cpus))
+    if not args.no_realtime:
+        lock_memory()  # no page fault (a swapped-out or reclaimed page) stalls a reply
     bus._open()
     try:
         with no_gc_pauses():  # a servo does not pause to collect garbage; collect before the port is out
@@ -587,6 +655,8 @@ def main(argv=None) -> int:
         pass
     finally:
         bus.stop()
+        if late_log is not None:
+            late_log.close()
     return 0
 
 

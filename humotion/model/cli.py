@@ -21,13 +21,18 @@ def register(sub) -> None:
                        description="Fill the frames/joints a partial motion leaves out (its mask) with the CVAE.")
     p.add_argument("input", nargs="?", help="partial motion (.npz with positions (T,21,3), mask (T,21), fps; "
                    "or any file humotion.motion.io reads)")
-    p.add_argument("-o", "--output", help="output .npz: positions (n, T, 21, 3), mask, fps, joints, action")
+    p.add_argument("--out", "-o", "--output", dest="output",
+                   help="output .npz: positions (n, T, 21, 3), mask, fps, joints, action")
     p.add_argument("--list-actions", action="store_true", help="print the model's action labels and exit")
     p.add_argument("-n", type=int, default=1, help="number of samples")
     p.add_argument("--action", help="action label (see `humotion sample --list-actions`)")
     p.add_argument("--seed", type=int)
     p.add_argument("--temperature", type=float, default=1.0,
                    help="scale of the prior's spread: above 1 gives more varied draws (default 1)")
+    p.add_argument("--guidance", type=float, default=1.0,
+                   help="classifier-free guidance scale for --action (default 1: the plain conditional model)")
+    p.add_argument("--fps", type=float, help="frame rate of the output (default: the model's); an input at "
+                   "another rate than the model's is resampled to it first")
     p.add_argument("--checkpoint", help="model checkpoint (default: the bundled one)")
     p.set_defaults(func=run_sample)
 
@@ -44,6 +49,8 @@ def register(sub) -> None:
     p.add_argument("--json", help="write the numbers to this JSON file")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--temperature", type=float, default=1.0, help="scale of the prior's spread for the draws")
+    p.add_argument("--guidance", type=float, default=1.0, help="classifier-free guidance scale for the draws")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run_evaluate)
 
 
@@ -74,25 +81,36 @@ def run_train(args) -> int:
 def run_sample(args) -> int:
     import numpy as np
 
+    from humotion import limits
+    from humotion.errors import InputError
     from humotion.fileio import atomic_write, check_writable_file
     from humotion.model.sampling import load_model, read_partial
-
-    from humotion.errors import InputError
+    from humotion.motion.preprocess import resample
 
     model = load_model(args.checkpoint)
     if args.list_actions:
         print("\n".join(model.actions) if model.uses_actions else "(this model takes no action labels)")
         return 0
     if not args.input or not args.output:
-        raise InputError("sample needs an input motion and -o OUTPUT (or --list-actions)")
-    check_writable_file(args.output, field="-o")
+        raise InputError("sample needs an input motion and --out OUTPUT (or --list-actions)")
+    if args.fps is not None:
+        limits.check_fps(args.fps, field="--fps")
+    if args.n < 1:
+        raise InputError(f"must be at least 1, got {args.n}", field="-n")
+    check_writable_file(args.output, field="--out")
     partial = read_partial(args.input)
-    samples = model.sample(partial, n=args.n, action=args.action, seed=args.seed, temperature=args.temperature)
+    if abs(partial.fps - model.fps) > 1e-6:
+        print(f"resampling the input from {partial.fps:g} to the model's {model.fps:g} fps")
+        partial = resample(partial, model.fps)
+    samples = _sample_in_batches(model, partial, args)
+    fps = model.fps if args.fps is None else float(args.fps)
+    samples = [resample(s, fps) for s in samples]
+    given = resample(partial, fps).mask
     out = Path(args.output)
     arrays = {
         "positions": np.stack([s.positions for s in samples]),
-        "mask": partial.mask,
-        "fps": np.float32(model.fps),
+        "mask": given,
+        "fps": np.float32(fps),
         "joints": np.array(samples[0].skeleton.names),
         "action": np.array(args.action or ""),
     }
@@ -101,18 +119,38 @@ def run_sample(args) -> int:
     return 0
 
 
+SAMPLE_BATCH = 50  # draws per model call: a bar advances per batch
+
+
+def _sample_in_batches(model, partial, args) -> list:
+    """``args.n`` draws in batches of SAMPLE_BATCH, with a progress bar when there are several."""
+    import numpy as np
+
+    from humotion.progress import bar, wanted
+
+    base = args.seed if args.seed is not None else int(np.random.SeedSequence().entropy % (2 ** 62))
+    out, starts = [], range(0, args.n, SAMPLE_BATCH)
+    with bar(len(starts), "sampling", "batch", enabled=len(starts) > 1 and wanted()) as shown:
+        for k, s in enumerate(starts):
+            out += model.sample(partial, n=min(SAMPLE_BATCH, args.n - s), action=args.action, seed=base + k,
+                                temperature=args.temperature, guidance=args.guidance)
+            shown.update(1)
+    return out
+
+
 def run_evaluate(args) -> int:
     import torch
 
     from humotion.fileio import check_writable_file
     from humotion.model.evaluate import evaluate, format_table
+    from humotion.progress import wanted
 
     if args.json:
         check_writable_file(args.json, field="--json")  # before the 100 s it takes, not after
     torch.set_num_threads(max(1, args.threads))
     results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
                        max_windows=args.max_windows, samples=args.samples, seed=args.seed,
-                       temperature=args.temperature)
+                       temperature=args.temperature, guidance=args.guidance, progress=wanted(args.quiet))
     print(format_table(results))
     if args.json:
         from humotion.fileio import write_json

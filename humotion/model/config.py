@@ -30,6 +30,10 @@ DEFAULTS: dict = {
         "min_frames": 24,  # shorter clips are dropped; clips shorter than a window are padded by holding the last pose
         "max_clips_per_action": None,  # for tiny test runs
         "cache": None,  # folder for the preprocessed windows (.npz)
+        # issue 12 (all off by default, so older configs mean what they meant):
+        "merge_synonyms": False,  # one vocabulary: walking -> walk, running -> run (data.SYNONYMS)
+        "speeds": [1.0],  # speed augmentation: each clip is also windowed played this many times faster
+        "holdout_styles": [],  # Bandai 1 styles left out of training: the style-disjoint test split
     },
     "model": {
         "channels": 64,
@@ -43,6 +47,8 @@ DEFAULTS: dict = {
         "root_representation": "velocity",  # velocity | position (pelvis slot; see humotion.model.features)
         "disc_channels": 64,
         "classifier_channels": 16,
+        "concat_condition": True,  # decoder input = z and encoder-A features (False: z only; X_i by cross-attention)
+        "residual": False,  # decoder output is a correction to the linear interpolation of the given entries
     },
     "loss": {
         "lambda_kl": 20.0,
@@ -51,6 +57,13 @@ DEFAULTS: dict = {
         "lambda_c": 1.0,
         "mu": 0.5,  # Eq. (2) trade-off between the reconstructive and generative likelihood terms
         "sigma_min": 0.1,  # sigma(m) = sigma_min + (1 - sigma_min) * missing ratio
+        "reduction": "entry",  # entry: per-entry means (as trained before); sample: per-sample sums (an ELBO)
+        "beta_schedule": "constant",  # constant | linear (0 -> 1 over beta_steps) | cyclical (period beta_steps)
+        "beta_steps": 10000,
+        "free_bits": 0.0,  # nats per latent channel (summed over the latent frames) below which KL is not pushed
+        "lambda_bone": 0.0,  # bone lengths of the composited output against the window's own
+        "lambda_floor": 0.0,  # feet below the floor (metres)
+        "recon_missing_only": False,  # the reconstructive L1 on the missing entries only (visible ones need no z)
     },
     "train": {
         "batch_size": 32,
@@ -65,15 +78,24 @@ DEFAULTS: dict = {
         "threads": 1,
         "balance": 0.5,  # class-balanced sampling: weight = count ** -balance
         "progress": True,
+        "amp": True,  # mixed precision (bfloat16 autocast) when training on CUDA
+        "label_dropout": 0.0,  # share of windows trained without a label (for classifier-free guidance)
+        "relabel": 0.0,  # share of windows whose generative path is asked for another label
+        "short_prefix": 0.0,  # share of prediction masks with 0-5 given frames
+        "mirror": 0.0,  # share of windows mirrored left/right (labels swapped)
+        "bone_scale": 0.0,  # windows scaled by a factor in [1 - bone_scale, 1 + bone_scale]
     },
 }
 
 _CHOICES = {"kind": ("cvae", "classifier"), "device": ("cpu", "cuda", "auto"),
-            "model.root_representation": ("velocity", "position")}
+            "model.root_representation": ("velocity", "position"), "loss.reduction": ("entry", "sample"),
+            "loss.beta_schedule": ("constant", "linear", "cyclical")}
+_SHARES = ("train.label_dropout", "train.relabel", "train.short_prefix", "train.mirror")
+_NON_NEGATIVE = ("loss.free_bits", "loss.lambda_bone", "loss.lambda_floor")
 _POSITIVE = {
     "data.fps", "data.window", "data.stride", "model.channels", "model.latent_channels", "model.heads",
     "model.embed_dim", "model.disc_channels", "model.classifier_channels", "train.batch_size", "train.lr",
-    "train.max_steps", "train.checkpoint_every", "train.log_every", "train.threads",
+    "train.max_steps", "train.checkpoint_every", "train.log_every", "train.threads", "loss.beta_steps",
 }
 
 
@@ -135,6 +157,21 @@ def validate(raw: dict | None, path=None) -> dict:
         raise ConfigError("must be two numbers", path=path, field="train.betas")
     if cfg["train"]["max_minutes"] is not None and cfg["train"]["max_minutes"] <= 0:
         raise ConfigError("must be positive", path=path, field="train.max_minutes")
+    for name in _SHARES:
+        section, key = name.split(".")
+        if not 0.0 <= cfg[section][key] <= 1.0:
+            raise ConfigError("must lie in [0, 1]", path=path, field=name)
+    for name in _NON_NEGATIVE:
+        section, key = name.split(".")
+        if cfg[section][key] < 0:
+            raise ConfigError("must not be negative", path=path, field=name)
+    if not 0.0 <= cfg["train"]["bone_scale"] < 0.5:
+        raise ConfigError("must lie in [0, 0.5)", path=path, field="train.bone_scale")
+    speeds = cfg["data"]["speeds"]
+    if not speeds or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.5 <= v <= 2.0 for v in speeds):
+        raise ConfigError("must be a non-empty list of numbers in [0.5, 2]", path=path, field="data.speeds")
+    if any(not isinstance(v, str) for v in cfg["data"]["holdout_styles"]):
+        raise ConfigError("must be a list of style names", path=path, field="data.holdout_styles")
     return cfg
 
 
@@ -156,3 +193,17 @@ def root_mode(cfg: dict) -> str:
     if not cfg["model"]["root_trajectory"]:
         return "none"
     return cfg["model"].get("root_representation", "position")
+
+
+def with_defaults(cfg: dict) -> dict:
+    """A config stored in a checkpoint, with every key added since filled with its default
+    (which keeps what the checkpoint was trained as: every new feature defaults to off)."""
+
+    def fill(value, default):
+        if not isinstance(default, dict) or not isinstance(value, dict):
+            return value
+        out = {k: fill(value[k], d) if k in value else copy.deepcopy(d) for k, d in default.items()}
+        out.update({k: v for k, v in value.items() if k not in default})
+        return out
+
+    return fill(cfg, DEFAULTS)

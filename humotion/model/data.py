@@ -8,6 +8,13 @@ Windows are anchored at their first frame (:mod:`humotion.model.features`).
 
 Shapes: ``WindowSet.features`` (N, T, J, 3) float32, ``known`` (N, T, J) bool (what the
 source has), ``positions`` (N, T, J, 3) float32 world metres, ``actions`` (N,) int64.
+
+Options of the ``data`` config (all off by default): ``merge_synonyms`` maps the labels of
+:data:`SYNONYMS` onto one vocabulary; ``speeds`` also windows each training clip played
+faster or slower; ``holdout_styles`` leaves the clips of those Bandai 1 styles out of the
+train and test splits and makes them the ``style`` split (style-disjoint evaluation). The
+batch sampler adds short prefixes, left/right mirroring (labels swapped, :func:`mirror_label`)
+and bone-length scaling where the ``train`` config asks for them.
 """
 
 from __future__ import annotations
@@ -22,15 +29,43 @@ import torch
 
 from humotion.errors import InputError
 from humotion.motion import datasets as mdata
-from humotion.motion.masks import random_task_mask
+from humotion.motion.canonical import CANONICAL_JOINTS
+from humotion.motion.masks import prediction_mask, random_task_mask
 from humotion.motion.motion import Motion
 from humotion.motion.preprocess import Normalizer, resample
-from humotion.model.features import anchor, to_features
+from humotion.model.features import PELVIS, anchor, to_features
+
+DATASETS = ("cmu", "bandai1", "bandai2")
+# Labels that name one action in two datasets (CMU's folder names, Bandai's content labels).
+SYNONYMS = {"walking": "walk", "running": "run"}
+SHORT_PREFIX = 5  # the most frames a short prefix gives
+CACHE_VERSION = 2
+
+
+def canonical_action(label: str, merge: bool) -> str:
+    """The label in the merged vocabulary (``merge``) or as the dataset spells it."""
+    return SYNONYMS.get(label, label) if merge else label
+
+
+def mirror_label(label: str, labels: list[str]) -> str:
+    """The label of the left/right mirror of an action (wave-left-hand <-> wave-right-hand)
+    where ``labels`` has it, else the label itself."""
+    parts = label.split("-")
+    swapped = "-".join({"left": "right", "right": "left"}.get(p, p) for p in parts)
+    return swapped if swapped in labels else label
+
+
+def _mirror_joint(name: str) -> str:
+    side = {"l_": "r_", "r_": "l_"}.get(name[:2])
+    return side + name[2:] if side else name
+
+
+MIRROR_JOINTS = np.array([CANONICAL_JOINTS.index(_mirror_joint(n)) for n in CANONICAL_JOINTS])  # (J,)
 
 
 @dataclass
 class WindowSet:
-    """Fixed-length windows of one split."""
+    """Fixed-length windows of one split; ``datasets`` (N,) int64 indexes :data:`DATASETS`."""
 
     positions: np.ndarray
     known: np.ndarray
@@ -38,6 +73,7 @@ class WindowSet:
     feature_known: np.ndarray
     actions: np.ndarray
     clip_ids: np.ndarray
+    datasets: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -60,10 +96,15 @@ def clip_windows(motion: Motion, fps: float, length: int, stride: int, min_frame
     return [(m.positions[s:s + length], m.mask[s:s + length]) for s in starts]
 
 
-def _select(clips, split: str, max_per_action: int | None):
+def _in_split(clip, split: str, holdout_styles) -> bool:
+    held = clip.dataset == "bandai1" and clip.style in holdout_styles
+    return held if split == "style" else (clip.split == split and not held)
+
+
+def _select(clips, split: str, max_per_action: int | None, holdout_styles=()):
     chosen, per_action = [], {}
     for c in clips:
-        if c.split != split:
+        if not _in_split(c, split, holdout_styles):
             continue
         n = per_action.get(c.action, 0)
         if max_per_action is not None and n >= max_per_action:
@@ -76,16 +117,22 @@ def _select(clips, split: str, max_per_action: int | None):
 def action_labels(data_cfg: dict) -> list[str]:
     """Sorted action labels of the train split of the configured datasets."""
     clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
-    return sorted({c.action for c in clips if c.split == "train"})
+    merge = data_cfg.get("merge_synonyms", False)
+    return sorted({canonical_action(c.action, merge) for c in clips if c.split == "train"})
 
 
 def load_windows(data_cfg: dict, split: str, actions: list[str], root: str = "position",
-                 stride: int | None = None) -> WindowSet:
-    """Build (or read from ``data_cfg['cache']``) the windows of ``split``; ``root`` is the
-    pelvis-slot mode of :func:`humotion.model.features.to_features`."""
+                 stride: int | None = None, augment: bool = False) -> WindowSet:
+    """Build (or read from ``data_cfg['cache']``) the windows of ``split`` ("train", "test"
+    or "style"); ``root`` is the pelvis-slot mode of :func:`humotion.model.features.to_features`;
+    ``augment`` windows the clips at every speed of ``data.speeds`` (training)."""
     stride = stride or data_cfg["stride"]
+    merge = data_cfg.get("merge_synonyms", False)
+    holdout = tuple(data_cfg.get("holdout_styles") or ())
+    speeds = tuple(data_cfg.get("speeds") or (1.0,)) if augment else (1.0,)
+    extra = [CACHE_VERSION, merge, holdout, speeds] if (merge or holdout or speeds != (1.0,)) else []
     key = json.dumps([data_cfg["root"], data_cfg["datasets"], data_cfg["fps"], data_cfg["window"], stride,
-                      data_cfg["min_frames"], data_cfg["max_clips_per_action"], split, actions, root])
+                      data_cfg["min_frames"], data_cfg["max_clips_per_action"], split, actions, root, *extra])
     cache = None
     if data_cfg.get("cache"):
         cache = Path(data_cfg["cache"]) / f"windows-{hashlib.sha1(key.encode()).hexdigest()[:12]}.npz"
@@ -93,22 +140,26 @@ def load_windows(data_cfg: dict, split: str, actions: list[str], root: str = "po
             z = np.load(cache)
             return WindowSet(**{k: z[k] for k in z.files})
     clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
-    clips = [c for c in _select(clips, split, data_cfg["max_clips_per_action"]) if c.action in actions]
+    clips = [c for c in _select(clips, split, data_cfg["max_clips_per_action"], holdout)
+             if canonical_action(c.action, merge) in actions]
     if not clips:
-        raise InputError(f"no {split} clips for the configured datasets", field="data.datasets")
-    pos, known, feats, fknown, acts, ids = [], [], [], [], [], []
+        field = "data.holdout_styles" if split == "style" else "data.datasets"
+        raise InputError(f"no {split} clips for the configured datasets", field=field)
+    pos, known, feats, fknown, acts, ids, sets = [], [], [], [], [], [], []
     for ci, clip in enumerate(clips):
         motion = mdata.load_clip(clip)
-        for p, k in clip_windows(motion, data_cfg["fps"], data_cfg["window"], stride, data_cfg["min_frames"]):
-            f, fk = to_features(p, k, anchor(p, k), root=root)
-            pos.append(p); known.append(k); feats.append(f); fknown.append(fk)
-            acts.append(actions.index(clip.action)); ids.append(ci)
+        for speed in speeds:  # played `speed` times faster: resampled at fps / speed, read at fps
+            for p, k in clip_windows(motion, data_cfg["fps"] / speed, data_cfg["window"], stride, data_cfg["min_frames"]):
+                f, fk = to_features(p, k, anchor(p, k), root=root)
+                pos.append(p); known.append(k); feats.append(f); fknown.append(fk)
+                acts.append(actions.index(canonical_action(clip.action, merge))); ids.append(ci)
+                sets.append(DATASETS.index(clip.dataset))
     ws = WindowSet(np.stack(pos), np.stack(known), np.stack(feats), np.stack(fknown),
-                   np.array(acts, np.int64), np.array(ids, np.int64))
+                   np.array(acts, np.int64), np.array(ids, np.int64), np.array(sets, np.int64))
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         tmp = cache.with_suffix(".tmp.npz")
-        np.savez(tmp, **ws.__dict__)
+        np.savez(tmp, **{k: v for k, v in ws.__dict__.items() if v is not None})
         tmp.replace(cache)
     return ws
 
@@ -138,17 +189,37 @@ def from_tensor(x: torch.Tensor, norm: Normalizer) -> np.ndarray:
     return norm.denormalize(a).reshape(N, T, K // 3, 3).astype(np.float32)
 
 
+def labels_by_dataset(ws: WindowSet, num_actions: int) -> list[np.ndarray]:
+    """For each window set index d of :data:`DATASETS`, the labels with windows of that set."""
+    sets = ws.datasets if ws.datasets is not None else np.zeros(len(ws), np.int64)
+    return [np.unique(ws.actions[sets == d]) for d in range(len(DATASETS))]
+
+
 class BatchSampler:
     """Draws class-balanced batches with a random task mask per window.
 
     Each call returns x (B, K, T), valid (B, K, T), visible mask m (B, K, T) (task mask and
-    valid), one-hot actions (B, A), and the window indices. Repeatable for a seed.
+    valid), one-hot actions (B, A), and the window indices. Repeatable for a seed. After a
+    call, ``height`` (B,) holds each window's world pelvis height at its anchor frame (metres,
+    scaled with the window), for the floor term.
+
+    Augmentation (``aug``, shares of the batch; all 0 by default): ``short_prefix`` (the task
+    mask is a prediction from 0-5 frames), ``mirror`` (left/right mirrored, labels swapped;
+    needs ``labels``), ``bone_scale`` (features scaled by a factor in 1 +- bone_scale).
     """
 
     def __init__(self, ws: WindowSet, norm: Normalizer, num_actions: int, batch_size: int, seed: int,
-                 balance: float = 0.5, rank: int = 0, world: int = 1):
+                 balance: float = 0.5, rank: int = 0, world: int = 1, aug: dict | None = None,
+                 labels: list[str] | None = None):
         self.ws = ws
+        self.norm = norm
+        self.aug = {"short_prefix": 0.0, "mirror": 0.0, "bone_scale": 0.0, **(aug or {})}
+        if labels is not None:
+            self.mirror_action = np.array([labels.index(mirror_label(a, labels)) for a in labels])
         self.x, self.valid = to_tensor(ws.features, ws.feature_known, norm)
+        t0 = np.argmax(ws.known[:, :, PELVIS], axis=1)
+        self.heights = torch.from_numpy(ws.positions[np.arange(len(ws)), t0, PELVIS, 2].astype(np.float32))
+        self.height = None
         counts = np.bincount(ws.actions, minlength=num_actions).astype(np.float64)
         w = counts[ws.actions] ** -balance
         self.p = w / w.sum()
@@ -162,12 +233,41 @@ class BatchSampler:
     def set_state(self, state: dict) -> None:
         self.rng.bit_generator.state = state
 
+    def _task(self, T: int, J: int) -> np.ndarray:
+        if self.aug["short_prefix"] > 0 and self.rng.random() < self.aug["short_prefix"]:
+            return prediction_mask(T, J, int(self.rng.integers(0, SHORT_PREFIX + 1)))
+        return random_task_mask(self.rng, T, J)
+
     def __call__(self):
         idx = self.rng.choice(len(self.ws), self.batch_size, p=self.p)
         T, J = self.ws.known.shape[1:]
-        task = np.stack([random_task_mask(self.rng, T, J) for _ in idx])  # (B, T, J)
+        task = np.stack([self._task(T, J) for _ in idx])  # (B, T, J)
         task = torch.from_numpy(np.repeat(task, 3, axis=2).astype(np.float32)).transpose(1, 2)
         x, valid = self.x[idx], self.valid[idx]
+        actions = self.ws.actions[idx]
+        self.height = self.heights[idx]
+        if self.aug["mirror"] > 0 or self.aug["bone_scale"] > 0:
+            x, valid, actions = self._augment(x, valid, actions)
         m = task * valid
-        a = torch.nn.functional.one_hot(torch.from_numpy(self.ws.actions[idx]), self.num_actions).float()
+        a = torch.nn.functional.one_hot(torch.from_numpy(actions), self.num_actions).float()
         return x, valid, m, a, idx
+
+    def _augment(self, x: torch.Tensor, valid: torch.Tensor, actions: np.ndarray):
+        """Mirror / scale a batch in world units: x (B, K, T) normalised -> the same, with the
+        mirrored windows' validity and labels swapped too."""
+        B, K, T = x.shape
+        mean = torch.from_numpy(self.norm.mean)[None, :, None]
+        std = torch.from_numpy(self.norm.std)[None, :, None]
+        f = (x * std + mean).view(B, K // 3, 3, T)
+        v = valid.view(B, K // 3, 3, T)
+        flip = torch.from_numpy(self.rng.random(B) < self.aug["mirror"])
+        sign = torch.tensor([1.0, -1.0, 1.0])[None, None, :, None]
+        f = torch.where(flip[:, None, None, None], f[:, MIRROR_JOINTS] * sign, f)
+        v = torch.where(flip[:, None, None, None], v[:, MIRROR_JOINTS], v)
+        actions = np.where(flip.numpy(), self.mirror_action[actions], actions) if flip.any() else actions
+        s = self.aug["bone_scale"]
+        scale = torch.from_numpy(self.rng.uniform(1.0 - s, 1.0 + s, B).astype(np.float32)) if s > 0 else torch.ones(B)
+        f = f * scale[:, None, None, None]
+        self.height = self.height * scale
+        v = v.reshape(B, K, T)
+        return ((f.reshape(B, K, T) - mean) / std) * v, v, actions

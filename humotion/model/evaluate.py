@@ -1,15 +1,24 @@
 """``humotion evaluate``: the seed paper's metrics on the test split, with baselines.
 
 * Completion: a centred 30-frame gap in each 64-frame test window; MPJPE (mm, world frame,
-  over the gap's frames and the joints the source has) of the best of ``samples`` draws.
-  Baseline: per-joint linear interpolation across the gap.
-* Generation from the first 10 frames, with the window's action label: FID_g (all windows),
-  FID_a (mean per-class FID over classes with >= 5 test windows), IS, Diversity (mean
-  per-feature standard deviation over the draws of one input) and action accuracy, all from
-  an *independently* trained ST-GCN classifier's last-layer features / scores. Also the
-  accuracy when asked for a different label than the window's (action control).
+  over the gap's frames and the joints the source has) of the best of ``samples`` draws and
+  of one draw, overall and per class, beside per-joint linear interpolation across the gap;
+  bone-length deviation, feet > 2 cm below the floor and acceleration of the filled frames
+  (one draw) beside the same figures of the real frames (:mod:`humotion.model.kinematics`).
+  Run on the standard test split and, for a model trained with ``data.holdout_styles``, on
+  the style-disjoint split (the held-out Bandai 1 styles).
+* Generation from the first 10 frames, with the window's action label: FID_g against the
+  *train* windows (the test windows' own first frames are given, so they are no fair
+  reference), FID_a (mean per-class FID over classes with >= 30 windows in both sets), IS,
+  Diversity (the paper's: mean per-feature standard deviation over the draws of one input)
+  and the same divided by the real windows' spread, and action accuracy, all from an
+  *independently* trained ST-GCN classifier's last-layer features / scores. Action control:
+  asked for another label *of the window's own dataset*, the share of draws the classifier
+  finds the requested label in, and the FID of those draws. APD: mean pairwise distance of 50
+  draws over the predicted frames (mm), beside the same among real windows of one class.
   Baselines: last-pose hold, the model without labels, real test windows, and real-vs-real
-  FID (train vs test features) as the floor.
+  FID (train vs test features) as the floor; the classifier's accuracy on real windows of
+  each split.
 """
 
 from __future__ import annotations
@@ -24,8 +33,10 @@ from scipy import linalg
 
 from humotion.errors import ModelError
 from humotion.model import checkpoint as ckpt
-from humotion.model.data import load_windows, to_tensor
-from humotion.model.features import anchor, to_features
+from humotion.model import kinematics as K
+from humotion.model.config import with_defaults
+from humotion.model.data import DATASETS, load_windows, to_tensor
+from humotion.model.features import Frame, anchor, from_features, to_features
 from humotion.model.networks import classifier_from_config
 from humotion.model.sampling import ASSETS, MotionModel, load_model
 from humotion.model.train import norm_from_dict
@@ -34,7 +45,9 @@ from humotion.motion.masks import completion_mask, prediction_mask
 GAP = 30
 PREFIX = 10
 GEN_SAMPLES = 5
-MIN_CLASS_WINDOWS = 5
+MIN_CLASS_WINDOWS = 30  # a 64-d covariance from fewer windows is mostly noise
+APD_DRAWS = 50
+APD_WINDOWS = 20
 
 
 class EvalClassifier:
@@ -87,10 +100,30 @@ def inception_score(probs: np.ndarray) -> float:
     return float(np.exp(kl.mean()))
 
 
-def fid_per_class(real_f, real_y, gen_f, gen_y) -> float:
+def fid_per_class(real_f, real_y, gen_f, gen_y, min_windows: int = MIN_CLASS_WINDOWS) -> float:
+    """Mean FID over the classes with >= ``min_windows`` windows in both sets; NaN if none."""
     vals = [fid(real_f[real_y == c], gen_f[gen_y == c]) for c in np.unique(real_y)
-            if (real_y == c).sum() >= MIN_CLASS_WINDOWS and (gen_y == c).sum() >= MIN_CLASS_WINDOWS]
+            if (real_y == c).sum() >= min_windows and (gen_y == c).sum() >= min_windows]
     return float(np.mean(vals)) if vals else float("nan")
+
+
+def pairwise_distance_mm(draws: np.ndarray, weight: np.ndarray) -> float:
+    """APD: mean over pairs i != j of the mean joint distance (mm) between draws i and j over
+    the entries where ``weight`` (T, J) is 1. draws: (S, T, J, 3)."""
+    S = draws.shape[0]
+    if S < 2 or weight.sum() == 0:
+        return float("nan")
+    d = np.linalg.norm(draws[:, None] - draws[None], axis=-1)  # (S, S, T, J)
+    per_pair = (d * weight).sum(axis=(-1, -2)) / weight.sum()
+    return float(1000.0 * per_pair[~np.eye(S, dtype=bool)].mean())
+
+
+def canonical_pose(positions: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """A window (T, J, 3) moved so its anchor pelvis is at the origin facing +x: real windows
+    of one class become comparable for the APD reference."""
+    fr = anchor(positions, known)
+    f, _ = to_features(positions, known, fr, root="position")
+    return from_features(f, Frame(np.zeros(3), 0.0, fr.t0), root="position")
 
 
 def linear_interpolation(positions: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -121,49 +154,92 @@ def mpjpe_mm(pred: np.ndarray, gt: np.ndarray, weight: np.ndarray) -> np.ndarray
     return 1000.0 * (err * weight).sum(axis=(-1, -2)) / max(weight.sum(), 1)
 
 
-def _completion(model: MotionModel, ws, idx, samples: int, seed: int, temperature: float = 1.0) -> dict:
+def _bar(items, desc: str, progress: bool):
+    if not progress:
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, dynamic_ncols=True, leave=False)
+
+
+def _codes(model: MotionModel, labels) -> torch.Tensor | None:
+    if not model.uses_actions:
+        return None
+    return torch.stack([model.action_code(model.actions[a]) for a in labels])
+
+
+def _completion(model: MotionModel, ws, idx, samples: int, seed: int, temperature: float = 1.0,
+                guidance: float = 1.0, progress: bool = False) -> dict:
+    """Best-of-``samples`` and one-draw MPJPE of the centred gap, per window; the kinematic
+    figures of the first draw."""
     T, J = ws.known.shape[1:]
     gap = completion_mask(T, J, GAP)
     gen = torch.Generator().manual_seed(seed)
-    best, single = [], []
-    for i in idx:
+    best, single, bone, floor, acc = [], [], [], [], []
+    for i in _bar(idx, f"completion ({model.path.name if model.path else 'model'})", progress):
         m = gap & ws.known[i]
-        weight = (~gap & ws.known[i]).astype(np.float64)
+        filled = ~gap & ws.known[i]
         pos = np.repeat(ws.positions[i][None], samples, 0)
-        code = model.action_code(model.actions[ws.actions[i]]) if model.uses_actions else None
-        codes = None if code is None else code[None].expand(samples, -1)
-        out = model.complete_windows(pos, np.repeat(m[None], samples, 0), codes, gen, temperature)
-        e = mpjpe_mm(out, ws.positions[i], weight)
+        codes = _codes(model, [ws.actions[i]] * samples)
+        out = model.complete_windows(pos, np.repeat(m[None], samples, 0), codes, gen, temperature, guidance)
+        e = mpjpe_mm(out, ws.positions[i], filled.astype(np.float64))
         best.append(e.min()); single.append(e[0])
-    return {"mpjpe_best": float(np.mean(best)), "mpjpe_single": float(np.mean(single))}
+        bone.append(K.bone_deviation(out[0], ws.positions[i], ws.known[i], filled))
+        floor.append(K.floor_penetration(out[0], filled))
+        acc.append(K.acceleration_mm(out[0], filled))
+    return {"best": np.array(best), "single": np.array(single), "bone": np.array(bone),
+            "floor": np.array(floor), "accel": np.array(acc)}
+
+
+def _real_kinematics(ws, idx) -> dict:
+    T, J = ws.known.shape[1:]
+    gap = completion_mask(T, J, GAP)
+    rows = [(K.bone_deviation(ws.positions[i], ws.positions[i], ws.known[i], ~gap & ws.known[i]),
+             K.floor_penetration(ws.positions[i], ~gap & ws.known[i]),
+             K.acceleration_mm(ws.positions[i], ~gap & ws.known[i])) for i in idx]
+    b, f, a = (np.array(c) for c in zip(*rows))
+    return {"bone_deviation": float(np.nanmean(b)), "floor_penetration": float(np.nanmean(f)), "accel_mm": float(np.nanmean(a))}
+
+
+def _summary(per: dict, labels: np.ndarray, actions: list[str], linear: np.ndarray) -> dict:
+    """Overall and per-class figures of :func:`_completion`'s per-window arrays."""
+    out = {"mpjpe_best": float(per["best"].mean()), "mpjpe_single": float(per["single"].mean()),
+           "bone_deviation": float(np.nanmean(per["bone"])), "floor_penetration": float(np.nanmean(per["floor"])),
+           "accel_mm": float(np.nanmean(per["accel"])), "per_class": {}}
+    for c in np.unique(labels):
+        sel = labels == c
+        out["per_class"][actions[c]] = {"windows": int(sel.sum()), "linear": float(linear[sel].mean()),
+                                        "best": float(per["best"][sel].mean()), "single": float(per["single"][sel].mean())}
+    out["classes_above_linear"] = sorted(k for k, v in out["per_class"].items() if v["best"] > v["linear"])
+    out["ratio_to_linear"] = out["mpjpe_best"] / float(linear.mean())
+    return out
 
 
 def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch: int = 40,
-              temperature: float = 1.0) -> np.ndarray:
-    """(len(idx), GEN_SAMPLES, T, J, 3) continuations of the first PREFIX frames."""
+              temperature: float = 1.0, guidance: float = 1.0, draws: int = GEN_SAMPLES) -> np.ndarray:
+    """(len(idx), draws, T, J, 3) continuations of the first PREFIX frames."""
     T, J = ws.known.shape[1:]
     pm = prediction_mask(T, J, PREFIX)
     gen = torch.Generator().manual_seed(seed)
     out = []
-    for s in range(0, len(idx), batch):
-        chunk = idx[s:s + batch]
-        pos = np.repeat(ws.positions[chunk], GEN_SAMPLES, 0)
-        mask = np.repeat(pm[None] & ws.known[chunk], GEN_SAMPLES, 0)
-        codes = None
-        if model.uses_actions:
-            codes = torch.stack([model.action_code(model.actions[a]) for a in np.repeat(labels[s:s + batch], GEN_SAMPLES)])
-        out.append(model.complete_windows(pos, mask, codes, gen, temperature).reshape(len(chunk), GEN_SAMPLES, T, J, 3))
+    step = max(1, batch // max(1, draws // GEN_SAMPLES))
+    for s in range(0, len(idx), step):
+        chunk = idx[s:s + step]
+        pos = np.repeat(ws.positions[chunk], draws, 0)
+        mask = np.repeat(pm[None] & ws.known[chunk], draws, 0)
+        codes = _codes(model, np.repeat(labels[s:s + step], draws))
+        out.append(model.complete_windows(pos, mask, codes, gen, temperature, guidance).reshape(len(chunk), draws, T, J, 3))
     return np.concatenate(out)
 
 
 def _generation_metrics(cl: EvalClassifier, gen: np.ndarray, known: np.ndarray, labels: np.ndarray,
-                        real_f: np.ndarray, real_y: np.ndarray) -> dict:
+                        ref_f: np.ndarray, ref_y: np.ndarray, spread: float) -> dict:
     N, S = gen.shape[:2]
     f, p = cl(gen.reshape(N * S, *gen.shape[2:]), np.repeat(known, S, 0))
     y = np.repeat(labels, S)
-    div = f.reshape(N, S, -1).std(axis=1).mean() if S > 1 else 0.0
-    return {"fid_g": fid(real_f, f), "fid_a": fid_per_class(real_f, real_y, f, y), "is": inception_score(p),
-            "diversity": float(div), "accuracy": float((p.argmax(1) == y).mean())}
+    div = float(f.reshape(N, S, -1).std(axis=1).mean()) if S > 1 else 0.0
+    return {"fid_g": fid(ref_f, f), "fid_a": fid_per_class(ref_f, ref_y, f, y), "is": inception_score(p),
+            "diversity": div, "diversity_norm": div / spread, "accuracy": float((p.argmax(1) == y).mean())}
 
 
 def _subset(n: int, max_windows: int | None, seed: int) -> np.ndarray:
@@ -172,19 +248,42 @@ def _subset(n: int, max_windows: int | None, seed: int) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(n, max_windows, replace=False))
 
 
-def _swap_labels(labels: np.ndarray, present: np.ndarray, seed: int) -> np.ndarray:
-    """For each window another label among those with test windows (action control)."""
+def _swap_labels(labels: np.ndarray, sets: np.ndarray, seed: int) -> np.ndarray:
+    """For each window another label among those with test windows *of the same dataset*
+    (a label of another dataset would be told apart by the dataset's look, not the action)."""
     rng = np.random.default_rng(seed + 1)
     out = labels.copy()
-    for i, a in enumerate(labels):
-        choices = present[present != a]
+    for i, (a, d) in enumerate(zip(labels, sets)):
+        choices = np.unique(labels[sets == d])
+        choices = choices[choices != a]
         out[i] = rng.choice(choices) if choices.size else a
     return out
 
 
+def _apd(model: MotionModel, ws, idx, labels, seed, temperature, guidance) -> dict:
+    """APD of APD_DRAWS prediction draws (mm) on the first APD_WINDOWS windows, and the real
+    reference: the same distance among canonicalised real windows of one class."""
+    T, J = ws.known.shape[1:]
+    sub = idx[:APD_WINDOWS]
+    draws = _generate(model, ws, sub, labels[:len(sub)], seed + 5, temperature=temperature, guidance=guidance, draws=APD_DRAWS)
+    pred = ~prediction_mask(T, J, PREFIX)
+    model_apd = [pairwise_distance_mm(d, (pred & ws.known[i]).astype(np.float64)) for d, i in zip(draws, sub)]
+    real = []
+    canon = np.stack([canonical_pose(ws.positions[i], ws.known[i]) for i in idx])
+    for c in np.unique(labels):
+        rows = np.flatnonzero(labels == c)[:APD_DRAWS]
+        if rows.size >= 2:
+            w = (pred & ws.known[idx[rows]].all(axis=0)).astype(np.float64)
+            real.append(pairwise_distance_mm(canon[rows], w))
+    return {"model": float(np.nanmean(model_apd)), "real_same_class": float(np.nanmean(real)) if real else float("nan"),
+            "windows": int(len(sub)), "draws": APD_DRAWS}
+
+
 def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int | None = None,
-             samples: int = 50, seed: int = 0, progress: bool = True, temperature: float = 1.0) -> dict:
-    """All metrics as a nested dict (see the module docstring); ``temperature`` for the CVAEs' draws."""
+             samples: int = 50, seed: int = 0, progress: bool = True, temperature: float = 1.0,
+             guidance: float = 1.0) -> dict:
+    """All metrics as a nested dict (see the module docstring); ``temperature`` and
+    ``guidance`` for the CVAEs' draws."""
     torch.manual_seed(seed)
     t0 = time.time()
     model = load_model(checkpoint)
@@ -193,70 +292,138 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     cl = EvalClassifier(classifier or ASSETS / "classifier_eval.pt")
     if cl.actions != model.actions:
         raise ModelError("the evaluation classifier and the model know different action labels")
-    data_cfg = dict(model.config["data"], cache=None)
-    test = load_windows(data_cfg, "test", model.actions, "position", stride=32)
-    idx = _subset(len(test), max_windows, seed)
+    data_cfg = dict(with_defaults(model.config)["data"], cache=None)
     say = print if progress else (lambda *a, **k: None)
+    splits = {"test": load_windows(data_cfg, "test", model.actions, "position", stride=32)}
+    if data_cfg["holdout_styles"]:
+        splits["style"] = load_windows(data_cfg, "style", model.actions, "position", stride=32)
+    test = splits["test"]
+    idx = _subset(len(test), max_windows, seed)
     say(f"evaluating on {len(idx)} of {len(test)} test windows ({samples} samples for completion)")
-    real_f, real_p = cl(test.positions[idx], test.known[idx])
-    real_y = test.actions[idx]
     train = load_windows(data_cfg, "train", model.actions, "position", stride=32)
     train_f, _ = cl(train.positions, train.known)
+    real_f, real_p = cl(test.positions[idx], test.known[idx])
+    real_y = test.actions[idx]
+    spread = float(real_f.std(axis=0).mean())
     res: dict = {
         "windows": int(len(idx)), "samples": samples, "gap": GAP, "prefix": PREFIX, "gen_samples": GEN_SAMPLES,
-        "checkpoint": str(model.path),
-        "real": {"fid_g_train_vs_test": fid(train_f, real_f), "fid_a_train_vs_test": fid_per_class(real_f, real_y, train_f, train.actions),
-                 "is": inception_score(real_p), "accuracy": float((real_p.argmax(1) == real_y).mean())},
+        "checkpoint": str(model.path), "temperature": temperature, "guidance": guidance,
+        "min_class_windows": MIN_CLASS_WINDOWS,
+        "real": {"fid_g_train_vs_test": fid(train_f, real_f),
+                 "fid_a_train_vs_test": fid_per_class(train_f, train.actions, real_f, real_y),
+                 "is": inception_score(real_p), "accuracy": float((real_p.argmax(1) == real_y).mean()),
+                 "feature_spread": spread},
+        "splits": {},
     }
-    # completion
-    T, J = test.known.shape[1:]
-    gap = completion_mask(T, J, GAP)
-    lin = [mpjpe_mm(linear_interpolation(test.positions[i], gap & test.known[i]), test.positions[i],
-                    (~gap & test.known[i]).astype(np.float64)) for i in idx]
-    res["completion"] = {"linear_interpolation": float(np.mean(lin))}
-    res["completion"]["model"] = _completion(model, test, idx, samples, seed, temperature)
-    say(f"  completion done ({time.time() - t0:.0f} s)")
-    if model_na is not None:
-        res["completion"]["noaction"] = _completion(model_na, test, idx, samples, seed, temperature)
+    for name, ws in splits.items():
+        sidx = idx if name == "test" else _subset(len(ws), max_windows, seed)
+        _, p = cl(ws.positions[sidx], ws.known[sidx])
+        T, J = ws.known.shape[1:]
+        gap = completion_mask(T, J, GAP)
+        lin = np.array([mpjpe_mm(linear_interpolation(ws.positions[i], gap & ws.known[i]), ws.positions[i],
+                                 (~gap & ws.known[i]).astype(np.float64)) for i in sidx])
+        labels = ws.actions[sidx]
+        entry = {"windows": int(len(sidx)), "classifier_accuracy": float((p.argmax(1) == labels).mean()),
+                 "linear_interpolation": float(lin.mean()), "real_kinematics": _real_kinematics(ws, sidx),
+                 "model": _summary(_completion(model, ws, sidx, samples, seed, temperature, guidance, progress),
+                                   labels, model.actions, lin)}
+        if model_na is not None:
+            entry["noaction"] = _summary(_completion(model_na, ws, sidx, samples, seed, temperature, 1.0, progress),
+                                         labels, model.actions, lin)
+        res["splits"][name] = entry
+        say(f"  completion on the {name} split done ({time.time() - t0:.0f} s)")
+    st = res["splits"]["test"]
+    res["completion"] = {"linear_interpolation": st["linear_interpolation"], "model": st["model"]}
+    if "noaction" in st:
+        res["completion"]["noaction"] = st["noaction"]
+    if "style" in res["splits"]:
+        res["style_vs_standard"] = res["splits"]["style"]["model"]["mpjpe_best"] / st["model"]["mpjpe_best"]
     # generation from the first frames
+    stages = _bar(range(4), "generation", progress)
     labels = test.actions[idx]
+    sets = test.datasets[idx] if test.datasets is not None else np.zeros(len(idx), np.int64)
     hold = last_pose_hold(test.positions[idx], PREFIX)[:, None]
-    res["generation"] = {
-        "last_pose_hold": _generation_metrics(cl, hold, test.known[idx], labels, real_f, real_y),
-        "model": _generation_metrics(cl, _generate(model, test, idx, labels, seed, temperature=temperature), test.known[idx],
-                                     labels, real_f, real_y),
-    }
-    res["generation"]["last_pose_hold"]["diversity"] = 0.0
-    swapped = _swap_labels(labels, np.unique(labels), seed)
-    g_sw = _generate(model, test, idx, swapped, seed + 2, temperature=temperature)
-    res["generation"]["model"]["accuracy_other_label"] = _generation_metrics(cl, g_sw, test.known[idx], swapped, real_f, real_y)["accuracy"]
+    gm = {"last_pose_hold": _generation_metrics(cl, hold, test.known[idx], labels, train_f, train.actions, spread)}
+    gm["last_pose_hold"]["diversity"] = gm["last_pose_hold"]["diversity_norm"] = 0.0
+    gm["model"] = _generation_metrics(cl, _generate(model, test, idx, labels, seed, temperature=temperature, guidance=guidance),
+                                      test.known[idx], labels, train_f, train.actions, spread)
+    _advance(stages)
+    swapped = _swap_labels(labels, sets, seed)
+    sw = _generation_metrics(cl, _generate(model, test, idx, swapped, seed + 2, temperature=temperature, guidance=guidance),
+                             test.known[idx], swapped, train_f, train.actions, spread)
+    moved = swapped != labels
+    gm["model"]["swapped"] = {"accuracy_within_dataset": sw["accuracy"], "fid_g": sw["fid_g"],
+                              "windows": int(moved.sum()), "chance": 1.0 / len(model.actions)}
+    gm["model"]["accuracy_other_label"] = sw["accuracy"]
+    _advance(stages)
+    gm["model"]["apd"] = _apd(model, test, idx, labels, seed, temperature, guidance)
+    _advance(stages)
     if model_na is not None:
-        res["generation"]["noaction"] = _generation_metrics(cl, _generate(model_na, test, idx, labels, seed, temperature=temperature),
-                                                            test.known[idx], labels, real_f, real_y)
+        gm["noaction"] = _generation_metrics(cl, _generate(model_na, test, idx, labels, seed, temperature=temperature),
+                                             test.known[idx], labels, train_f, train.actions, spread)
+    _advance(stages)
+    res["generation"] = gm
     res["seconds"] = round(time.time() - t0, 1)
     say(f"  generation done ({res['seconds']:.0f} s)")
     return res
 
 
+def _advance(stages) -> None:
+    if hasattr(stages, "update"):
+        stages.update(1)
+
+
+def _f(v, fmt=".1f") -> str:
+    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+
+
 def format_table(r: dict) -> str:
     """Markdown tables of an ``evaluate`` result."""
-    c, g = r["completion"], r["generation"]
-    lines = [f"Test windows: {r['windows']}; completion gap {r['gap']} frames, best of {r['samples']}; "
-             f"generation from {r['prefix']} frames, {r['gen_samples']} draws per window.", "",
-             "| Completion | MPJPE best-of-N (mm) | MPJPE one draw (mm) |", "|---|---|---|",
-             f"| linear interpolation | {c['linear_interpolation']:.1f} | {c['linear_interpolation']:.1f} |",
-             f"| CVAE w/ action | {c['model']['mpjpe_best']:.1f} | {c['model']['mpjpe_single']:.1f} |"]
-    if "noaction" in c:
-        lines.append(f"| CVAE w/o action | {c['noaction']['mpjpe_best']:.1f} | {c['noaction']['mpjpe_single']:.1f} |")
-    lines += ["", "| Generation | FID_g | FID_a | IS | Diversity | action acc. |", "|---|---|---|---|---|---|"]
+    g = r["generation"]
+    lines = [f"Completion: centred {r['gap']}-frame gap, best of {r['samples']} and one draw; generation from "
+             f"{r['prefix']} frames, {r['gen_samples']} draws per window; temperature {r.get('temperature', 1.0):g}, "
+             f"guidance {r.get('guidance', 1.0):g}. FID against the train windows; FID_a over classes with >= "
+             f"{r.get('min_class_windows', MIN_CLASS_WINDOWS)} windows.", ""]
+    for name, s in r["splits"].items():
+        title = {"test": "standard test split", "style": "style-disjoint split (held-out Bandai 1 styles)"}.get(name, name)
+        rk = s["real_kinematics"]
+        lines += [f"**{title}**: {s['windows']} windows; evaluation classifier accuracy on its real windows "
+                  f"{s['classifier_accuracy']:.3f}.", "",
+                  "| Completion | MPJPE best-of-N (mm) | MPJPE one draw (mm) | bone-length dev. | feet > 2 cm below floor | accel. (mm/frame^2) |",
+                  "|---|---|---|---|---|---|",
+                  f"| real frames | - | - | {_f(100 * rk['bone_deviation'], '.2f')} % | {_f(100 * rk['floor_penetration'], '.2f')} % | {_f(rk['accel_mm'])} |",
+                  f"| linear interpolation | {s['linear_interpolation']:.1f} | {s['linear_interpolation']:.1f} | - | - | - |"]
+        for key, label in (("model", "CVAE w/ action"), ("noaction", "CVAE w/o action")):
+            if key in s:
+                m = s[key]
+                lines.append(f"| {label} | {m['mpjpe_best']:.1f} | {m['mpjpe_single']:.1f} | {_f(100 * m['bone_deviation'], '.2f')} % | "
+                             f"{_f(100 * m['floor_penetration'], '.2f')} % | {_f(m['accel_mm'])} |")
+        m = s["model"]
+        lines += ["", f"Best-of-N / linear interpolation: {m['ratio_to_linear']:.2f}; classes above linear interpolation: "
+                  f"{', '.join(m['classes_above_linear']) or 'none'}.", "",
+                  "| class | windows | linear (mm) | best-of-N (mm) | one draw (mm) |", "|---|---|---|---|---|"]
+        lines += [f"| {k} | {v['windows']} | {v['linear']:.1f} | {v['best']:.1f} | {v['single']:.1f} |" for k, v in m["per_class"].items()]
+        lines.append("")
+    if "style_vs_standard" in r:
+        lines += [f"Style-disjoint / standard best-of-N MPJPE: {r['style_vs_standard']:.2f}.", ""]
     real = r["real"]
-    lines.append(f"| real test windows (train vs test FID) | {real['fid_g_train_vs_test']:.2f} | {real['fid_a_train_vs_test']:.2f} | {real['is']:.2f} | - | {real['accuracy']:.3f} |")
+    lines += ["| Generation | FID_g | FID_a | IS | Diversity | Diversity / real spread | action acc. |", "|---|---|---|---|---|---|---|",
+              f"| real test windows (train vs test FID) | {real['fid_g_train_vs_test']:.2f} | {_f(real['fid_a_train_vs_test'], '.2f')} | "
+              f"{real['is']:.2f} | - | - | {real['accuracy']:.3f} |"]
     names = {"last_pose_hold": "last-pose hold", "noaction": "CVAE w/o action", "model": "CVAE w/ action"}
     for key in ("last_pose_hold", "noaction", "model"):
         if key in g:
             m = g[key]
-            lines.append(f"| {names[key]} | {m['fid_g']:.2f} | {m['fid_a']:.2f} | {m['is']:.2f} | {m['diversity']:.3f} | {m['accuracy']:.3f} |")
-    if "accuracy_other_label" in g["model"]:
-        lines += ["", f"Action control: asked for a label other than the window's own, the classifier "
-                  f"finds the requested label in {g['model']['accuracy_other_label']:.3f} of the draws."]
+            lines.append(f"| {names[key]} | {m['fid_g']:.2f} | {_f(m['fid_a'], '.2f')} | {m['is']:.2f} | {m['diversity']:.3f} | "
+                         f"{m.get('diversity_norm', float('nan')):.3f} | {m['accuracy']:.3f} |")
+    m = g["model"]
+    if "swapped" in m:
+        sw = m["swapped"]
+        lines += ["", f"Action control: asked for another label of the window's own dataset ({sw['windows']} windows), the "
+                  f"classifier finds the requested label in {sw['accuracy_within_dataset']:.3f} of the draws (chance about "
+                  f"{sw['chance']:.3f}); FID_g of those draws {sw['fid_g']:.2f} (own label {m['fid_g']:.2f})."]
+    if "apd" in m:
+        a = m["apd"]
+        lines += ["", f"APD of {a['draws']} prediction draws ({a['windows']} windows): {_f(a['model'])} mm; real windows of "
+                  f"one class: {_f(a['real_same_class'])} mm."]
     return "\n".join(lines)

@@ -12,6 +12,8 @@
 
 Sequences are channels-first: ``x: (B, K, T)`` with K = 3 * J normalised features (see
 :mod:`humotion.model.features`), masks ``m: (B, K, T)`` float {0, 1}, actions ``(B, A)`` one-hot.
+The all-zero action code is the "no label" code (the AAM's embedding has no bias), which a
+model trained with label dropout knows; classifier-free guidance mixes the two decodings.
 """
 
 from __future__ import annotations
@@ -53,9 +55,11 @@ class MotionDecoder(nn.Module):
     """z (B, Z, T/2^levels) + encoder-A features -> X_hat (B, K, T)."""
 
     def __init__(self, out_channels: int, channels: int, latent_channels: int, levels: int,
-                 num_actions: int, embed_dim: int, heads: int, cross_attention: bool):
+                 num_actions: int, embed_dim: int, heads: int, cross_attention: bool,
+                 concat_condition: bool = True):
         super().__init__()
-        self.inp = nn.Conv1d(latent_channels + channels, channels, 3, padding=1)
+        self.concat_condition = concat_condition
+        self.inp = nn.Conv1d(latent_channels + (channels if concat_condition else 0), channels, 3, padding=1)
         self.blocks = nn.ModuleList([AAMResConv(channels, num_actions, embed_dim) for _ in range(levels + 1)])
         self.attn = nn.ModuleList([SelfCrossAttention(channels, heads, cross_attention) for _ in range(levels + 1)])
         self.ups = nn.ModuleList([nn.Conv1d(channels, channels, 3, padding=1) for _ in range(levels)])
@@ -63,7 +67,7 @@ class MotionDecoder(nn.Module):
 
     def forward(self, z: torch.Tensor, enc_feats: list[torch.Tensor], action: torch.Tensor | None) -> torch.Tensor:
         coarse_first = enc_feats[::-1]
-        h = self.inp(torch.cat([z, coarse_first[0]], dim=1))
+        h = self.inp(torch.cat([z, coarse_first[0]], dim=1) if self.concat_condition else z)
         for level, (block, attn) in enumerate(zip(self.blocks, self.attn)):
             h = block(h, action)
             h = attn(h, coarse_first[level])
@@ -81,17 +85,43 @@ class MotionCVAE(nn.Module):
         latent_channels: Z, channels of the latent sequence.
         levels: number of 2x temporal down-samplings (T must be divisible by 2**levels).
         num_actions: A; 0 builds the model without action labels (no AAM).
+        concat_condition: the decoder's input is z beside the coarsest encoder-A features
+            (False: z alone, the visible frames reach the decoder by cross-attention only, so
+            it must use z for what they do not say).
+        residual: the decoder output is a correction added to the per-channel linear
+            interpolation of the given entries (:func:`interpolate_given`), initialised to 0.
     """
 
     def __init__(self, features: int = 63, channels: int = 64, latent_channels: int = 16, levels: int = 3,
-                 num_actions: int = 0, embed_dim: int = 32, heads: int = 4, cross_attention: bool = True):
+                 num_actions: int = 0, embed_dim: int = 32, heads: int = 4, cross_attention: bool = True,
+                 concat_condition: bool = True, residual: bool = False):
         super().__init__()
         self.features = features
         self.levels = levels
         self.num_actions = num_actions
+        self.residual = residual
         self.encoder_a = MotionEncoder(2 * features, channels, latent_channels, levels)
         self.encoder_b = MotionEncoder(2 * features, channels, latent_channels, levels)
-        self.decoder = MotionDecoder(features, channels, latent_channels, levels, num_actions, embed_dim, heads, cross_attention)
+        self.decoder = MotionDecoder(features, channels, latent_channels, levels, num_actions, embed_dim, heads,
+                                     cross_attention, concat_condition)
+        if residual:
+            nn.init.zeros_(self.decoder.out.weight)
+            nn.init.zeros_(self.decoder.out.bias)
+
+    def decode(self, z: torch.Tensor, feats: list[torch.Tensor], x: torch.Tensor, m: torch.Tensor,
+               action: torch.Tensor | None, guidance: float = 1.0) -> torch.Tensor:
+        """X_hat (B, K, T) from z, encoder-A features and the given entries ``x * m``.
+
+        ``guidance`` w is classifier-free guidance: D(z, null) + w (D(z, a) - D(z, null)),
+        the null code all zeros; w = 1 is the plain conditional decoder (one pass)."""
+        if action is not None and guidance != 1.0:
+            both = self.decoder(torch.cat([z, z]), [torch.cat([f, f]) for f in feats],
+                                torch.cat([action, torch.zeros_like(action)]))
+            cond, null = both.chunk(2)
+            out = null + guidance * (cond - null)
+        else:
+            out = self.decoder(z, feats, action)
+        return out + interpolate_given(x, m) if self.residual else out
 
     def prior(self, x: torch.Tensor, m: torch.Tensor):
         """p(z | X_i) from the visible regions: returns (encoder-A features, mu_p, logvar_p)."""
@@ -102,12 +132,14 @@ class MotionCVAE(nn.Module):
         _, mu, logvar = self.encoder_b(torch.cat([x * missing, missing], dim=1))
         return mu, logvar
 
-    def forward(self, x: torch.Tensor, m: torch.Tensor, valid: torch.Tensor, action: torch.Tensor | None):
+    def forward(self, x: torch.Tensor, m: torch.Tensor, valid: torch.Tensor, action: torch.Tensor | None,
+                gen_action: torch.Tensor | None = None):
         """Both training paths.
 
         Args:
             x: (B, K, T) ground truth (invalid entries 0); m: (B, K, T) visible mask (subset of
-            ``valid``); valid: (B, K, T) entries the ground truth has; action: (B, A) or None.
+            ``valid``); valid: (B, K, T) entries the ground truth has; action: (B, A) or None;
+            gen_action: (B, A) the label the generative path is asked for (default ``action``).
         Returns:
             dict with ``gen`` and ``rec`` (B, K, T) raw decoder outputs of the generative
             (z ~ p) and reconstructive (z ~ q) paths, and mu/logvar of p and q.
@@ -116,24 +148,45 @@ class MotionCVAE(nn.Module):
         mu_q, logvar_q = self.posterior(x, (1.0 - m) * valid)
         z_p = gaussian_sample(mu_p, logvar_p)
         z_q = gaussian_sample(mu_q, logvar_q)
-        gen = self.decoder(z_p, feats, action)
-        rec = self.decoder(z_q, feats, action)
+        gen = self.decode(z_p, feats, x, m, action if gen_action is None else gen_action)
+        rec = self.decode(z_q, feats, x, m, action)
         return {"gen": gen, "rec": rec, "mu_p": mu_p, "logvar_p": logvar_p, "mu_q": mu_q, "logvar_q": logvar_q}
 
     @torch.no_grad()
     def generate(self, x: torch.Tensor, m: torch.Tensor, action: torch.Tensor | None,
                  generator: torch.Generator | None = None, raw: bool = False,
-                 temperature: float = 1.0) -> torch.Tensor:
+                 temperature: float = 1.0, guidance: float = 1.0) -> torch.Tensor:
         """Test path: z ~ p(z | X_i), decode, keep the given values: M*X + (1-M)*X_hat.
 
         x, m: (B, K, T); action: (B, A) or None. Returns (B, K, T); with ``raw`` the decoder
         output X_hat itself (for callers that paste the given values back themselves).
-        ``temperature`` scales the prior's standard deviation (more varied draws above 1).
+        ``temperature`` scales the prior's standard deviation (more varied draws above 1);
+        ``guidance`` is the classifier-free guidance scale (see :meth:`decode`).
         """
         feats, mu_p, logvar_p = self.prior(x, m)
         z = gaussian_sample(mu_p, logvar_p, generator, temperature)
-        x_hat = self.decoder(z, feats, action)
+        x_hat = self.decode(z, feats, x, m, action, guidance)
         return x_hat if raw else torch.where(m > 0.5, x, x_hat)
+
+
+def interpolate_given(x: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
+    """Per-channel linear interpolation along time through the given entries.
+
+    x, m: (B, K, T), m {0, 1}. Returns (B, K, T): the given values where m is 1, between two
+    given frames the straight line through them, before the first / after the last the
+    nearest given value held, 0 for a channel never given.
+    """
+    T = x.shape[-1]
+    t = torch.arange(T, device=x.device).expand_as(x)
+    given = m > 0.5
+    prev = torch.where(given, t, torch.full_like(t, -1)).cummax(dim=2).values
+    nxt = torch.where(given, t, torch.full_like(t, T)).flip(2).cummin(dim=2).values.flip(2)
+    has_prev, has_next = prev >= 0, nxt < T
+    vp = x.gather(2, prev.clamp(0, T - 1))
+    vn = x.gather(2, nxt.clamp(0, T - 1))
+    w = ((t - prev) / (nxt - prev).clamp_min(1)).to(x.dtype)
+    inside = vp + w * (vn - vp)
+    return torch.where(has_prev & has_next, inside, torch.where(has_prev, vp, torch.where(has_next, vn, torch.zeros_like(x))))
 
 
 class MotionDiscriminator(nn.Module):
@@ -252,6 +305,8 @@ def cvae_from_config(model_cfg: dict, num_actions: int, features: int = 63) -> M
         embed_dim=model_cfg["embed_dim"],
         heads=model_cfg["heads"],
         cross_attention=model_cfg["cross_attention"],
+        concat_condition=model_cfg.get("concat_condition", True),
+        residual=model_cfg.get("residual", False),
     )
 
 

@@ -19,7 +19,7 @@ import torch
 from humotion.errors import InputError, ModelError
 from humotion.fileio import load_npz
 from humotion.model import checkpoint as ckpt
-from humotion.model.config import root_mode
+from humotion.model.config import root_mode, with_defaults
 from humotion.model.data import from_tensor, to_tensor
 from humotion.model.features import anchor, fill_pelvis, from_features, to_features
 from humotion.model.networks import cvae_from_config
@@ -90,7 +90,7 @@ class MotionModel:
     def __init__(self, export: dict, path=None):
         if export.get("kind") != "cvae":
             raise ModelError(f"{path}: not a CVAE checkpoint (kind={export.get('kind')!r})")
-        cfg = export["config"]
+        cfg = with_defaults(export["config"])
         self.path = path
         self.config = cfg
         self.actions: list[str] = list(export["actions"])
@@ -111,13 +111,20 @@ class MotionModel:
         self.blend = True  # residual blending at gap edges (see blend_residuals)
 
     # -- labels -------------------------------------------------------------------------
+    @property
+    def knows_no_label(self) -> bool:
+        """Whether the model was trained with label dropout, so the all-zero code means
+        "no label" (and classifier-free guidance has an unconditional branch to push from)."""
+        return self.uses_actions and self.config["train"]["label_dropout"] > 0
+
     def action_code(self, action: str | None) -> torch.Tensor | None:
-        """(A,) one-hot code of ``action``; the uniform mixture for None; None without labels."""
+        """(A,) one-hot code of ``action``; for None the no-label code (zeros) of a model
+        trained with label dropout, else the uniform mixture; None without labels."""
         if not self.uses_actions:
             return None
         A = len(self.actions)
         if action is None:
-            return torch.full((A,), 1.0 / A)
+            return torch.zeros(A) if self.knows_no_label else torch.full((A,), 1.0 / A)
         if action not in self.actions:
             raise ModelError(f"unknown action label {action!r}; known: {', '.join(self.actions)}")
         return torch.nn.functional.one_hot(torch.tensor(self.actions.index(action)), A).float()
@@ -125,12 +132,13 @@ class MotionModel:
     # -- core: a batch of windows --------------------------------------------------------
     @torch.no_grad()
     def complete_windows(self, positions: np.ndarray, mask: np.ndarray, codes: torch.Tensor | None,
-                         generator: torch.Generator | None = None, temperature: float = 1.0) -> np.ndarray:
+                         generator: torch.Generator | None = None, temperature: float = 1.0,
+                         guidance: float = 1.0) -> np.ndarray:
         """Fill B windows once each.
 
         Args:
             positions: (B, W, J, 3) world metres (missing entries ignored); mask: (B, W, J) bool.
-            codes: (B, A) action codes or None.
+            codes: (B, A) action codes or None; guidance: classifier-free guidance scale.
         Returns:
             (B, W, J, 3) float32 world locations; given entries equal the input bit for bit.
         """
@@ -148,7 +156,8 @@ class MotionModel:
                 frames[r] = fr
             feats[rows], known[rows] = f, k
         x, m = to_tensor(feats, known, self.norm)
-        out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend, temperature=temperature), self.norm)
+        out = from_tensor(self.net.generate(x, m, codes, generator, raw=self.blend, temperature=temperature,
+                                                guidance=guidance), self.norm)
         world = np.empty_like(positions)
         for rows in groups:
             b = rows[0]
@@ -160,7 +169,7 @@ class MotionModel:
 
     # -- public API ---------------------------------------------------------------------
     def sample(self, partial: Motion, n: int = 1, action: str | None = None, seed: int | None = None,
-               temperature: float = 1.0) -> list[Motion]:
+               temperature: float = 1.0, guidance: float = 1.0) -> list[Motion]:
         """``n`` full motions that keep what ``partial`` gives.
 
         Args:
@@ -171,8 +180,12 @@ class MotionModel:
                 model knows it, else an even mixture of all labels. Ignored by a model
                 trained without labels.
             seed: makes the draw repeatable.
-            temperature: scale of the prior's spread: 1 draws as trained; 3 gives about 2.8x
-                the diversity at the same FID and action accuracy (measured: MODEL_CARD.md).
+            temperature: scale of the prior's spread: 1 draws as trained (the bundled model's
+                draws differ little at 1; see MODEL_CARD.md).
+            guidance: classifier-free guidance scale w: the decoder's output is
+                D(z, none) + w (D(z, action) - D(z, none)); 1 is the plain conditional model,
+                above 1 pushes the motion further towards ``action``. Meant for models trained
+                with label dropout (``train.label_dropout``); costs a second decoder pass.
         Returns:
             n Motions (T, 21, 3) in the input's world frame, mask all True, ``meta["given"]``
             the input mask.
@@ -180,6 +193,8 @@ class MotionModel:
         partial = self._check(partial, n)
         if not (np.isfinite(temperature) and temperature > 0):
             raise InputError(f"temperature must be a positive number, got {temperature}", field="temperature")
+        if not (np.isfinite(guidance) and 0 <= guidance <= 20):
+            raise InputError(f"guidance must be a number in [0, 20], got {guidance}", field="guidance")
         if action is None and partial.action in self.actions:
             action = partial.action
         code = self.action_code(action)
@@ -201,7 +216,7 @@ class MotionModel:
             if start > 0:  # condition on the overlap already synthesized
                 wp[:, :OVERLAP] = out[:, start:start + OVERLAP]
                 wm[:, :OVERLAP] = True
-            filled = self.complete_windows(wp, wm, codes, gen, temperature)
+            filled = self.complete_windows(wp, wm, codes, gen, temperature, guidance)
             out[:, start:stop] = filled[:, : stop - start]
             if stop >= T:
                 break

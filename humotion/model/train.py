@@ -8,7 +8,14 @@
 * ``last.pt`` (full training state) written atomically every ``checkpoint_every`` steps and
   at the end; a new run in the same ``out_dir`` resumes from it (unless ``fresh``);
 * stops at ``max_steps`` or after ``max_minutes`` of wall time (summed over resumes);
-* writes the small inference export ``model.pt`` at the end.
+* writes the small inference export ``model.pt`` at the end;
+* on CUDA, bfloat16 autocast (``train.amp``); on CPU, float32 with ``train.threads`` threads.
+
+The CVAE options of issue 12 (config fields, all off by default): per-sample KL with free
+bits and a beta schedule (``loss.reduction: sample``), the KL per term in nats and the
+active latent units in the log; label dropout (for classifier-free guidance) and random
+relabelling of the generative path with the classification loss on the requested label;
+bone-length and floor terms; mirroring / bone scaling / short prefixes in the batches.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from humotion.fileio import atomic_write
 from humotion.model.config import root_mode
 from humotion.model import checkpoint as ckpt
 from humotion.model import losses as L
-from humotion.model.data import BatchSampler, action_labels, fit_normalizer, load_windows
+from humotion.model.data import BatchSampler, action_labels, fit_normalizer, labels_by_dataset, load_windows
 from humotion.model.networks import MotionDiscriminator, classifier_from_config, cvae_from_config
 from humotion.motion.preprocess import Normalizer
 
@@ -43,9 +50,9 @@ class _Discriminators(nn.Module):
         self.d_a = MotionDiscriminator(features, channels, num_actions)
         self.d_b = MotionDiscriminator(features, channels, num_actions)
 
-    def forward(self, real, gen, rec, action):
+    def forward(self, real, gen, rec, action, gen_action=None):
         s_real_a, _ = self.d_a(real, action)
-        s_gen, _ = self.d_a(gen, action)
+        s_gen, _ = self.d_a(gen, action if gen_action is None else gen_action)
         s_real_b, f_real_b = self.d_b(real, action)
         s_rec, f_rec = self.d_b(rec, action)
         return s_real_a, s_gen, s_real_b, s_rec, f_real_b, f_rec
@@ -118,6 +125,12 @@ class _Log:
             w.writerow(row)
 
 
+def _device_name(device: torch.device) -> str:
+    if device.type == "cuda":
+        return f"cuda ({torch.cuda.get_device_name(device)})"
+    return f"cpu ({torch.get_num_threads()} thread(s))"
+
+
 def _stop_now(step: int, max_steps: int, elapsed: float, max_minutes, world: int, device) -> bool:
     stop = step >= max_steps or (max_minutes is not None and elapsed >= 60.0 * max_minutes)
     if world > 1:
@@ -155,10 +168,13 @@ class _Trainer:
         torch.manual_seed(cfg["seed"] * 1000 + rank)
         self.actions = action_labels(cfg["data"])
         self.root = root_mode(cfg)
-        self.train_ws = load_windows(cfg["data"], "train", self.actions, self.root)
+        self.train_ws = load_windows(cfg["data"], "train", self.actions, self.root, augment=True)
         self.norm = fit_normalizer(self.train_ws)
-        self.sampler = BatchSampler(self.train_ws, self.norm, len(self.actions), cfg["train"]["batch_size"],
-                                    cfg["seed"], cfg["train"]["balance"], rank, world)
+        tc = cfg["train"]
+        aug = {k: tc[k] for k in ("short_prefix", "mirror", "bone_scale")} if self.kind == "cvae" else {"mirror": tc["mirror"]}
+        self.sampler = BatchSampler(self.train_ws, self.norm, len(self.actions), tc["batch_size"],
+                                    cfg["seed"], tc["balance"], rank, world, aug=aug, labels=self.actions)
+        self.amp = bool(tc["amp"]) and device.type == "cuda"
         self.build()
         self.step, self.elapsed = 0, 0.0
         self.last = out_dir / "last.pt"
@@ -225,7 +241,12 @@ class _Trainer:
 
     def _export_base(self) -> dict:
         return {"format": ckpt.FORMAT, "kind": self.kind, "config": self.cfg, "actions": self.actions,
-                "normalizer": _norm_dict(self.norm), "step": self.step, "elapsed": self.elapsed}
+                "normalizer": _norm_dict(self.norm), "step": self.step, "elapsed": self.elapsed,
+                "device": _device_name(self.device), "world_size": self.world}
+
+    def autocast(self):
+        """bfloat16 autocast on CUDA when ``train.amp`` (no loss scaling needed), else a no-op."""
+        return torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.amp)
 
 
 class _ClassifierTrainer(_Trainer):
@@ -242,8 +263,9 @@ class _ClassifierTrainer(_Trainer):
         x, valid, _, a, _ = self.sampler()
         x, y = x.to(self.device), a.argmax(1).to(self.device)
         self.ddp.train()
-        logits = self.ddp(x)
-        loss = F.cross_entropy(logits, y)
+        with self.autocast():
+            logits = self.ddp(x)
+            loss = F.cross_entropy(logits.float(), y)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         self.opt.step()
@@ -260,14 +282,29 @@ class _ClassifierTrainer(_Trainer):
         return {**self._export_base(), "state": self.net.state_dict()}
 
 
+def a_d(act, a):
+    """The label a discriminator sees: the window's own (``a``) where the generator's was
+    dropped, so D_A / D_B stay conditioned; None without labels."""
+    if act is None:
+        return None
+    dropped = act.sum(dim=1, keepdim=True) == 0
+    return torch.where(dropped, a, act)
+
+
 class _CVAETrainer(_Trainer):
     """Both CVAE paths, D_A / D_B, and the frozen pre-trained classifier of Eq. (10)."""
 
     kind = "cvae"
 
     def build(self):
+        from humotion.motion.canonical import CANONICAL_JOINTS
+
         cfg, A = self.cfg, len(self.actions)
         self.use_actions = cfg["model"]["actions"]
+        self.same_set = labels_by_dataset(self.train_ws, A)
+        self.norm_std = torch.from_numpy(self.norm.std)[None, :, None]
+        self.norm_mean = torch.from_numpy(self.norm.mean)[None, :, None]
+        self.feet = [CANONICAL_JOINTS.index(n) for n in ("l_ankle", "l_toe", "r_ankle", "r_toe")]
         self.gen = cvae_from_config(cfg["model"], A).to(self.device)
         self.disc = _Discriminators(63, cfg["model"]["disc_channels"], A if self.use_actions else 0).to(self.device)
         self.g = _wrap(self.gen, self.world, self.device)
@@ -307,47 +344,118 @@ class _CVAETrainer(_Trainer):
         xc = (x * self.cl_scale + self.cl_shift) * valid
         return F.softmax(self.classifier(xc), dim=1)
 
+    def _labels(self, a: torch.Tensor):
+        """Label dropout and relabelling of one batch.
+
+        Returns (act: (B, A) the label both paths get, zeros where dropped; gen_act: the label
+        the generative path is asked for; relabelled: (B,) 1 where that is another label of the
+        window's dataset) -- or Nones without labels."""
+        if not self.use_actions:
+            return None, None, None
+        tc, rng, B = self.cfg["train"], self.sampler.rng, a.shape[0]
+        keep = torch.from_numpy((rng.random(B) >= tc["label_dropout"]).astype(np.float32)).to(a.device)
+        act = a * keep[:, None]
+        relabel = np.zeros(B, np.float32)
+        gen_act = act.clone()
+        if tc["relabel"] > 0:
+            sets = self.train_ws.datasets[self.sampler.last_idx] if self.train_ws.datasets is not None else np.zeros(B, int)
+            own = a.argmax(1).cpu().numpy()
+            for b in np.flatnonzero(rng.random(B) < tc["relabel"]):
+                others = self.same_set[sets[b]][self.same_set[sets[b]] != own[b]]
+                if others.size:
+                    gen_act[b] = F.one_hot(torch.tensor(int(rng.choice(others))), a.shape[1]).float()
+                    relabel[b] = 1.0
+        return act, gen_act, torch.from_numpy(relabel).to(a.device)
+
+    def _world(self, xn: torch.Tensor) -> torch.Tensor:
+        """Normalised (B, K, T) -> feature units (B, J, 3, T) metres."""
+        std = self.norm_std.to(xn.device)
+        mean = self.norm_mean.to(xn.device)
+        B, K, T = xn.shape
+        return (xn * std + mean).view(B, K // 3, 3, T)
+
+    def _kinematic_terms(self, out_c: torch.Tensor, x: torch.Tensor, valid: torch.Tensor, height: torch.Tensor) -> dict:
+        """Bone-length error (metres) against the window's own bones, and the depth of the feet
+        below the floor (world pelvis height at the anchor + the synthesized root path)."""
+        from humotion.motion.canonical import CANONICAL
+
+        lam, terms = self.cfg["loss"], {}
+        f = self._world(out_c)
+        vj = valid[:, ::3]
+        if lam["lambda_bone"] > 0:
+            terms["bone"] = L.bone_length_error(f, self._world(x), vj, CANONICAL.parents)
+        if lam["lambda_floor"] > 0 and self.root != "none":
+            root_z = f[:, 0, 2].cumsum(dim=1) if self.root == "velocity" else f[:, 0, 2]  # (B, T), anchor frame 0
+            feet_z = height.to(f.device)[:, None, None] + root_z[:, None] + f[:, self.feet, 2]
+            terms["floor"] = L.floor_penetration(feet_z)
+        return terms
+
     def compute_terms(self, x, valid, m, a):
-        """Every loss term of Eq. (4)-(10) for one batch; returns (terms, gen_c, rec_c)."""
+        """Every loss term of Eq. (4)-(10) (and the options above) for one batch; returns
+        (terms, gen_c, rec_c, act, gen_act, relabelled, extra log values)."""
         lam = self.cfg["loss"]
-        act = a if self.use_actions else None
-        out = self.g(x, m, valid, act)
+        act, gen_act, relabelled = self._labels(a)
+        out = self.g(x, m, valid, act, gen_act)
         gen_c = valid * (m * x + (1 - m) * out["gen"])
         rec_c = valid * (m * x + (1 - m) * out["rec"])
         missing = 1.0 - m.sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1.0)
-        terms = {
-            "kl_g": L.kl_gaussians(out["mu_q"], out["logvar_q"], out["mu_p"], out["logvar_p"]),
-            "kl_p": L.kl_to_smooth_prior(out["mu_q"], out["logvar_q"], L.sigma_of_missing(missing, lam["sigma_min"])),
-            "m_r": L.masked_l1(out["rec"], x, valid),
-            "m_g": L.masked_l1(out["gen"], x, m),
-        }
-        return terms, gen_c, rec_c, act
+        sigma = L.sigma_of_missing(missing, lam["sigma_min"])
+        w_rec = (1.0 - m) * valid if lam["recon_missing_only"] else valid
+        log = {"au": float(L.active_units(out["mu_q"]))}
+        if lam["reduction"] == "entry":
+            terms = {
+                "kl_g": L.kl_gaussians(out["mu_q"], out["logvar_q"], out["mu_p"], out["logvar_p"]),
+                "kl_p": L.kl_to_smooth_prior(out["mu_q"], out["logvar_q"], sigma),
+                "m_r": L.masked_l1(out["rec"], x, w_rec),
+                "m_g": L.masked_l1(out["gen"], x, m),
+            }
+        else:
+            per_entry = 1.0 / x[0].numel()  # both sums over K * T, so the lambdas keep their scale
+            logvar_s = (2.0 * torch.log(sigma)).view(-1, 1, 1).expand_as(out["mu_q"])
+            kl_g_obj, kl_g = L.kl_free_bits(L.kl_elements(out["mu_q"], out["logvar_q"], out["mu_p"], out["logvar_p"]), lam["free_bits"])
+            kl_p_obj, kl_p = L.kl_free_bits(L.kl_elements(out["mu_q"], out["logvar_q"], torch.zeros_like(out["mu_q"]), logvar_s), lam["free_bits"])
+            terms = {"kl_g": kl_g * per_entry, "kl_p": kl_p * per_entry,
+                     "kl_g_obj": kl_g_obj * per_entry, "kl_p_obj": kl_p_obj * per_entry,
+                     "m_r": L.summed_l1(out["rec"], x, w_rec), "m_g": L.summed_l1(out["gen"], x, m)}
+            log.update(kl_g_nats=kl_g.item(), kl_p_nats=kl_p.item())
+        for name, out_c in (("gen", gen_c), ("rec", rec_c)):
+            for k, v in self._kinematic_terms(out_c, x, valid, self.sampler.height).items():
+                terms[k] = terms.get(k, 0.0) + v
+        return terms, gen_c, rec_c, act, gen_act, relabelled, log
 
     def train_step(self):
         lam = self.cfg["loss"]
-        x, valid, m, a, _ = self.sampler()
+        x, valid, m, a, idx = self.sampler()
+        self.sampler.last_idx = idx
         x, valid, m, a = (t.to(self.device) for t in (x, valid, m, a))
         self.g.train()
-        terms, gen_c, rec_c, act = self.compute_terms(x, valid, m, a)
-        # discriminator step (LSGAN for both)
-        s_real_a, s_gen, s_real_b, s_rec, _, _ = self.d(x, gen_c.detach(), rec_c.detach(), act)
-        loss_d = L.lsgan_discriminator(s_real_a, s_gen) + L.lsgan_discriminator(s_real_b, s_rec)
+        with self.autocast():
+            terms, gen_c, rec_c, act, gen_act, relabelled, log = self.compute_terms(x, valid, m, a)
+            # discriminator step (LSGAN for both)
+            s_real_a, s_gen, s_real_b, s_rec, _, _ = self.d(x, gen_c.detach(), rec_c.detach(), a_d(act, a), a_d(gen_act, a))
+            loss_d = L.lsgan_discriminator(s_real_a.float(), s_gen.float()) + L.lsgan_discriminator(s_real_b.float(), s_rec.float())
         self.opt_d.zero_grad(set_to_none=True)
         loss_d.backward()
         self.opt_d.step()
         # generator step
-        _, s_gen, _, _, f_real_b, f_rec = self.d(x, gen_c, rec_c, act)
-        terms["ad_g"] = L.lsgan_generator(s_gen)
-        terms["ad_r"] = L.feature_matching(f_rec, f_real_b)
-        if self.classifier is not None:
-            real_scores = self._scores(x, valid).detach()
-            terms["c"] = L.classification_l1(self._scores(gen_c, valid), real_scores) + \
-                L.classification_l1(self._scores(rec_c, valid), real_scores)
-        loss = L.generator_objective(terms, lam)
+        with self.autocast():
+            _, s_gen, _, _, f_real_b, f_rec = self.d(x, gen_c, rec_c, a_d(act, a), a_d(gen_act, a))
+            terms["ad_g"] = L.lsgan_generator(s_gen.float())
+            terms["ad_r"] = L.feature_matching([f.float() for f in f_rec], [f.float() for f in f_real_b])
+            if self.classifier is not None:
+                real_scores = self._scores(x, valid).detach()
+                own = None if relabelled is None else 1.0 - relabelled
+                terms["c"] = L.classification_l1(self._scores(gen_c, valid), real_scores, own) + \
+                    L.classification_l1(self._scores(rec_c, valid), real_scores)
+                if relabelled is not None and relabelled.sum() > 0:
+                    terms["c"] = terms["c"] + L.requested_label_nll(self._scores(gen_c, valid), gen_act, relabelled)
+            kl_weight = L.beta(self.step, lam["beta_schedule"], lam["beta_steps"])
+            loss = L.generator_objective({k: v.float() if torch.is_tensor(v) else v for k, v in terms.items()}, lam, kl_weight)
         self.opt_g.zero_grad(set_to_none=True)
         loss.backward()
         self.opt_g.step()
-        return {"loss": loss.item(), "d": loss_d.item(), **{k: v.item() for k, v in terms.items()}}
+        log["beta"] = kl_weight
+        return {"loss": loss.item(), "d": loss_d.item(), **{k: float(v.detach()) if torch.is_tensor(v) else float(v) for k, v in terms.items()}, **log}
 
     def state(self):
         return {"gen": self.gen.state_dict(), "disc": self.disc.state_dict(),

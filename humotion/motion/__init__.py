@@ -1,8 +1,16 @@
-"""Human motion data: skeletons, joint-location sequences, readers and writers, masks, datasets."""
+"""Human motion data: skeletons, joint-location sequences, readers and writers, masks, datasets.
 
-from humotion.motion.canonical import CANONICAL, CANONICAL_JOINTS, to_canonical
-from humotion.motion.motion import Motion
-from humotion.motion.robot_motion import RobotMotion
-from humotion.motion.skeleton import Skeleton
+The names below are imported on first use (``import humotion.motion`` loads no numpy).
+"""
+
+from humotion import lazy_attributes
 
 __all__ = ["CANONICAL", "CANONICAL_JOINTS", "Motion", "RobotMotion", "Skeleton", "to_canonical"]
+__getattr__, __dir__ = lazy_attributes(__name__, {
+    "CANONICAL": "humotion.motion.canonical:CANONICAL",
+    "CANONICAL_JOINTS": "humotion.motion.canonical:CANONICAL_JOINTS",
+    "to_canonical": "humotion.motion.canonical:to_canonical",
+    "Motion": "humotion.motion.motion:Motion",
+    "RobotMotion": "humotion.motion.robot_motion:RobotMotion",
+    "Skeleton": "humotion.motion.skeleton:Skeleton",
+})

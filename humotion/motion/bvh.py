@@ -311,37 +311,56 @@ def _forward_kinematics(joints: list[_Joint], data: np.ndarray) -> np.ndarray:
     """
     T = data.shape[0]
     channels = np.ascontiguousarray(data.T)  # (C, T): each channel one contiguous row
-    is_rot = np.array([ch.endswith("rotation") for j in joints for ch in j.channels])
+    parents = {joint.parent for joint in joints}
+    # only the rotations of joints with children move anything: a leaf's are not computed
+    is_rot = np.array([ch.endswith("rotation") and j in parents for j, joint in enumerate(joints)
+                       for ch in joint.channels])
     angles = np.radians(channels[is_rot])
     cos, sin = np.cos(angles), np.sin(angles)
     rot_row = np.cumsum(is_rot) - 1  # channel -> its row in cos / sin
-    parents = {joint.parent for joint in joints}
     world_R: list[np.ndarray | None] = [None] * len(joints)  # None: no rotation (identity)
     world_p = np.empty((len(joints), 3, T))
     col = 0
     for j, joint in enumerate(joints):
-        t = np.repeat(np.asarray(joint.offset, np.float64)[:, None], T, axis=1)
-        R = None
-        for ch in joint.channels:
-            if ch.endswith("position"):
-                t["XYZ".index(ch[0])] = channels[col]
-                col += 1
-                continue
-            c, s = cos[rot_row[col]], sin[rot_row[col]]
-            col += 1
-            if R is None:
-                R = np.zeros((3, 3, T))
-                R[0, 0] = R[1, 1] = R[2, 2] = 1.0
-            i, k = _PLANE[ch[0]]
-            Ri = R[:, i].copy()
-            R[:, i] = c * Ri + s * R[:, k]  # R @ axis_rotation: columns i and k mix
-            R[:, k] = c * R[:, k] - s * Ri
+        first, col = col, col + len(joint.channels)
+        t = _local_translation(joint, channels[first:col])
         pR = world_R[joint.parent] if joint.parent >= 0 else None
         base = world_p[joint.parent] if joint.parent >= 0 else 0.0
         world_p[j] = base + (t if pR is None else _apply(pR, t))
-        if j in parents:  # a leaf's rotation moves nothing
+        if j in parents:
+            R = _local_rotation(joint, cos, sin, rot_row[first:col], T)
             world_R[j] = R if pR is None else (pR if R is None else _compose(pR, R))
     return world_p.transpose(2, 0, 1)
+
+
+def _local_translation(joint: _Joint, channels: np.ndarray) -> np.ndarray:
+    """(3, T) translation of ``joint`` from its own channel rows ``channels`` (c, T): its
+    position channels where it has them, its OFFSET elsewhere."""
+    axes = {ch[0]: k for k, ch in enumerate(joint.channels) if ch.endswith("position")}
+    if tuple(axes) == ("X", "Y", "Z") and list(axes.values()) == [0, 1, 2]:
+        return channels[:3]  # the usual layout: no copy
+    t = np.repeat(np.asarray(joint.offset, np.float64)[:, None], channels.shape[1], axis=1)
+    for axis, k in axes.items():
+        t["XYZ".index(axis)] = channels[k]
+    return t
+
+
+def _local_rotation(joint: _Joint, cos: np.ndarray, sin: np.ndarray, rows: np.ndarray, T: int) -> np.ndarray | None:
+    """(3, 3, T) rotation of ``joint``'s rotation channels composed in their order, from the
+    rows ``rows`` (one per channel) of ``cos`` / ``sin``; None without rotation channels."""
+    R = None
+    for ch, row in zip(joint.channels, rows):
+        if not ch.endswith("rotation"):
+            continue
+        c, s = cos[row], sin[row]
+        if R is None:
+            R = np.zeros((3, 3, T))
+            R[0, 0] = R[1, 1] = R[2, 2] = 1.0
+        i, k = _PLANE[ch[0]]
+        Ri = R[:, i].copy()
+        R[:, i] = c * Ri + s * R[:, k]  # R @ axis_rotation: columns i and k mix
+        R[:, k] = c * R[:, k] - s * Ri
+    return R
 
 
 def _compose(A: np.ndarray, B: np.ndarray) -> np.ndarray:

@@ -1,32 +1,20 @@
-"""Data-layer commands: ``humotion info`` and ``humotion inspect``.
+"""Data-layer command: ``humotion inspect``.
 
 ``inspect`` reads every file humotion writes: motion files (BVH, the rig BVH of ``humotion
 export``, CMU .txt, Motion .npz), ``plan.npz`` and ``robot_motion.npz`` (told apart by their
 keys, so this layer needs nothing from the pipeline), GMR pickles and both CSV layouts.
+numpy and the readers are imported when a file is read, so building the CLI parser stays light;
+a .pkl or .csv is read without mujoco or mink.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib.metadata
 from pathlib import Path
-
-import numpy as np
 
 from humotion.errors import InputError
 
-ASSETS = Path(__file__).resolve().parents[1] / "assets"
-
 
 def register(sub) -> None:
-    p = sub.add_parser(
-        "info",
-        help="versions, bundled robots and model, and whether ../shared data is present",
-        description="Print what this installation has: package versions, bundled robots and checkpoint.\n\n"
-        "example: humotion info",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.set_defaults(func=run_info)
     p = sub.add_parser(
         "inspect",
         help="read any file humotion reads or writes and summarise it",
@@ -36,32 +24,12 @@ def register(sub) -> None:
         "  humotion inspect walk.bvh --unit-scale 0.01\n"
         "  humotion inspect wave-plan/plan.npz\n"
         "  humotion inspect wave.pkl",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("file", help="a .bvh, CMU .txt, Motion/plan/robot_motion .npz, GMR .pkl or robot-motion .csv")
     p.add_argument("--unit-scale", type=float, default=None,
                    help="BVH: metres per file unit (default: from the figure's height: <3 m, <300 cm, else mm)")
     p.add_argument("--raw", action="store_true", help="keep the file's own skeleton instead of the canonical one")
     p.set_defaults(func=run_inspect)
-
-
-def run_info(args) -> int:
-    from humotion import __version__
-    from humotion.motion.datasets import shared_root
-
-    print(f"humotion {__version__}")
-    for dist in ("numpy", "torch", "mujoco", "mink", "dynamixel-sdk"):
-        try:
-            print(f"  {dist:14s} {importlib.metadata.version(dist)}")
-        except importlib.metadata.PackageNotFoundError:
-            print(f"  {dist:14s} not installed")
-    robots = sorted(p.name for p in (ASSETS / "robots").glob("*") if p.is_dir()) if (ASSETS / "robots").is_dir() else []
-    print(f"robot configs: {', '.join(robots) or 'none'}")
-    ckpt = ASSETS / "model" / "cvae.pt"
-    print(f"model checkpoint: {ckpt if ckpt.exists() else 'not bundled'}")
-    root = shared_root()
-    print(f"shared data: {root if root else 'absent (tests that need it are skipped)'}")
-    return 0
 
 
 def run_inspect(args) -> int:
@@ -94,6 +62,8 @@ def npz_kind(path) -> str:
     Raises:
         InputError: not an .npz, or none of humotion's.
     """
+    import numpy as np
+
     try:
         with np.load(path, allow_pickle=False) as z:
             if "schema" in z.files and str(z["schema"]) == _PLAN_SCHEMA:
@@ -112,6 +82,8 @@ _PLAN_SCHEMA = "humotion.plan"  # humotion.pipeline.plan_file.SCHEMA: the pipeli
 
 
 def _print_motion(m, indent: str = "  ") -> None:
+    import numpy as np
+
     z = m.positions[..., 2][m.mask]
     print(f"{indent}frames {m.num_frames} at {m.fps:g} fps = {m.duration:.2f} s, action {m.action or '-'}")
     print(f"{indent}joints {m.skeleton.num_joints}: {', '.join(m.skeleton.names)}")
@@ -121,6 +93,8 @@ def _print_motion(m, indent: str = "  ") -> None:
 
 
 def _print_robot(rm, indent: str = "  ", fps_known: bool = True) -> None:
+    import numpy as np
+
     rate = f"{rm.fps:g} fps = {rm.duration:.2f} s" if fps_known else "(fps not stored in this file)"
     print(f"{indent}robot {rm.robot or '-'}: frames {rm.num_frames} at {rate}")
     print(f"{indent}joints {len(rm.joint_names)}: {', '.join(rm.joint_names)}")
@@ -137,6 +111,8 @@ def _print_robot(rm, indent: str = "  ", fps_known: bool = True) -> None:
 
 def _print_plan(path) -> None:
     import json
+
+    import numpy as np
 
     from humotion.motion.canonical import CANONICAL
     from humotion.motion.motion import Motion
@@ -176,6 +152,8 @@ def _print_gmr(path) -> None:
 
 
 def _print_csv(path) -> None:
+    import numpy as np
+
     from humotion.motion.robot_motion import RobotMotion
 
     with open(path, encoding="utf-8", errors="replace") as f:

@@ -22,7 +22,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from humotion.errors import InputError
+from humotion.errors import ConfigError, InputError
 from humotion.motion.motion import Motion
 
 HOLDOUT = 0.2
@@ -55,15 +55,30 @@ class Clip:
         return f"{self.dataset}/{self.path.stem}{part}"
 
 
+SHARED_ENV = "HUMOTION_SHARED"
+
+
 def shared_root() -> Path | None:
-    """``../shared`` beside the repository checkout (or $HUMOTION_SHARED), None when absent."""
+    """The shared folder of real mocap and robots: ``$HUMOTION_SHARED`` when it is set, else
+    ``../shared`` beside the repository checkout (or the working directory); None when absent.
+
+    Raises:
+        ConfigError: ``$HUMOTION_SHARED`` is set but is not a folder holding ``data/`` (a wrong
+            setting is an error, never a silent fall back to ``../shared``).
+    """
     import os
 
-    env = os.environ.get("HUMOTION_SHARED")
-    candidates = [Path(env)] if env else []
+    env = os.environ.get(SHARED_ENV)
+    if env:
+        root = Path(env)
+        if not root.is_dir():
+            raise ConfigError(f"not a folder (unset ${SHARED_ENV} to use ../shared)", path=env, field=SHARED_ENV)
+        if not (root / "data").is_dir():
+            raise ConfigError(f"no data/ folder here: the shared folder holds data/ and robots/ (unset "
+                              f"${SHARED_ENV} to use ../shared)", path=env, field=SHARED_ENV)
+        return root
     here = Path(__file__).resolve()
-    candidates += [p / "shared" for p in here.parents[2:4]] + [Path.cwd().parent / "shared"]
-    for c in candidates:
+    for c in [p / "shared" for p in here.parents[2:4]] + [Path.cwd().parent / "shared"]:
         if (c / "data").is_dir():
             return c
     return None

@@ -8,7 +8,6 @@ hand-written because it is faster at every size its callers use (``benchmarks/ro
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
@@ -23,7 +22,7 @@ def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
     if axis not in ("X", "Y", "Z"):
         raise ValueError(f"axis must be X, Y or Z, got {axis!r}")
     angle = np.asarray(angle, np.float64)
-    R = Rotation.from_euler(axis.lower(), angle.reshape(-1, 1)).as_matrix()
+    R = _rotation().from_euler(axis.lower(), angle.reshape(-1, 1)).as_matrix()
     return R.reshape(angle.shape + (3, 3))
 
 
@@ -36,7 +35,7 @@ def expmap_to_matrix(r: np.ndarray) -> np.ndarray:
         (T, 3, 3) float64 rotation matrices.
     """
     r = np.asarray(r, np.float64)
-    return Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(r.shape[:-1] + (3, 3))
+    return _rotation().from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(r.shape[:-1] + (3, 3))
 
 
 # Source y-up frames (x left or right, z forward) -> ours: x forward, y left, z up.
@@ -80,4 +79,12 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
 def matrix_from_quat(q: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotation matrices of (N, 4) quaternions w x y z (normalised here)."""
     q = np.asarray(q, float).reshape(-1, 4)
-    return Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # scipy takes x y z w
+    return _rotation().from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # scipy takes x y z w
+
+
+def _rotation():
+    # scipy's Rotation is imported on first use: reading a BVH or a plan should not pay ~0.9 s
+    # of scipy import before it needs a rotation (humotion inspect).
+    from scipy.spatial.transform import Rotation
+
+    return Rotation

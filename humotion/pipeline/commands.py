@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from humotion.fileio import prepare_out_dir
 from humotion.pipeline.bundled import bundled_keyframes, resolve_keyframes
-from humotion.pipeline.summary import print_table
 
 
 def register(sub) -> None:
@@ -21,19 +18,20 @@ def register(sub) -> None:
         "joint, by how much).\n"
         "exit codes: 0 passed, 1 unsafe or unfaithful (still written, with reasons), 2 bad input.\n\n"
         "examples:\n"
-        "  humotion plan humotion/assets/keyframes/wave.yaml --robot humo20 --out wave\n"
-        "  humotion plan keys.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan\n"
-        "  humotion plan ../shared/data/bandai2/dataset-2_bow_normal_001.bvh --out bow-plan",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "  humotion plan wave --robot humo20 --out wave-plan\n"
+        "  humotion plan humotion/assets/keyframes/bow.yaml --robot my_robot.xml --config my_robot.yaml --samples 16 --out plan\n"
+        "  humotion plan ../shared/data/bandai-namco-1/data/dataset-1_bow_happy_001.bvh --out bow-plan",
     )
     p.add_argument("keyframes", help="keyframe YAML file (see the README's keyframe reference), the name of a "
                    f"bundled one ({', '.join(bundled_keyframes())}), or a recorded "
                    "motion (.bvh, CMU .txt, Motion .npz) to retarget for playback, check and repair")
-    p.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or an MJCF path (default: humo20)")
-    p.add_argument("--config", default=None, help="robot retarget config YAML, for an MJCF without a bundled one")
-    p.add_argument("--action", default=None, help="action label for the model, e.g. bow, wave-right-hand (default: the file's)")
-    p.add_argument("--samples", type=int, default=8, help="candidate motions to synthesize (default: 8)")
-    p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan (default: 0)")
+    p.add_argument("--robot", default="humo20", help="robot name (humo20, op3, g1) or an MJCF path")
+    p.add_argument("--config", default=None, help="robot retarget config YAML (default: the bundled one of a robot "
+                   "name, else retarget.yaml beside the MJCF)")
+    p.add_argument("--action", default=None, help="action label for the model, e.g. bow, wave-right-hand (see "
+                   "`humotion info`; default: the file's)")
+    p.add_argument("--samples", type=int, default=8, help="candidate motions to synthesize")
+    p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan")
     p.add_argument("--temperature", type=float, default=None,
                    help="model sampling temperature; above 1 the candidates differ more (default: 3)")
     p.add_argument("--out", required=True, help="output folder (created)")
@@ -50,11 +48,10 @@ def register(sub) -> None:
         description="Bundled keyframes -> plan -> report -> a stream over the virtual servo bus, "
         "using only files that ship with humotion, writing only into one output folder.\n\n"
         "example: humotion demo --out humotion-demo",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--out", default="humotion-demo", help="output folder (created; default: humotion-demo)")
-    p.add_argument("--keyframes", default="wave", help="bundled keyframes name or a keyframe file (default: wave)")
-    p.add_argument("--samples", type=int, default=4, help="candidate motions (default: 4)")
+    p.add_argument("--out", default="humotion-demo", help="output folder (created)")
+    p.add_argument("--keyframes", default="wave", help="bundled keyframes name or a keyframe file")
+    p.add_argument("--samples", type=int, default=4, help="candidate motions")
     p.set_defaults(func=run_demo)
 
 
@@ -65,7 +62,9 @@ def _robot(args):
 
 
 def run_plan(args) -> int:
+    from humotion.fileio import prepare_out_dir
     from humotion.pipeline.planner import PLAN_TEMPERATURE, plan
+    from humotion.pipeline.summary import print_table
 
     if args.samples < 1:
         from humotion.errors import InputError
@@ -81,6 +80,7 @@ def run_plan(args) -> int:
 
 
 def run_demo(args) -> int:
+    from humotion.fileio import prepare_out_dir
     from humotion.pipeline.demo import demo
 
     prepare_out_dir(args.out)

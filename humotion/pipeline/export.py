@@ -15,7 +15,6 @@ The robot formats take a ``plan.npz`` or a ``robot_motion.npz``; ``bvh`` takes a
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from humotion.errors import InputError
@@ -98,14 +97,14 @@ def register(sub) -> None:
         "  humotion export wave-plan/plan.npz --format gmr-pkl --out wave.pkl\n"
         "  humotion export out/walk/robot_motion.npz --format csv --out walk.csv\n"
         "  humotion export wave-plan/plan.npz --format bvh --out wave.bvh",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("file", help="a plan.npz or robot_motion.npz (bvh: also a .bvh, CMU .txt or Motion .npz)")
     p.add_argument("--format", required=True, choices=FORMATS, help="output format")
     p.add_argument("--out", required=True, help="file to write")
     p.add_argument("--robot", default=None,
                    help="gmr-pkl: robot name or MJCF for the body positions (default: the one the motion names)")
-    p.add_argument("--config", default=None, help="gmr-pkl: robot retarget config YAML, for an MJCF without one")
+    p.add_argument("--config", default=None, help="gmr-pkl: robot retarget config YAML (default: the bundled one of a "
+                   "robot name, else retarget.yaml beside the MJCF)")
     p.set_defaults(func=run_export)
 
 

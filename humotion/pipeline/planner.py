@@ -20,8 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from tqdm import tqdm
-
 from humotion import __version__
 from humotion.errors import ModelError
 from humotion.motion.feet import plant_feet, planted_intervals
@@ -32,6 +30,7 @@ from humotion.motion.preprocess import resample
 from humotion.pipeline.bundled import resolve_keyframes
 from humotion.pipeline.keyframes import Keyframes, load_keyframes
 from humotion.pipeline.plan_file import Plan
+from humotion.progress import bar, wanted
 from humotion.sim.fidelity import PASSED, Fidelity, measure_fidelity, verdict
 
 
@@ -68,7 +67,7 @@ class Candidate:
             "worst_direction_deg": None if f.worst_direction_deg is None else round(f.worst_direction_deg, 1),
             "worst_hand_error_mm": None if f.worst_hand_error_m is None else round(f.worst_hand_error_m * 1000, 1),
             "min_margin_m": round(float(v.min_margin_m), 4),
-            "max_torque_ratio": round(float(v.max_torque_ratio), 3),
+            "max_torque_ratio": None if v.max_torque_ratio is None else round(float(v.max_torque_ratio), 3),
             "fell_at_s": v.fell_at_s,
             "reasons": "; ".join((v.reasons + f.reasons)[:2]),
         }
@@ -189,29 +188,33 @@ def plan(
     retarget = Retargeter(rob, IkOptions(playback=True, path_only=True))
     hint = [None]
 
-    def retargeted(i: int, human: Motion) -> Candidate:
-        """The candidate through its keys on the robot (not yet retimed or checked)."""
+    def retargeted(i: int, human: Motion, given=None) -> Candidate:
+        """The candidate through its keys on the robot (not yet retimed or checked); ``given``:
+        the entries whose bones the limbs are scaled by (default: all of ``human``)."""
         human.action = action
         if partial is not None:  # the keys' times, the model's path, an even pace between them
             human = pace_between_keys(human, key_frames)
         # Keys that bring the hands together (a clap) bring the robot's together too.
-        result = retarget(human, key_frames, key_hint=hint[0], hand_contact=partial is not None)
+        result = retarget(human, key_frames, key_hint=hint[0], hand_contact=partial is not None, given=given)
         hint[0] = hint[0] or result.keys
         return Candidate(i, human, result.motion, _metrics_dict(result.metrics), None, None, result.keys,
                          targets=result.targets)
 
-    def evaluate(i: int, human: Motion) -> Candidate:
-        return _assess(retargeted(i, human), rob, key_mask, asked_s, fid_settings, judge_final=partial is not None)
+    def evaluate(i: int, human: Motion, given=None) -> Candidate:
+        return _assess(retargeted(i, human, given), rob, key_mask, asked_s, fid_settings,
+                       judge_final=partial is not None)
 
     # Retargeting, retiming and the physics check are the costly part: the smoothest candidates
     # go first (all pass through the keys), and the first one that passes ends the search.
     order = sorted(range(len(humans)), key=lambda i: _roughness(humans[i]))
     candidates, skipped = [], []
-    for i in tqdm(order, desc="retarget + retime + check", unit="candidate", disable=not progress, leave=False):
-        if candidates and candidates[-1].verdict == PASSED:
-            skipped.append(i)
-            continue
-        candidates.append(evaluate(i, humans[i]))
+    with bar(len(order), "retarget + retime + check", "candidate", enabled=progress and wanted()) as shown:
+        for i in order:
+            shown.update(1)
+            if candidates and candidates[-1].verdict == PASSED:
+                skipped.append(i)
+                continue
+            candidates.append(evaluate(i, humans[i]))
     timings["retarget_check_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -219,7 +222,9 @@ def plan(
     fallback = None
     if chosen.verdict != PASSED and synth == "model":
         # Last resort: the keyframe interpolation, the smoothest motion through the keys.
-        alt = evaluate(len(candidates), interpolate_missing(partial))
+        # Scaled by the bones the keys give: between a hand-written key's elbow and the stand's,
+        # the interpolation shortens the arm in most frames.
+        alt = evaluate(len(candidates), interpolate_missing(partial), given=key_mask)
         candidates.append(alt)
         alt, alt_repair = _choose([alt], rob, 1 if repair else 0, key_mask, asked_s, fid_settings)
         if alt.score() > chosen.score():
@@ -261,7 +266,7 @@ def plan(
         fidelity=f.to_dict(),
     )
     if out is not None:
-        write_plan(result, out, rob, validation=chosen.validation, render=render)
+        write_plan(result, out, rob, validation=chosen.validation, render=render, progress=progress)
     return result
 
 
@@ -323,7 +328,7 @@ def candidate_key(v, fidelity: Fidelity) -> tuple:
     faithful, then staying up in physics, the stability margin, the least torque use."""
     faithful = fidelity.faithful is not False
     return (bool(v.passed) and faithful, bool(v.passed), faithful, v.fell_at_s is None,
-            float(v.min_margin_m), -float(v.max_torque_ratio))
+            float(v.min_margin_m), -float(v.max_torque_ratio or 0.0))  # None: no joint compared
 
 
 def _metrics_dict(metrics) -> dict:
@@ -332,8 +337,9 @@ def _metrics_dict(metrics) -> dict:
     return dict(metrics)
 
 
-def write_plan(plan: Plan, out, robot, *, validation=None, render: bool = True) -> Path:
-    """plan.npz, plan.json, report.html (+ MP4 and PNGs when ``render``) into ``out``."""
+def write_plan(plan: Plan, out, robot, *, validation=None, render: bool = True, progress: bool = False) -> Path:
+    """plan.npz, plan.json, report.html (+ MP4 and PNGs when ``render``) into ``out``;
+    ``progress``: a bar while the video renders (where a terminal shows it)."""
     from humotion.pipeline.report import write_report
 
     out = Path(out)
@@ -346,7 +352,8 @@ def write_plan(plan: Plan, out, robot, *, validation=None, render: bool = True) 
 
         if validation is not None:
             plots = [Path(p).name for p in save_plots(validation, out)]
-        render_motion(plan.robot_motion, robot, out / "plan.mp4", human=plan.human, width=WIDTH, height=HEIGHT)
+        render_motion(plan.robot_motion, robot, out / "plan.mp4", human=plan.human, width=WIDTH, height=HEIGHT,
+                      progress=progress and wanted())
         video = "plan.mp4"
     plan.save_summary(out / "plan.json")
     write_report(out, plan.summary(), video=video, plots=plots)

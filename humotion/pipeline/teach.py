@@ -12,10 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-import yaml
-
 from humotion.errors import InputError
-from humotion.fileio import write_text
 
 DEFAULT_SPACING_S = 1.5
 
@@ -49,6 +46,10 @@ def record_keys(link, robot: str, out, *, next_key: Callable[[int], bool], spaci
     Returns:
         The recorded poses, {joint: radians} each.
     """
+    import yaml
+
+    from humotion.fileio import write_text
+
     poses: list[dict[str, float]] = []
     with link:
         link.identify()
@@ -76,8 +77,6 @@ def enter_pressed(prompt: str = "Enter: store this pose, q + Enter: finish > ") 
 
 
 def register(sub) -> None:
-    import argparse
-
     p = sub.add_parser(
         "record-keys",
         help="teach-in: pose the robot by hand, store a keyframe at each Enter",
@@ -87,15 +86,14 @@ def register(sub) -> None:
         "examples:\n"
         "  humotion record-keys --port /dev/ttyUSB0 --robot humo20 --out my_keys.yaml\n"
         "  humotion record-keys --virtual --robot humo20 --out my_keys.yaml   # on the virtual servo bus",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--port", help="serial device of the servo bus, e.g. /dev/ttyUSB0")
     src.add_argument("--virtual", action="store_true", help="use a virtual Protocol 2.0 servo bus on a pty")
     p.add_argument("--baud", type=int, default=None, help="bit/s (default: the servo map's)")
-    p.add_argument("--robot", default="humo20", help="robot name written into the keys (default: humo20)")
+    p.add_argument("--robot", default="humo20", help="robot name written into the keys")
     p.add_argument("--servo-map", default=None, help="servo map YAML (default: the robot's bundled one)")
-    p.add_argument("--spacing", type=float, default=DEFAULT_SPACING_S, help="seconds between keys in the file (default: 1.5)")
+    p.add_argument("--spacing", type=float, default=DEFAULT_SPACING_S, help="seconds between keys in the file")
     p.add_argument("--action", default=None, help="action label to write into the file")
     p.add_argument("--out", required=True, help="keyframe YAML to write")
     p.set_defaults(func=run_record_keys)

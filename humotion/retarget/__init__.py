@@ -2,31 +2,45 @@
 
 ``retarget(motion, robot) -> RetargetResult`` (robot motion + metrics); ``load_robot(name_or_mjcf,
 config=None) -> Robot``; ``robot_pose_to_human(robot, angles) -> (positions (21, 3), mask (21,))``.
-See docs/retarget.md.
+See docs/retarget.md. The names are imported on first use, so ``import humotion.retarget`` (and
+``humotion --help``) loads neither mink nor mujoco.
 """
 
 import sys
 import types
 
-from humotion.retarget.ik import IkOptions
-from humotion.retarget.inverse import robot_pose_to_human
-from humotion.retarget.metrics import RetargetMetrics
-from humotion.retarget.retarget import RetargetResult, Retargeter, retarget
-from humotion.retarget.robot_config import RobotConfig, load_robot_config
-from humotion.retarget.robots import KNOWN_ROBOTS, Robot, load_robot
+from humotion import lazy_attributes
 
-__all__ = [
-    "IkOptions", "KNOWN_ROBOTS", "RetargetMetrics", "RetargetResult", "Retargeter", "Robot", "RobotConfig",
-    "load_robot", "load_robot_config", "retarget", "robot_pose_to_human",
-]
+_NAMES = {
+    "IkOptions": "humotion.retarget.ik:IkOptions",
+    "KNOWN_ROBOTS": "humotion.retarget.robots:KNOWN_ROBOTS",
+    "RetargetMetrics": "humotion.retarget.metrics:RetargetMetrics",
+    "RetargetResult": "humotion.retarget.retarget:RetargetResult",
+    "Retargeter": "humotion.retarget.retarget:Retargeter",
+    "Robot": "humotion.retarget.robots:Robot",
+    "RobotConfig": "humotion.retarget.robot_config:RobotConfig",
+    "load_robot": "humotion.retarget.robots:load_robot",
+    "load_robot_config": "humotion.retarget.robot_config:load_robot_config",
+    "retarget": "humotion.retarget.retarget:retarget",
+    "robot_pose_to_human": "humotion.retarget.inverse:robot_pose_to_human",
+}
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = lazy_attributes(__name__, _NAMES)
 
 
 class _CallablePackage(types.ModuleType):
     """Lets ``humotion.retarget(motion, robot)`` mirror ``humotion retarget`` while
     ``humotion.retarget`` stays the package."""
 
-    def __call__(self, motion, robot, options: IkOptions | None = None) -> RetargetResult:
-        return retarget(motion, robot, options)
+    def __call__(self, motion, robot, options=None):
+        return self.retarget(motion, robot, options)
+
+    def __setattr__(self, name, value):
+        # Importing the submodule humotion.retarget.retarget binds it here by its name; the name
+        # is the function (as `from humotion.retarget import retarget` has always given).
+        if name == "retarget" and isinstance(value, types.ModuleType):
+            value = value.retarget
+        super().__setattr__(name, value)
 
 
 sys.modules[__name__].__class__ = _CallablePackage

@@ -6,6 +6,11 @@ support polygon of the planted feet (the convex hull of their sole corners, seen
 n_i . com)``, so the CoM approaches an edge no faster than a fraction of its room, and one that
 is outside is brought back in. The physics check fails a plan whose CoM leaves the polygon; a
 motion the robot will play is retargeted with this limit on (``IkOptions(playback=True)``).
+
+:class:`SupportCentreTask` is the soft side of the same rule: a cost on the distance of the CoM's
+ground projection from the centre of that polygon. The limit alone lets the CoM sit at its
+margin whenever a key pulls the body (a hand raised out of reach leans the trunk back until the
+CoM is at the heel edge), and position servos without balance feedback tip over from there.
 """
 
 from __future__ import annotations
@@ -58,3 +63,40 @@ class SupportLimit(mink.Limit):
         G = normals @ self._jac[:2]
         h = self.gain * (offsets - self.margin - normals @ com)
         return Constraint(G=G, h=h)
+
+
+class SupportCentreTask(mink.Task):
+    """Cost on the CoM's ground projection away from the centroid of the support polygon.
+
+    Error: (2,) ``com_xy - centre_xy`` (metres); :attr:`feet` as in :class:`SupportLimit`
+    (no foot down: zero error, no pull).
+
+    Args:
+        limit: the :class:`SupportLimit` whose corners and root body this task shares.
+        cost: cost per metre of CoM offset (both ground axes).
+    """
+
+    def __init__(self, limit: SupportLimit, cost: float):
+        super().__init__(cost=np.full(2, float(cost)), gain=1.0, lm_damping=0.0)
+        self.limit = limit
+        self.feet: tuple[int, ...] = ()
+
+    def centre(self, data: mujoco.MjData) -> np.ndarray | None:
+        """(2,) centroid of the sole corners of :attr:`feet` now, or None with no foot down."""
+        if not self.feet:
+            return None
+        return np.concatenate([data.geom_xpos[self.limit.corners[s], :2] for s in self.feet]).mean(axis=0)
+
+    def compute_error(self, configuration) -> np.ndarray:
+        data = configuration.data
+        centre = self.centre(data)
+        if centre is None:
+            return np.zeros(2)
+        return data.subtree_com[self.limit.root, :2] - centre
+
+    def compute_jacobian(self, configuration) -> np.ndarray:
+        lim = self.limit
+        if not self.feet:
+            return np.zeros((2, lim.model.nv))
+        mujoco.mj_jacSubtreeCom(lim.model, configuration.data, lim._jac, lim.root)
+        return lim._jac[:2].copy()

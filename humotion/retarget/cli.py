@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from humotion.errors import InputError
-from humotion.fileio import prepare_out_dir
 
 
 def register(sub) -> None:
@@ -48,14 +47,26 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "robot-config",
-        help="propose a retarget config YAML from an MJCF's body names and tree",
-        description="Read an MJCF and print (or write) a retarget config proposal: root body, which body\n"
-        "follows which human joint, feet and their geoms, leg-vs-leg collision pairs. Review it, then\n"
-        "pass it with --config.\n\nexample: humotion robot-config robot.xml --out robot.yaml",
+        help="propose a retarget config YAML from an MJCF's kinematic tree and geometry",
+        description="Read an MJCF and print (or write) a retarget config proposal from its tree and geometry\n"
+        "(names are hints only): limbs, head, spine, soles, collision pairs, the frame rotation of a\n"
+        "y-up or backwards model, a standing reference pose, position servos for motor-driven joints.\n"
+        "It loads as is with --config.\n\n"
+        "--verify retargets the bundled stand, T-pose, arms up, bow and a 2 s walk with the proposal (or\n"
+        "--config), checks each in physics and prints a sanity table: trunk within 10 deg of the human's,\n"
+        "feet held on the floor, arms within 15 deg of the human's, no self-collision over all geom pairs,\n"
+        "every joint's torque compared, the still poses passing the physics check. Exit 0 when all pass,\n"
+        "1 when some fail (each failure says what to change in the config).\n\n"
+        "examples:\n  humotion robot-config robot.xml --out robot.yaml\n"
+        "  humotion robot-config robot.xml --out robot.yaml --verify\n"
+        "  humotion robot-config robot.xml --config robot.yaml --verify",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("mjcf", help="the robot's MJCF file")
-    p.add_argument("--out", default=None, help="write the YAML here (default: print it)")
+    p.add_argument("--out", default=None, help="write the YAML here (default: print it; with --verify: not written)")
+    p.add_argument("--verify", action="store_true",
+                   help="retarget and physics-check the bundled verify motions with the config; exit 1 if any fails")
+    p.add_argument("--config", default=None, help="with --verify: verify this config instead of a fresh proposal")
     p.set_defaults(func=run_robot_config)
 
 
@@ -72,6 +83,8 @@ def run_retarget(args) -> int:
         raise InputError("--recursive, --engine and --workers are for a folder", path=src)
     engine = _engine(args) if src.is_dir() else None  # before the robot: a missing Ray is said at once
     robot = load_robot(args.robot, args.config)  # fail early on a bad robot/config
+    from humotion.fileio import prepare_out_dir
+
     prepare_out_dir(args.out)
     settings = BatchSettings(robot=absolute_if_path(args.robot), config=absolute_if_path(args.config),
                              playback=args.playback, check=args.check)
@@ -96,10 +109,13 @@ def _retarget_file(src: Path, robot, settings, out: Path) -> int:
     motion = load_motion(src)
     with prepare_out_dir(out):
         metrics, validation = ClipRunner(settings, robot).write(motion, out)
+    from humotion.retarget.metrics import format_metric as fm
+
     print(f"{src.name}: {metrics['frames']} frames onto {robot.name} at {metrics['frames_per_second']:.0f} frames/s; "
-          f"hand error {metrics['hand_error_mean_mm']:.1f} mm, limit violations {metrics['joint_limit_violations']}, "
-          f"velocity violations {metrics['velocity_limit_violations']}, self-collision frames "
-          f"{metrics['self_collision_frames']}, foot sliding {metrics['foot_sliding_mean_mm_per_frame']:.2f} mm/frame")
+          f"hand error {fm(metrics, 'hand_error_mean_mm', '.1f', 'mm')}, limit violations "
+          f"{metrics['joint_limit_violations']}, velocity violations {fm(metrics, 'velocity_limit_violations', 'd')}, "
+          f"self-collision frames {fm(metrics, 'self_collision_frames', 'd')}, "
+          f"foot sliding {fm(metrics, 'foot_sliding_mean_mm_per_frame', '.2f', 'mm/frame')}")
     if validation is not None:
         print(f"physics check: {'PASSED' if validation['passed'] else 'FAILED'}")
         for reason in validation["reasons"]:
@@ -130,14 +146,47 @@ def _retarget_folder(src: Path, settings, engine, out: Path, recursive: bool) ->
 
 def run_robot_config(args) -> int:
     from humotion.fileio import check_writable_file, write_text
-    from humotion.retarget.propose import propose_config
 
+    if args.config and not args.verify:
+        raise InputError("--config is for --verify (without it, robot-config proposes a config)", field="--config")
+    if args.config and args.out:
+        raise InputError("--out writes a proposal; with --config there is none to write", field="--out")
     if args.out:
         check_writable_file(args.out, field="--out")
-    text = propose_config(args.mjcf)
-    if args.out:
-        write_text(args.out, text)
-        print(f"wrote {args.out}; review it, then: humotion retarget CLIP --robot {args.mjcf} --config {args.out} --out DIR")
-    else:
-        print(text, end="")
-    return 0
+    config = args.config
+    if config is None:
+        from humotion.retarget.propose import propose_config
+
+        text = propose_config(args.mjcf)
+        if args.out:
+            write_text(args.out, text)
+            print(f"wrote {args.out}; review it, then: humotion retarget CLIP --robot {args.mjcf} --config {args.out} --out DIR")
+            config = args.out
+        elif not args.verify:
+            print(text, end="")
+        else:
+            config = _parsed(text)
+    if not args.verify:
+        return 0
+    return _verify(args.mjcf, config)
+
+
+def _parsed(text: str):
+    """A proposal's RobotConfig, read from its text (nothing written)."""
+    from humotion.retarget.robot_config import parse_robot_config
+    from humotion.yamlfile import parse_yaml
+
+    return parse_robot_config(parse_yaml(text))
+
+
+def _verify(mjcf, config) -> int:
+    from humotion.retarget.robots import load_robot
+    from humotion.retarget.verify import CLIPS, format_table, verify_robot
+
+    robot = load_robot(mjcf, config)
+    print(f"verifying {robot.name} on {', '.join(CLIPS)} (retarget + physics check each) ...", flush=True)
+    rows = verify_robot(robot)
+    print(format_table(rows))
+    failed = [r.clip for r in rows if not r.passed]
+    print(f"verify: {len(rows) - len(failed)} of {len(rows)} clips pass" + (f"; failing: {', '.join(failed)}" if failed else ""))
+    return 1 if failed else 0

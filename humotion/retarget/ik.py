@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from humotion.motion.rotations import matrix_from_quat
-from humotion.retarget.balance import SupportLimit
+from humotion.retarget.balance import SupportCentreTask, SupportLimit
 from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import (
     FLOOR_GEOM,
@@ -64,6 +64,8 @@ class IkOptions:
             of the pinned feet (:class:`humotion.retarget.balance.SupportLimit`).
         release_height: a pinned foot whose lowest point ends a frame higher than this (m) has
             left the floor (the leg could not hold it down): it is unpinned and lands again.
+        pin_slip: a step that leaves a pinned sole farther than this (m) from its pin, or above
+            release_height, or a landing one not down, is redone in sub-steps.
         path_only: keep the human's path and leave the timing to the retimer
             (:mod:`humotion.sim.retime`, time-optimal under the speed, acceleration and torque
             limits): no acceleration bound and only a loose speed bound per step
@@ -77,6 +79,10 @@ class IkOptions:
             0.05 and without a per-step bound the tracking jumped to another shoulder branch
             between keys at up to 58 rad/s; at 1.0 with the 2x bound the peak was 6 rad/s), while
             the hands' position cost (3/m) still shapes the path.
+        balance_weight: with ``playback``, cost (1/m) on the CoM's ground projection away from
+            the centre of the planted feet (:class:`humotion.retarget.balance.SupportCentreTask`),
+            in the key solves and the tracking alike: the body keeps its weight over the feet
+            while an arm reaches, instead of leaning to the support limit's margin.
     """
 
     velocity_limit: bool = True
@@ -90,6 +96,7 @@ class IkOptions:
     touchdown_height: float = 0.004
     touchdown_tilt: float = 0.004
     release_height: float = 0.0045
+    pin_slip: float = 0.0005
     support_margin: float = 0.015
     collision_gain: float = 0.5
     floor_margin: float = 0.001
@@ -105,6 +112,7 @@ class IkOptions:
     path_only: bool = False
     path_speed_factor: float = 2.0
     reference_weight: float = 1.0
+    balance_weight: float = 4.0
 
 
 class IkSolver:
@@ -158,6 +166,7 @@ class IkSolver:
                           if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
                          for f in robot.config.feet]
         self._support = SupportLimit(self.model, robot.config.root_body, self._corners, margin=o.support_margin)
+        self.centre_task = SupportCentreTask(self._support, o.balance_weight if o.playback else 0.0)
         foot_geoms = [[g for n in f.geoms for g in collision_geoms(self.model, n)] for f in robot.config.feet]
         lim = self._collision_limit
         if lim is not None:
@@ -263,7 +272,9 @@ class IkSolver:
         conf = self.configuration
         start = self.initial_q(targets)
         if reference is not None:
-            start[self.hinge_qadr] = reference[0, self.hinge_qadr]
+            # Its base too: the first key's solution has the soles on their targets, and they
+            # are pinned where the first frame puts them.
+            start = np.array(reference[0], float)
             weights = np.broadcast_to(self.options.reference_weight if reference_weight is None else reference_weight, T)
         conf.update(start)
         limits = self.limits(targets, fps)
@@ -311,7 +322,7 @@ class IkSolver:
                 skip = self._corner_pairs[tuple(held)]
                 self._collision_limit.skip = skip | self._feet_pairs if pinned[t].all() else skip
                 self._collision_limit.relaxed = False
-            self._support.feet = tuple(s for s in range(2) if pinned[t, s])
+            self._support.feet = self.centre_task.feet = tuple(s for s in range(2) if pinned[t, s])
             box = self._box_limit
             if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
@@ -330,8 +341,10 @@ class IkSolver:
                 n = min(int(np.ceil(step / o.max_step)), o.max_substeps)
                 if n == 1:
                     conf.integrate_inplace(v, dt)
-                    if self._penetrating(conf):
-                        conf.update(q_before)  # the linearised collision limit overshot: redo in sub-steps
+                    if self._penetrating(conf) or self._feet_off(conf, targets.contacts[t], pinned[t], pins):
+                        # The linearised collision limit overshot, or the step left a planted foot
+                        # off the floor or off its pin: redo in sub-steps.
+                        conf.update(q_before)
                         n = o.max_substeps
                 if n > 1:
                     # Sub-steps re-linearise the collision limits; together they stay within v_max * dt
@@ -353,16 +366,21 @@ class IkSolver:
             qpos[t] = conf.q
         return qpos, pinned
 
+    def tasks(self, task: StackedFrameTask) -> list:
+        """The tasks of one solve: the stacked frame task and, in playback, the CoM centring."""
+        return [task, self.centre_task] if self.centre_task.cost[0] > 0 else [task]
+
     def _step(self, conf, task, dt, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
         """One solve (velocity, tangent space). When the pins and limits conflict, the optional
         bounds are let go first (the acceleration bound, the CoM bound, the collision push-out),
         and only then do the pins fall back to soft costs."""
         heights = [p.height for p in active]
+        tasks = self.tasks(task)
         while True:
             for p, h in zip(active, heights):
                 p.height = h
             try:
-                v = self._solve_pinned(conf, [task], dt, damping, limits, active)
+                v = self._solve_pinned(conf, tasks, dt, damping, limits, active)
             except mink.NoSolutionFound:  # no pins, and still infeasible
                 v = None
             if v is not None:
@@ -375,7 +393,7 @@ class IkSolver:
         for s in range(2):
             if pinned[s]:
                 task.cost[feet[s]] = pinned_cost[s]
-        return mink.solve_ik(conf, [task], dt, SOLVER, damping=damping, limits=limits)
+        return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits)
 
     def _drop_optional_bound(self) -> bool:
         """Let go of the acceleration bound, else of the CoM bound, else of the collision rows'
@@ -428,6 +446,20 @@ class IkSolver:
         near = np.einsum("ij,ij->i", diff, diff) < self._self_rsum2
         for a, b in self._self_pairs[near]:
             if mujoco.mj_geomDistance(self.model, d, int(a), int(b), 0.0, self._fromto) < 0.0:
+                return True
+        return False
+
+    def _feet_off(self, conf, contact: np.ndarray, pinned: np.ndarray, pins: list) -> bool:
+        """True when a foot the human has down ends a step off the floor or its pin: a held one
+        above release_height or more than pin_slip from its pin, a landing one not yet touched
+        down. One linearised step of a fast joint (0.67 rad per frame at the G1's 20 rad/s at
+        30 fps) leaves the foot millimetres off; sub-steps re-linearise."""
+        for s in np.flatnonzero(contact):
+            if pinned[s]:
+                if self._foot_floor[s](conf.data).min() > self.options.release_height or \
+                        pins[s].slip(conf.data) > self.options.pin_slip:
+                    return True
+            elif not self._touched_down(conf, int(s)):
                 return True
         return False
 

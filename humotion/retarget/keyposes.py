@@ -210,10 +210,15 @@ class KeyPoseSolver:
         task = self._task(targets, t)
         conf = ik.configuration
         conf.update(self._placed(seed, targets, t))
+        # In playback the weight stays over the feet the key stands on: the IK's CoM centring
+        # and its support limit, as in the tracking.
+        ik.centre_task.feet = ik._support.feet = tuple(int(s) for s in np.flatnonzero(targets.contacts[t]))
+        tasks = ik.tasks(task)
+        limits = ik.base_limits + ([ik._support] if ik.options.playback else [])
         residual = np.inf
         for it in range(SEED_ITERATIONS):
             try:
-                v = mink.solve_ik(conf, [task], SEED_DT, "daqp", damping=SEED_DAMPING, limits=ik.base_limits)
+                v = mink.solve_ik(conf, tasks, SEED_DT, "daqp", damping=SEED_DAMPING, limits=limits)
             except mink.NoSolutionFound:
                 break
             conf.integrate_inplace(v, SEED_DT)
@@ -221,11 +226,15 @@ class KeyPoseSolver:
             previous, residual = residual, float(err @ err)
             if it > 2 and previous - residual < CONVERGED * previous:
                 break
-        if ik._penetrating(conf):
-            return conf.q.copy(), np.inf
+        return conf.q.copy(), self._residual(conf, task, len(targets.frames))
+
+    def _residual(self, conf, task, num_frames: int) -> float:
+        """Task residual of ``conf`` over ``num_frames`` frames of ``task`` (inf in self-collision)."""
+        if self.ik._penetrating(conf):
+            return np.inf
         _, err, _ = task.compute_qp_residual(conf)
-        frames = 6 * len(targets.frames)  # the posture rows are left out: reaching the key is what counts
-        return conf.q.copy(), float(err[:frames] @ err[:frames])
+        rows = 6 * num_frames  # the posture rows are left out: reaching the key is what counts
+        return float(err[:rows] @ err[:rows])
 
     def solve(self, targets, frames: np.ndarray, human: np.ndarray | None = None,
               hint: KeyPoses | None = None) -> KeyPoses:
@@ -262,23 +271,40 @@ class KeyPoseSolver:
                 name, q_lib = self._nearest_library(human[t])
                 cands.append((f"library pose {name}", q_lib))
             solved = [(name, *self.solve_from(targets, int(t), seed)) for name, seed in cands]
-            name, q, r = self._choose(solved, stand if prev is None else prev)
+            name, q, r = self._choose(solved, stand if prev is None else prev, from_key=prev is not None)
             residuals.append(r)
             qs.append(q)
             seeds.append(name)
             prev = q
         return KeyPoses(frames, np.array(qs).reshape(len(frames), self.model.nq), seeds, np.array(residuals))
 
-    def _choose(self, solved: list, previous: np.ndarray) -> tuple[str, np.ndarray, float]:
+    def _choose(self, solved: list, previous: np.ndarray, from_key: bool = False) -> tuple[str, np.ndarray, float]:
         """The solution that reaches the key (task residual within ``TIE`` of the best) with the
         least joint motion from ``previous``: of two shoulder branches that put the hand on the
         key, the one the arm is already on. A solution in self-collision is taken only when
-        every seed ends in one."""
+        every seed ends in one. ``from_key``: ``previous`` is the last key's solution, and of
+        those that reach the key, one whose straight joint-space way from it is free of
+        self-collision is preferred (the tracking eases along that way; a hand cannot come
+        through the hip to a solution on its far side)."""
         ok = [s for s in solved if np.isfinite(s[2])] or [(n, q, r) for n, q, r in solved]
         best = min(r for _, _, r in ok)
         near = [s for s in ok if s[2] <= best * (1.0 + TIE_RELATIVE) + TIE_ABSOLUTE]
+        if from_key:
+            near = [s for s in near if self.way_clear(previous, s[1])] or near
         qadr = self.ik.hinge_qadr
         return min(near, key=lambda s: float(np.sum((s[1][qadr] - previous[qadr]) ** 2)))
+
+    def way_clear(self, q0: np.ndarray, q1: np.ndarray, steps: int = 16) -> bool:
+        """True when no configured self-collision pair overlaps along the straight joint-space
+        way from ``q0`` to ``q1`` (hinges; ``steps`` points, the ends excluded)."""
+        conf, qadr = self.ik.configuration, self.ik.hinge_qadr
+        q = np.array(q1, float)
+        for u in np.linspace(0.0, 1.0, steps + 2)[1:-1]:
+            q[qadr] = q0[qadr] + u * (q1[qadr] - q0[qadr])
+            conf.update(q)
+            if self.ik._penetrating(conf):
+                return False
+        return True
 
     def _nearest_library(self, human_t: np.ndarray) -> tuple[str, np.ndarray]:
         """The library pose closest to ``human_t`` (21, 3) in arm and leg directions."""
@@ -348,4 +374,3 @@ def reference_posture(keys: KeyPoses, num_frames: int, qadr: np.ndarray) -> np.n
     ref[:] = keys.qpos[i]
     ref[:, qadr] = keys.qpos[i][:, qadr] + u[:, None] * (keys.qpos[j][:, qadr] - keys.qpos[i][:, qadr])
     return ref
-

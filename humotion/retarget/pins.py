@@ -51,6 +51,10 @@ class FootPinTask(mink.Task):
         pos, mat = self._pose(data)
         return abs(pos[2] - height) < tol and mat[8] > np.cos(tilt)
 
+    def slip(self, data) -> float:
+        """How far (m) the frame is now from its pinned horizontal position."""
+        return float(np.hypot(*(self._pose(data)[0][:2] - self.target[:2])))
+
     def compute_jacobian(self, configuration) -> np.ndarray:
         d = configuration.data
         if self.kind == "site":

@@ -1,145 +1,534 @@
-"""Propose a retarget config from an MJCF's body names and kinematic tree.
+"""Propose a retarget config from an MJCF's kinematic tree and geometry (names are hints only).
 
-The root is the body with the free joint. Each limb is found by side (``l_``/``left``,
-``r_``/``right``) and part keywords (hip, knee, ankle, shoulder, elbow, wrist, head); within a
-side, the first body in tree order that matches a part wins (the chain's top joint). The foot
-is the deepest body below the ankle, its colliding geoms are the foot geoms. The proposal is
-YAML text with the body choices as comments to review; it validates with
-:func:`humotion.retarget.robot_config.parse_robot_config` once the names are right.
+:func:`find_anatomy` reads the tree in the zero pose: limbs are pairs of mirror-image sibling
+subtrees (same size, same distances from their parent); of the two largest pairs the legs are
+the one reaching the extreme of the body, the arms the other; the head is the highest point of
+the rest, the spine the path from the root to the arms' branch. Along a limb only bodies with a
+bending joint count (a hinge across the limb, not a twist along it): the two longest adjacent
+segments give shoulder-elbow-wrist / hip-knee-ankle, the chain's far end the hand.
+:mod:`humotion.retarget.frames` then gives up and forward (a y-up, -y-facing model gets a
+``frame:`` rotation), left/right comes from that geometry, and a zero pose that does not stand
+gets a ``reference_pose``. Soles are the lowest faces of each foot's geoms in that pose;
+collision pairs are the geom-touching, non-adjacent bodies of different limbs, minus those in
+contact at rest. Every target is a site the config adds, at the joint centre, level and facing
+forward in the standing pose, so the body frames' own orientations never matter.
+
+The proposal is YAML text that :func:`humotion.retarget.robot_config.parse_robot_config` accepts
+as is; what was decided from names rather than geometry is said in comments.
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from humotion.errors import ConfigError
+from humotion.retarget.frames import Frame, detect_frame, standing_pose
 
-PARTS = {
-    "hip": ("hip", "thigh", "upper_leg", "upperleg"),
-    "knee": ("knee", "shin", "calf", "lower_leg", "lowerleg"),
-    "ankle": ("ankle", "ank", "foot"),
-    "shoulder": ("shoulder", "sho", "upper_arm", "upperarm"),
-    "elbow": ("elbow", "el_", "_el", "forearm", "lower_arm"),
-    "wrist": ("wrist", "hand", "palm"),
-}
-SIDES = {"l": ("l_", "left", "_l", "l"), "r": ("r_", "right", "_r", "r")}
+_HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
+_BALL = int(mujoco.mjtJoint.mjJNT_BALL)
+_LEG_WORDS = ("leg", "hip", "thigh", "knee", "shin", "calf", "ankle", "foot", "femur", "tibia", "toe")
 
 
-def _side(name: str) -> str | None:
+@dataclass
+class Limb:
+    """One arm or leg: ``points`` are (body id, model-frame position (3,)) of its bending joints
+    (shoulder/hip, elbow/knee, wrist/ankle) and ``tip`` the far end (hand or foot) point (3,)."""
+
+    bodies: list[int]
+    root: int
+    top: tuple[int, np.ndarray]
+    middle: tuple[int, np.ndarray]
+    end: tuple[int, np.ndarray]
+    tip: np.ndarray
+
+
+@dataclass
+class Anatomy:
+    """What :func:`find_anatomy` found: limbs by side ("l"/"r"), head, torso, frame, stand."""
+
+    root: int
+    pelvis: int
+    torso: int
+    head: int
+    head_point: np.ndarray
+    arms: dict[str, Limb]
+    legs: dict[str, Limb]
+    frame: Frame
+    reference_pose: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+# -- the tree ----------------------------------------------------------------------------------
+
+def _children(m) -> dict[int, list[int]]:
+    out: dict[int, list[int]] = {b: [] for b in range(m.nbody)}
+    for b in range(1, m.nbody):
+        out[int(m.body_parentid[b])].append(b)
+    return out
+
+
+def _subtree(kids, b) -> list[int]:
+    out, stack = [], [b]
+    while stack:
+        x = stack.pop()
+        out.append(x)
+        stack.extend(reversed(kids[x]))
+    return out
+
+
+def _colliding(m, g) -> bool:
+    return bool(m.geom_contype[g] or m.geom_conaffinity[g])
+
+
+def _geom_points(m, d, g) -> np.ndarray:
+    """(8, 3) corners of a geom's bounding box (capsule: its end centres and radius box), world."""
+    R = d.geom_xmat[g].reshape(3, 3)
+    c = d.geom_xpos[g] + R @ m.geom_aabb[g, :3]
+    half = m.geom_aabb[g, 3:]
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    return c + (signs * half) @ R.T
+
+
+def _lowest_points(m, d, g, up) -> np.ndarray:
+    """(k, 3) lowest points of a geom along ``up``: a box's or mesh's bottom face corners, a
+    capsule's / sphere's lowest surface points (its end centres minus the radius)."""
+    t = int(m.geom_type[g])
+    R = d.geom_xmat[g].reshape(3, 3)
+    if t in (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)):
+        r = m.geom_size[g, 0]
+        ends = [d.geom_xpos[g]] if t == int(mujoco.mjtGeom.mjGEOM_SPHERE) else \
+            [d.geom_xpos[g] + s * m.geom_size[g, 1] * R[:, 2] for s in (-1, 1)]
+        return np.array([e - r * up for e in ends])
+    pts = _geom_points(m, d, g)
+    h = pts @ up
+    return pts[h <= h.min() + 1e-4]
+
+
+def _signature(m, d, kids, parent, child) -> np.ndarray:
+    """Sorted distances from ``parent`` to every body of ``child``'s subtree: mirror-invariant."""
+    return np.sort([np.linalg.norm(d.xpos[b] - d.xpos[parent]) for b in _subtree(kids, child)])
+
+
+def _limb_pairs(m, d, kids) -> list[tuple[int, int, int, float]]:
+    """(parent, child a, child b, reach) for mirror-image sibling subtrees, longest reach first."""
+    pairs = []
+    for p in range(m.nbody):
+        cs = kids[p]
+        used = set()
+        for i, a in enumerate(cs):
+            for b in cs[i + 1:]:
+                if a in used or b in used:
+                    continue
+                sa, sb = _signature(m, d, kids, p, a), _signature(m, d, kids, p, b)
+                if len(sa) != len(sb) or sa[-1] < 1e-3:
+                    continue
+                if np.max(np.abs(sa - sb)) <= 0.01 + 0.05 * sa[-1]:
+                    reach = max(_reach(m, d, kids, p, a), _reach(m, d, kids, p, b))
+                    pairs.append((p, a, b, reach))
+                    used |= {a, b}
+    return sorted(pairs, key=lambda x: -x[3])
+
+
+def _reach(m, d, kids, p, c) -> float:
+    pts = [_geom_points(m, d, g) for b in _subtree(kids, c) for g in range(m.ngeom) if m.geom_bodyid[g] == b]
+    pts = np.concatenate(pts) if pts else d.xpos[_subtree(kids, c)]
+    return float(np.max(np.linalg.norm(pts - d.xpos[p], axis=1)))
+
+
+def _far_point(m, d, bodies, origin) -> np.ndarray:
+    """The geom centre (capsule: end centre; box: far face centre) farthest from ``origin``."""
+    best, dist = d.xpos[bodies[-1]].copy(), -1.0
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] not in bodies:
+            continue
+        R = d.geom_xmat[g].reshape(3, 3)
+        c = d.geom_xpos[g] + R @ m.geom_aabb[g, :3]
+        half = m.geom_aabb[g, 3:]
+        k = int(np.argmax(half))
+        cands = [c] if int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_SPHERE) else \
+            [c + s * half[k] * R[:, k] for s in (-1, 1)]
+        for p in cands:
+            if np.linalg.norm(p - origin) > dist:
+                best, dist = p, float(np.linalg.norm(p - origin))
+    return best
+
+
+def _main_chain(m, d, kids, start) -> list[int]:
+    """Bodies from ``start`` down to the leaf that reaches farthest from it."""
+    sub = _subtree(kids, start)
+    leaf = max(sub, key=lambda b: np.linalg.norm(d.xpos[b] - d.xpos[start]) + 1e-6 * len(_path(m, b, start)))
+    tips = {b: _far_point(m, d, [b], d.xpos[start]) for b in sub}
+    leaf = max(sub, key=lambda b: np.linalg.norm(tips[b] - d.xpos[start]))
+    return list(reversed(_path(m, leaf, start)))
+
+
+def _path(m, b, top) -> list[int]:
+    out = [b]
+    while b != top and b > 0:
+        b = int(m.body_parentid[b])
+        out.append(b)
+    return out
+
+
+def _bends(m, d, b, direction) -> bool:
+    """True when body ``b`` has a joint that bends the limb (a ball, or a hinge across it)."""
+    for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+        if int(m.jnt_type[j]) == _BALL:
+            return True
+        if int(m.jnt_type[j]) == _HINGE:
+            axis = d.xaxis[j]
+            if abs(np.dot(axis, direction)) < 0.8:
+                return True
+    return False
+
+
+def _limb(m, d, kids, parent, child, merge: float, hand: bool) -> Limb:
+    bodies = _main_chain(m, d, kids, child)
+    tip = _far_point(m, d, bodies[-1:], d.xpos[bodies[0]])
+    points = []
+    for b in bodies:
+        direction = tip - d.xpos[b]
+        if np.linalg.norm(direction) > 1e-6 and _bends(m, d, b, direction / np.linalg.norm(direction)):
+            if points and np.linalg.norm(d.xpos[b] - points[-1][1]) < merge:
+                continue  # one joint centre (a 2- or 3-axis shoulder, hip or ankle)
+            points.append((b, d.xpos[b].copy()))
+    if not points:
+        raise ConfigError(f"limb at body `{m.body(child).name}` has no bending joint", field="targets")
+    if len(points) == 1:
+        points.append(points[0])
+    ends = points + [(bodies[-1], tip)]
+    seg = [np.linalg.norm(ends[i + 1][1] - ends[i][1]) for i in range(len(ends) - 1)]
+    i = int(np.argmax([seg[k] + seg[k + 1] for k in range(len(seg) - 1)])) if len(seg) > 1 else 0
+    top, middle, end = ends[i], ends[i + 1], ends[min(i + 2, len(ends) - 1)]
+    if end[0] == bodies[-1] and np.allclose(end[1], tip):
+        # A hand that is a geom of the forearm: a site at its centre; a welded foot: its origin.
+        end = (middle[0], tip) if hand or bodies[-1] == middle[0] else (bodies[-1], d.xpos[bodies[-1]].copy())
+    return Limb(bodies=_subtree(kids, child), root=child, top=top, middle=middle, end=end, tip=tip)
+
+
+def _name_side(name: str) -> str | None:
     n = name.lower()
-    if n.startswith(("l_", "left")) or "_l_" in n or n.endswith("_l") or "left" in n:
+    if n.startswith(("l_", "left", "l")) and not n.startswith(("lower", "low", "lwaist")) or "_l_" in n \
+            or n.endswith("_l") or "left" in n:
         return "l"
-    if n.startswith(("r_", "right")) or "_r_" in n or n.endswith("_r") or "right" in n:
+    if n.startswith(("r_", "right", "r")) or "_r_" in n or n.endswith("_r") or "right" in n:
         return "r"
     return None
 
 
-def _matches(name: str, keys) -> bool:
-    n = name.lower()
-    return any(k in n for k in keys)
+# -- the anatomy ---------------------------------------------------------------------------------
+
+def find_anatomy(m: mujoco.MjModel) -> Anatomy:
+    """Limbs, head, torso, frame and standing pose of the humanoid ``m`` (see the module docstring).
+
+    Raises:
+        ConfigError: the tree has not two pairs of mirror-image limbs.
+    """
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_kinematics(m, d)
+    kids = _children(m)
+    free = [j for j in range(m.njnt) if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
+    root = int(m.jnt_bodyid[free[0]]) if free else kids[0][0]
+    pairs = [p for p in _limb_pairs(m, d, kids) if p[0] in _subtree(kids, root)]
+    if len(pairs) < 2:
+        raise ConfigError("cannot find two arms and two legs: the tree needs two pairs of mirror-image "
+                          "limbs", field="targets")
+    (pa, a1, a2, _), (pb, b1, b2, _) = pairs[:2]
+    pts = np.concatenate([_geom_points(m, d, g) for g in range(m.ngeom) if m.geom_bodyid[g] > 0])
+    ends = {k: (_far_point(m, d, _subtree(kids, c1), d.xpos[p]) + _far_point(m, d, _subtree(kids, c2), d.xpos[p])) / 2
+            for k, (p, c1, c2) in (("a", (pa, a1, a2)), ("b", (pb, b1, b2)))}
+    axis = ends["b"] - ends["a"]
+    axis /= np.linalg.norm(axis)
+    h = pts @ axis
+    # The legs reach the extreme of the body along the axis between the two pairs' ends.
+    a_extreme = ends["a"] @ axis - h.min()
+    b_extreme = h.max() - ends["b"] @ axis
+    legs_first = a_extreme <= b_extreme
+    notes = []
+    if abs(a_extreme - b_extreme) < 0.02 * (h.max() - h.min()):
+        words = lambda c: sum(w in m.body(b).name.lower() for b in _subtree(kids, c) for w in _LEG_WORDS)
+        legs_first = words(a1) >= words(b1)
+        notes.append("legs told from arms by body names")
+    (lp, l1, l2), (ap, r1, r2) = ((pa, a1, a2), (pb, b1, b2)) if legs_first else ((pb, b1, b2), (pa, a1, a2))
+    leg_len = (_reach(m, d, kids, lp, l1) + _reach(m, d, kids, lp, l2)) / 2
+    merge = 0.12 * leg_len
+    legs = [_limb(m, d, kids, lp, c, merge, hand=False) for c in (l1, l2)]
+    arms = [_limb(m, d, kids, ap, c, merge, hand=True) for c in (r1, r2)]
+    limb_bodies = {b for lim in legs + arms for b in lim.bodies}
+    rest = [g for g in range(m.ngeom) if m.geom_bodyid[g] > 0 and m.geom_bodyid[g] not in limb_bodies]
+    feet_low = np.array([min((p for g in range(m.ngeom) if m.geom_bodyid[g] in lim.bodies
+                              for p in _geom_points(m, d, g)), key=lambda p: p @ -axis * (1 if legs_first else -1))
+                         for lim in legs])
+    up_guess = axis if legs_first else -axis
+    head_geom = max(rest, key=lambda g: (_geom_points(m, d, g) @ up_guess).max()) if rest else None
+    head_point = (_geom_points(m, d, head_geom)[np.argmax(_geom_points(m, d, head_geom) @ up_guess)]
+                  if head_geom is not None else d.xpos[ap] + 0.3 * leg_len * up_guess)
+    head_body = int(m.geom_bodyid[head_geom]) if head_geom is not None else ap
+    toe = _toe_direction(m, d, legs, up_guess)
+    left_hint = None
+    sides = [_name_side(m.body(arm.root).name) for arm in arms]
+    if set(sides) == {"l", "r"}:
+        left_hint = arms[sides.index("l")].tip - arms[sides.index("r")].tip
+    frame = detect_frame(head_point, feet_low, toe, left_hint)
+    if frame.evidence == "names":
+        notes.append("facing told from the arms' left/right names (the feet have no toes)")
+    by_side = lambda limbs: dict(zip(("l", "r"), sorted(limbs, key=lambda lim: -(lim.tip @ frame.left))))
+    legs_s, arms_s = by_side(legs), by_side(arms)
+    legs_s = {s: legs_s[s] for s in ("l", "r")}
+    hints = {s: _name_side(m.body(legs_s[s].root).name) for s in ("l", "r")}
+    if None not in hints.values() and hints != {"l": "l", "r": "r"}:
+        notes.append("left/right from geometry disagrees with the body names; geometry kept")
+    spine_top = ap
+    reference = standing_pose(m, [(leg.top[0], leg.middle[0], leg.end[0], _sole_normal(m, d, leg, frame.up))
+                                  for leg in legs_s.values()], frame.up)
+    return Anatomy(root=root, pelvis=lp, torso=spine_top, head=head_body, head_point=head_point,
+                   arms=arms_s, legs=legs_s, frame=frame, reference_pose=reference, notes=notes)
 
 
-def _below(m, body: int, top: int) -> bool:
-    """True when ``body`` is ``top`` or in its subtree."""
-    while body > 0 and body != top:
-        body = int(m.body_parentid[body])
-    return body == top
+def _foot_geoms(m, leg: Limb) -> list[int]:
+    """Colliding geoms of the foot: the ankle body's and every body below it."""
+    below = set(_subtree(_children(m), leg.end[0]))
+    return [g for g in range(m.ngeom) if m.geom_bodyid[g] in below and _colliding(m, g)]
+
+
+def _toe_direction(m, d, legs, up) -> np.ndarray | None:
+    """Mean ankle -> foot-centre direction, horizontal, or None where the feet are symmetric."""
+    out = []
+    for leg in legs:
+        geoms = _foot_geoms(m, leg) or [g for g in range(m.ngeom) if m.geom_bodyid[g] == leg.end[0]]
+        if not geoms:
+            return None
+        pts = np.concatenate([_geom_points(m, d, g) for g in geoms])
+        flat = pts - np.outer(pts @ up, up)
+        ankle = leg.end[1] - np.dot(leg.end[1], up) * up
+        centre = (flat.min(axis=0) + flat.max(axis=0)) / 2
+        extent = np.linalg.norm(flat.max(axis=0) - flat.min(axis=0))
+        v = centre - ankle
+        if np.linalg.norm(v) < 0.1 * extent:
+            return None
+        out.append(v / np.linalg.norm(v))
+    v = np.mean(out, axis=0)
+    return v if np.linalg.norm(v) > 0.5 else None
+
+
+def _sole_normal(m, d, leg: Limb, up) -> np.ndarray | None:
+    """(3,) the sole's normal in the ankle body's frame: the foot geoms' thinnest principal
+    axis; None where the foot is not flat (a ball)."""
+    geoms = _foot_geoms(m, leg)
+    if not geoms:
+        return None
+    pts = np.concatenate([_geom_points(m, d, g) for g in geoms])
+    _, s, vt = np.linalg.svd(pts - pts.mean(axis=0))
+    if s[-1] > 0.6 * s[-2]:
+        return None
+    n = vt[-1] if np.dot(vt[-1], up) >= 0 else -vt[-1]
+    return d.xmat[leg.end[0]].reshape(3, 3).T @ n
+
+
+# -- the proposal ----------------------------------------------------------------------------------
+
+def _standing_data(m, anatomy: Anatomy):
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    for j, a in anatomy.reference_pose.items():
+        d.qpos[m.joint(j).qposadr[0]] = a
+    mujoco.mj_kinematics(m, d)
+    return d
+
+
+def _site(m, d, frame: Frame, body: int, point) -> dict:
+    """A site on ``body`` at world ``point`` (model frame), level and facing forward when standing."""
+    R = d.xmat[body].reshape(3, 3)
+    pos = R.T @ (np.asarray(point) - d.xpos[body])
+    local = R.T @ frame.rotation.T  # site axes = world axes after the frame rotation
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, local.reshape(-1))
+    return {"body": m.body(body).name, "pos": [round(float(x), 5) for x in pos],
+            "quat": [round(float(x), 6) for x in q]}
+
+
+def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
+    """side -> (sole centre (3,), foot geoms, sole body): the centre of the lowest points in the
+    standing pose."""
+    out = {}
+    up = anatomy.frame.up
+    for side, leg in anatomy.legs.items():
+        geoms = _foot_geoms(m, leg)
+        if not geoms:
+            raise ConfigError(f"the {side} foot (body `{m.body(leg.end[0]).name}`) has no colliding geom",
+                              field=f"feet.{'left' if side == 'l' else 'right'}.geoms")
+        low = np.concatenate([_lowest_points(m, d, g, up) for g in geoms])
+        h = low @ up
+        face = low[h <= h.min() + 0.005]
+        centre = (face.min(axis=0) + face.max(axis=0)) / 2
+        # The sole frame rides on the body of the lowest geom (past every ankle joint).
+        lowest = min(geoms, key=lambda g: float((_lowest_points(m, d, g, up) @ up).min()))
+        out[side] = (centre - (centre @ up - h.min()) * up, geoms, int(m.geom_bodyid[lowest]))
+    return out
+
+
+def _geom_name(m, g) -> str:
+    return m.geom(g).name
+
+
+def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]]:
+    """Geom groups of different limbs whose geoms can touch, minus pairs touching at rest."""
+    kids = _children(m)
+    # The parts that can swing into another limb: from the elbow / knee down, and the thighs.
+    distal = {f"{s}_{k}": _subtree(kids, lim.middle[0]) for k, limbs in (("leg", anatomy.legs), ("arm", anatomy.arms))
+              for s, lim in limbs.items()}
+    thighs = [b for lim in anatomy.legs.values() for b in lim.bodies if b not in
+              {x for v in distal.values() for x in v}]
+    limb = {b for lim in [*anatomy.legs.values(), *anatomy.arms.values()] for b in lim.bodies}
+    groups = dict(distal)
+    groups["trunk"] = [b for b in _subtree(kids, anatomy.root) if b not in limb] + thighs
+    groups["l_leg"] = distal["l_leg"] + [b for b in thighs if b in anatomy.legs["l"].bodies]
+    touching = set()
+    mujoco.mj_collision(m, d)
+    for c in d.contact[:d.ncon]:
+        touching.add(tuple(sorted((int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])))))
+
+    def can_touch(g1, g2):
+        return bool((m.geom_contype[g1] & m.geom_conaffinity[g2]) or (m.geom_contype[g2] & m.geom_conaffinity[g1]))
+
+    def adjacent(b1, b2):
+        return m.body_parentid[b1] == b2 or m.body_parentid[b2] == b1
+
+    plan = [("l_leg", "r_leg"), ("l_arm", "trunk"), ("r_arm", "trunk"), ("l_arm", "r_arm")]
+    pairs = []
+    for ga, gb in plan:
+        for b1 in groups[ga]:
+            for b2 in groups[gb]:
+                if adjacent(b1, b2) or tuple(sorted((b1, b2))) in touching:
+                    continue
+                g1s = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b1 and _colliding(m, g)]
+                g2s = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b2 and _colliding(m, g)]
+                if any(can_touch(x, y) for x in g1s for y in g2s):
+                    pairs.append((b1, b2))
+    # One entry per (limb-body, group) keeps the YAML short and the pair set exact.
+    merged: dict[tuple[int, str], list[int]] = {}
+    for b1, b2 in pairs:
+        merged.setdefault((b1, "x"), []).append(b2)
+    out = []
+    for (b1, _), b2s in merged.items():
+        out.append(([m.body(b1).name], [m.body(b).name for b in b2s]))
+    return out
+
+
+def _weights(part: str) -> str:
+    return {"top": "position_weight: 0.0", "middle": "position_weight: 1.0",
+            "end": "position_weight: 3.0"}[part]
 
 
 def propose_config(mjcf) -> str:
-    """YAML text of a proposed config for the robot in ``mjcf``."""
+    """YAML text of a proposed config for the humanoid in ``mjcf`` (loads with no edits)."""
     path = Path(mjcf)
     try:
         m = mujoco.MjModel.from_xml_path(str(path))
     except Exception as e:
         raise ConfigError(f"cannot load MJCF: {e}", path=path) from None
-    free = [j for j in range(m.njnt) if int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE)]
-    if not free:
-        raise ConfigError("the MJCF has no free joint: retargeting needs a floating base", path=path)
-    root = m.body(m.jnt_bodyid[free[0]]).name
-    bodies = [m.body(b).name for b in range(1, m.nbody)]
-    choice: dict[str, str] = {}
-    for side in ("l", "r"):
-        for part, keys in PARTS.items():
-            for b in bodies:
-                if _side(b) == side and _matches(b, keys) and b not in choice.values():
-                    if part == "ankle" and _matches(b, PARTS["knee"]):
-                        continue
-                    choice[f"{side}_{part}"] = b
-                    break
-    head = next((b for b in bodies if _matches(b, ("head",))), None)
-    torso = next((b for b in bodies if b != root and _matches(b, ("torso", "chest", "waist_pitch"))), None)
+    try:
+        a = find_anatomy(m)
+    except ConfigError as e:
+        raise ConfigError(e.reason, path=path, field=e.field) from None
+    d = _standing_data(m, a)
+    fr = a.frame
+    sites: dict[str, dict] = {}
+    targets: list[str] = []
 
-    def deepest_below(b: str) -> str:
-        bid = m.body(b).id
-        best, depth = bid, 0
-        for k in range(m.nbody):
-            d, p = 0, k
-            while p > 0 and p != bid:
-                p, d = m.body_parentid[p], d + 1
-            if p == bid and d > depth:
-                best, depth = k, d
-        return m.body(best).name
+    def add(joint, body, point, extra):
+        sites[f"hm_{joint}"] = _site(m, d, fr, body, point)
+        targets.append(f"  {joint}: {{frame: hm_{joint}, type: site, {extra}}}")
 
-    def geoms_of(b: str) -> list[str]:
-        bid = m.body(b).id
-        return [m.geom(g).name or b for g in range(m.ngeom)
-                if m.geom_bodyid[g] == bid and (m.geom_contype[g] or m.geom_conaffinity[g])]
-
-    canon = {"hip": "hip", "knee": "knee", "ankle": "ankle", "shoulder": "shoulder", "elbow": "elbow", "wrist": "wrist"}
-    weights = {"hip": 0.0, "knee": 1.0, "ankle": 0.0, "shoulder": 0.0, "elbow": 1.0, "wrist": 3.0}
-    lines = [
-        f"# Proposed by `humotion robot-config {path}`: review every body choice, then use with --config.",
-        f"robot: {re.sub(r'[^A-Za-z0-9_-]', '_', path.stem)}",
-        f"mjcf: {path.resolve()}",
-        f"root_body: {root}",
-        "posture_weight: 0.02",
-        "targets:",
-        f"  pelvis: {{frame: {root}, type: body, position_weight: 30.0, orientation_weight: 10.0, "
-        f"orientation: {'pelvis' if torso else 'trunk'}}}",
-    ]
-    if torso:
-        lines.append(f"  chest: {{frame: {torso}, type: body, position_weight: 0.5, orientation_weight: 0.5, orientation: torso}}")
-    if head:
-        lines.append(f"  head: {{frame: {head}, type: body, position_weight: 0.2}}")
-    missing = []
-    for side in ("l", "r"):
-        for part in canon:
-            key = f"{side}_{part}"
-            if key in choice:
-                lines.append(f"  {key}: {{frame: {choice[key]}, type: body, position_weight: {weights[part]}}}")
-            else:
-                missing.append(key)
-    lines.append("feet:")
-    feet_geoms = {}
+    waist = a.torso != a.pelvis
+    add("pelvis", a.pelvis, d.xpos[a.pelvis], "position_weight: 30.0, orientation_weight: 10.0, "
+        f"orientation: {'pelvis' if waist else 'trunk'}")
+    if waist:
+        add("chest", a.torso, d.xpos[a.torso], "position_weight: 0.5, orientation_weight: 0.5, orientation: torso")
+    add("head", a.head, _head_centre(m, d, a), "position_weight: 0.2")
+    canon = {"arms": ("shoulder", "elbow", "wrist"), "legs": ("hip", "knee", "ankle")}
+    for kind, limbs in (("arms", a.arms), ("legs", a.legs)):
+        for side, lim in limbs.items():
+            for part, name in zip(("top", "middle", "end"), canon[kind]):
+                body, _ = getattr(lim, part)
+                point = lim.tip if (kind == "arms" and part == "end") else d.xpos[body]
+                add(f"{side}_{name}", body, point, _weights(part) if kind == "arms" or part != "end"
+                    else "position_weight: 0.0")
+    soles = _soles(m, d, a)
+    feet = []
     for side, word in (("l", "left"), ("r", "right")):
-        ankle = choice.get(f"{side}_ankle")
-        foot = deepest_below(ankle) if ankle else "FOOT_BODY"
-        geoms = geoms_of(foot) if ankle else ["FOOT_GEOM"]
-        feet_geoms[side] = geoms
-        lines.append(f"  {word}: {{frame: {foot}, type: body, ankle: {side}_ankle, toe: {side}_toe, "
-                     f"geoms: [{', '.join(geoms) or foot}]}}  # better: a site at the sole centre")
+        centre, geoms, body = soles[side]
+        sites[f"hm_{side}_sole"] = _site(m, d, fr, body, centre)
+        names = [_geom_name(m, g) or m.body(int(m.geom_bodyid[g])).name for g in geoms]
+        feet.append(f"  {word}: {{frame: hm_{side}_sole, type: site, ankle: {side}_ankle, toe: {side}_toe, "
+                    f"geoms: [{', '.join(dict.fromkeys(names))}]}}")
+    lines = [f"# Proposed by `humotion robot-config {path.name}` from the kinematic tree and geometry.",
+             f"robot: {re.sub(r'[^A-Za-z0-9_-]', '_', path.stem)}",
+             f"mjcf: {path.resolve()}",
+             f"root_body: {m.body(a.root).name}"]
+    if not fr.is_identity or not _has_free(m):
+        lines.append(f"# The model is {_axis_word(fr.up)}-up and faces {_axis_word(fr.forward)}: turned z-up, +x forward on load.")
+        lines.append(f"frame: [{', '.join(f'{x:.6g}' for x in fr.quat)}]")
+    if a.reference_pose:
+        lines.append("# Its zero pose does not stand (legs splayed or soles tilted): the standing reference pose.")
+        lines.append("reference_pose: {" + ", ".join(f"{j}: {v}" for j, v in a.reference_pose.items()) + "}")
+    lines += [f"# {n}" for n in a.notes]
+    lines += ["posture_weight: 0.02", "targets:", *targets, "feet:", *feet, "sites:"]
+    lines += [f"  {k}: {{body: {v['body']}, pos: {v['pos']}, quat: {v['quat']}}}" for k, v in sites.items()]
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",
               "velocity_limits: {default: 10.0}   # rad/s: put your motors' no-load speed here"]
-    legs = {side: [g for part in ("knee", "ankle") if f"{side}_{part}" in choice
-                   for g in geoms_of(choice[f"{side}_{part}"])] + feet_geoms[side] for side in ("l", "r")}
-    lines.append("collision_pairs:")
-    # The forearms against the trunk and the head (a clap, a hand to the chest), each side.
-    trunk = [g for b in dict.fromkeys(x for x in (root, torso) if x) for g in geoms_of(b)]
-    if head:  # the head's geoms may sit on a body below the one named head (pan -> tilt)
-        trunk += [g for b in range(m.nbody) if _below(m, b, m.body(head).id) for g in geoms_of(m.body(b).name)]
-    arms = {side: [g for part in ("elbow", "wrist") if f"{side}_{part}" in choice
-                   for g in geoms_of(choice[f"{side}_{part}"])] for side in ("l", "r")}
-    pairs = [(legs["l"], legs["r"])] + [(arms[side], trunk) for side in ("l", "r")]
-    for a, b in pairs:
-        if a and b:
-            lines.append(f"  - [[{', '.join(dict.fromkeys(a))}], [{', '.join(dict.fromkeys(b))}]]")
-    if lines[-1] == "collision_pairs:":
-        lines[-1] = "collision_pairs: []"
-    lines += ["actuators:", "  default: {kp: 40.0, damping: 2.0, force: 50.0}   # N m/rad, N m s/rad, N m"]
-    if missing:
-        lines.append(f"# not found by name (add by hand if the robot has them): {', '.join(missing)}")
+    lines += _actuator_lines(path)
+    pairs = _collision_pairs(m, d, a)
+    lines.append("collision_pairs:" if pairs else "collision_pairs: []")
+    lines += [f"  - [[{', '.join(x)}], [{', '.join(y)}]]" for x, y in pairs]
     return "\n".join(lines) + "\n"
+
+
+def _actuator_lines(path: Path) -> list[str]:
+    """The ``actuators:`` section for the joints the MJCF drives by torque motors or not at all
+    (the physics check gives them position servos): the defaults of
+    :func:`humotion.sim.actuators.default_servos`, one entry per joint whose motor sets its force."""
+    from humotion.sim.actuators import default_servos
+    from humotion.sim.settings import default_settings
+
+    spec = mujoco.MjSpec.from_file(str(path))
+    st = default_settings()
+    servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
+    if not servos:
+        return []
+    entry = lambda sv: f"{{kp: {sv.kp:.4g}, damping: {sv.kv:.4g}, force: {sv.force:.4g}}}"
+    by_mass = [sv for sv in servos.values() if sv.source.startswith("default")]
+    motors = {j: sv for j, sv in servos.items() if not sv.source.startswith("default")}
+    lines = [f"# {len(servos)} joints have no position servo (motors or none): the check gives them servos,",
+             "# kp and damping from the mass, force from each motor's ctrlrange x gear (else from the mass).",
+             "actuators:"]
+    if by_mass:
+        lines.append(f"  default: {entry(by_mass[0])}")
+    if motors:
+        lines.append("  joints:")
+        lines += [f"    {j}: {entry(sv)}" for j, sv in motors.items()]
+    return lines
+
+
+def _head_centre(m, d, a: Anatomy) -> np.ndarray:
+    """The head's centre: the highest non-limb geom's centre."""
+    best = None
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] == a.head and (best is None or (d.geom_xpos[g] @ a.frame.up) > (d.geom_xpos[best] @ a.frame.up)):
+            best = g
+    return d.geom_xpos[best].copy() if best is not None else d.xpos[a.head].copy()
+
+
+def _has_free(m) -> bool:
+    return any(int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE) for j in range(m.njnt))
+
+
+def _axis_word(v) -> str:
+    k = int(np.argmax(np.abs(v)))
+    return ("-" if v[k] < 0 else "+") + "xyz"[k] if abs(v[k]) > 0.99 else str(np.round(v, 2).tolist())

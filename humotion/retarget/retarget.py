@@ -50,17 +50,21 @@ class Retargeter:
         self.key_solver = KeyPoseSolver(self.solver)
 
     def __call__(self, motion: Motion, key_frames: np.ndarray | None = None,
-                 key_hint: KeyPoses | None = None, hand_contact: bool = False) -> RetargetResult:
+                 key_hint: KeyPoses | None = None, hand_contact: bool = False,
+                 given: np.ndarray | None = None) -> RetargetResult:
         """Retarget ``motion``; with ``key_frames`` (K,) frame indices, each key is solved on
         its own first (:mod:`humotion.retarget.keyposes`) and the motion tracked through them.
         ``key_hint``: the same keys solved for another candidate through the same keyframes:
         its solutions are the seeds (much faster than the full set of seeds). ``hand_contact``:
-        see :func:`humotion.retarget.targets.build_targets`."""
+        and ``given`` (T, 21): see :func:`humotion.retarget.targets.build_targets`."""
         start = time.perf_counter()
         canon = to_canonical(motion)
         if canon.num_frames < 1:
             raise InputError("motion has no frames", path=motion.source or None)
-        targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact)
+        if given is not None and np.shape(given) != canon.mask.shape:
+            given = None  # not on this motion's frames and joints: measure the motion itself
+        targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact,
+                                given=given)
         keys = reference = None
         if key_frames is not None and len(key_frames):
             keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint)

@@ -25,6 +25,10 @@ Example (``humotion/assets/robots/humo20/retarget.yaml`` is a complete one)::
     collision_pairs:
       - [[l_thigh, l_shin], [r_thigh, r_shin]]
 
+Optional ``frame: [w, x, y, z]`` turns a y-up or backwards MJCF z-up, +x forward (world <-
+model, applied by :mod:`humotion.retarget.robots`); ``reference_pose: {joint: angle}`` is the
+standing pose of a model whose zero pose does not stand; ``sites`` take an optional ``quat``.
+
 Units: metres, radians, seconds. Errors name the file and the field (``targets.l_wrist.frame``).
 """
 
@@ -108,6 +112,8 @@ class RobotConfig:
     posture_weight: float = 0.02
     posture_keyframe: str | None = None
     posture: dict = field(default_factory=dict)
+    frame: tuple | None = None
+    reference_pose: dict = field(default_factory=dict)
     joint_ranges: dict = field(default_factory=dict)
     sites: dict = field(default_factory=dict)
     velocity_limits: dict = field(default_factory=dict)
@@ -149,6 +155,7 @@ class RobotConfig:
 _TOP_KEYS = {
     "robot", "mjcf", "root_body", "targets", "feet", "scale", "leg_reach", "posture_weight", "posture_keyframe",
     "joint_ranges", "velocity_limits", "playback", "collision_pairs", "actuators", "contact", "ik", "sites", "posture",
+    "frame", "reference_pose",
 }
 
 
@@ -254,20 +261,27 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
             v.fail("must be [lower, upper] in radians with lower < upper", f)
         joint_ranges[joint] = (float(rng[0]), float(rng[1]))
 
-    posture = {}
-    for joint, angle in (raw.get("posture") or {}).items():
-        if not _is_number(angle):
-            v.fail("must be an angle in radians", f"posture.{joint}")
-        posture[joint] = float(angle)
+    posture = _angles(v, raw, "posture")
+    reference_pose = _angles(v, raw, "reference_pose")
+    frame = raw.get("frame")
+    if frame is not None:
+        if not (isinstance(frame, list) and len(frame) == 4 and all(_is_number(x) for x in frame)
+                and abs(sum(x * x for x in frame) ** 0.5 - 1.0) < 1e-3):
+            v.fail("must be a unit quaternion [w, x, y, z] (world <- model)", "frame")
+        frame = tuple(float(x) for x in frame)
 
     sites = {}
     for site, spec in (raw.get("sites") or {}).items():
         f = f"sites.{site}"
-        v.keys(spec, {"body", "pos"}, f)
+        v.keys(spec, {"body", "pos", "quat"}, f)
         pos = spec.get("pos")
         if not (isinstance(pos, list) and len(pos) == 3 and all(_is_number(x) for x in pos)):
             v.fail("must be [x, y, z] in metres", f + ".pos")
-        sites[site] = (v.string(spec, "body", f), tuple(float(x) for x in pos))
+        quat = spec.get("quat", [1.0, 0.0, 0.0, 0.0])
+        if not (isinstance(quat, list) and len(quat) == 4 and all(_is_number(x) for x in quat)
+                and sum(x * x for x in quat) > 1e-12):
+            v.fail("must be a quaternion [w, x, y, z] (body frame)", f + ".quat")
+        sites[site] = (v.string(spec, "body", f), tuple(float(x) for x in pos), tuple(float(x) for x in quat))
 
     velocity_limits = _per_joint_limits(v, raw, "velocity_limits", "a positive speed in rad/s")
     playback = raw.get("playback") or {}
@@ -306,6 +320,8 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         posture_weight=v.number(raw, "posture_weight", None, default=0.02, minimum=0.0),
         posture_keyframe=raw.get("posture_keyframe"),
         posture=posture,
+        frame=frame,
+        reference_pose=reference_pose,
         joint_ranges=joint_ranges,
         sites=sites,
         velocity_limits=velocity_limits,
@@ -321,6 +337,19 @@ def parse_robot_config(raw, *, path=None) -> RobotConfig:
         collision_margin=v.number(ik, "collision_margin", "ik", default=0.01, minimum=0.0),
         path=None if path is None else Path(path),
     )
+
+
+def _angles(v, raw: dict, key: str) -> dict[str, float]:
+    """``{joint: angle}`` (radians) from a ``key: {joint: number}`` mapping."""
+    section = raw.get(key) or {}
+    if not isinstance(section, dict):
+        v.fail("must be a mapping joint -> angle in radians", key)
+    out = {}
+    for joint, angle in section.items():
+        if not _is_number(angle):
+            v.fail("must be an angle in radians", f"{key}.{joint}")
+        out[joint] = float(angle)
+    return out
 
 
 def _is_number(x) -> bool:

@@ -67,11 +67,21 @@ class Robot:
     def _limits(self, of) -> dict[str, float]:
         return {j: of(j) for j in self.joint_names if of(j) is not None}
 
+    @property
+    def reference_qpos(self) -> np.ndarray:
+        """(nq,) the standing reference pose: qpos0 with the config's ``reference_pose`` angles
+        (a model whose zero pose does not stand; keyframe ``humotion_reference`` of :meth:`spec`).
+        (model.qpos0 is not changed: MuJoCo measures hinge angles from it.)"""
+        q = self.model.qpos0.copy()
+        for joint, angle in self.config.reference_pose.items():
+            q[self.model.joint(joint).qposadr[0]] = angle
+        return q
+
     def posture(self) -> np.ndarray:
-        """(nq,) reference configuration: the config's keyframe (else qpos0), with the
-        config's ``posture`` joint angles on top."""
+        """(nq,) reference configuration: the config's keyframe (else the standing reference
+        pose, :attr:`reference_qpos`), with the config's ``posture`` joint angles on top."""
         key = self.config.posture_keyframe
-        q = self.model.qpos0.copy() if key is None else self.model.key(key).qpos.copy()
+        q = self.reference_qpos if key is None else self.model.key(key).qpos.copy()
         for joint, angle in self.config.posture.items():
             q[self.model.joint(joint).qposadr[0]] = angle
         return q
@@ -147,11 +157,25 @@ def resolve_mjcf(cfg: RobotConfig) -> Path:
     return Path(cfg.mjcf)
 
 
+REFERENCE_KEY = "humotion_reference"
+
+
 def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
+    """The MJCF's spec with the config applied: its ``frame`` (the one place a y-up or
+    backwards model is turned z-up, +x forward), joint ranges, sites, and the standing
+    reference pose as keyframe ``humotion_reference``."""
     try:
         spec = mujoco.MjSpec.from_file(str(mjcf))
     except Exception as e:
         raise ConfigError(f"cannot read MJCF: {e}", path=mjcf) from None
+    root_frame = None  # where the turned root's MJCF-frame contents live
+    if cfg.frame is not None:
+        from humotion.retarget.frames import apply_frame
+
+        if spec.body(cfg.root_body) is None:
+            raise RobotConfigMismatch(f"root body `{cfg.root_body}` not found in {mjcf.name}",
+                                      path=cfg.path, field="root_body")
+        root_frame = apply_frame(spec, cfg.root_body, cfg.frame)
     joints = {j.name: j for j in spec.joints}
     for name, (lo, hi) in cfg.joint_ranges.items():
         if name not in joints:
@@ -160,11 +184,31 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
         joints[name].range = [lo, hi]
         joints[name].limited = mujoco.mjtLimited.mjLIMITED_TRUE
     bodies = {b.name: b for b in spec.bodies}
-    for name, (body, pos) in cfg.sites.items():
+    for name, (body, pos, quat) in cfg.sites.items():
         if body not in bodies:
             raise RobotConfigMismatch(f"no body `{body}` in {mjcf.name}", path=cfg.path, field=f"sites.{name}.body")
-        bodies[body].add_site(name=name, pos=list(pos), size=[0.008, 0, 0], group=5)
+        site = bodies[body].add_site(name=name, pos=list(pos), quat=list(quat), size=[0.008, 0, 0], group=5)
+        if root_frame is not None and body == cfg.root_body:
+            site.set_frame(root_frame)  # config sites are in the MJCF's body frame, not the turned one
+    if cfg.reference_pose:
+        _add_reference_key(spec, mjcf, cfg)
     return spec
+
+
+def _add_reference_key(spec: mujoco.MjSpec, mjcf: Path, cfg: RobotConfig) -> None:
+    model = spec.compile()
+    q = model.qpos0.copy()
+    for joint, angle in cfg.reference_pose.items():
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        if j < 0:
+            raise RobotConfigMismatch(f"no joint `{joint}` in {mjcf.name}", path=cfg.path,
+                                      field=f"reference_pose.{joint}")
+        lo, hi = model.jnt_range[j]
+        if model.jnt_limited[j] and not lo - 1e-6 <= angle <= hi + 1e-6:
+            raise RobotConfigMismatch(f"angle {angle} outside the joint range [{lo}, {hi}]", path=cfg.path,
+                                      field=f"reference_pose.{joint}")
+        q[model.jnt_qposadr[j]] = angle
+    spec.add_key(name=REFERENCE_KEY, qpos=q.tolist())
 
 
 def frame_type_of(model: mujoco.MjModel, name: str, frame_type: str | None) -> str | None:

@@ -125,7 +125,9 @@ def zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def _zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     m = robot.model
     d = mujoco.MjData(m)
-    q = m.qpos0.copy()
+    # The standing reference (qpos0 unless the config gives a reference_pose: a model whose
+    # zero pose does not stand would give its scaling, orientations and soles from a splay).
+    q = robot.reference_qpos
     q[:3] = 0.0
     q[3:7] = (1, 0, 0, 0)
     d.qpos[:] = q
@@ -143,7 +145,7 @@ def _zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def sole_corners(robot: Robot, foot) -> np.ndarray:
-    """(4, 3) lower corners of a foot's geoms' bounding box, in the sole frame (zero pose)."""
+    """(4, 3) lower corners of a foot's geoms' bounding box, in the sole frame (standing reference pose)."""
     cache = robot.__dict__.setdefault("_sole_corners", {})
     if foot.side not in cache:
         cache[foot.side] = _sole_corners(robot, foot)
@@ -155,6 +157,7 @@ def _sole_corners(robot: Robot, foot) -> np.ndarray:
 
     m = robot.model
     d = mujoco.MjData(m)
+    d.qpos[:] = robot.reference_qpos  # the standing reference, as _zero_pose_frames
     mujoco.mj_kinematics(m, d)
     kind = frame_type_of(m, foot.frame, foot.frame_type)
     pos, rot = frame_pose(m, d, foot.frame, kind)
@@ -308,8 +311,20 @@ def keep_hand_contact(pos: dict[str, np.ndarray], p: np.ndarray, scale: float) -
     pos["r_wrist"] = (1 - w) * pos["r_wrist"] + w * (mid - 0.5 * scale * rel)
 
 
-def _median_length(p, a, b):
-    return float(np.median(np.linalg.norm(p[:, J[a]] - p[:, J[b]], axis=1)))
+def _median_length(p, a, b, mask=None):
+    """Median length (m) of the human segment a-b over the frames of ``p`` (T, 21, 3) that
+    measure it best: where the whole body is given, else where both ends are, else all. A
+    gap-filled (interpolated) segment shortens between its keys, and a hand-written key may
+    place an elbow anywhere along the arm; a full-body key (a ``pose:``) or a real frame has the
+    performer's bones."""
+    rows = slice(None)
+    if mask is not None:
+        m = np.asarray(mask, bool)
+        for pick in (m.all(axis=1), m[:, J[a]] & m[:, J[b]]):
+            if pick.any():
+                rows = pick
+                break
+    return float(np.median(np.linalg.norm(p[rows, J[a]] - p[rows, J[b]], axis=1)))
 
 
 def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
@@ -317,7 +332,7 @@ def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
 
 
 def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot,
-                  hand_contact: bool = False) -> Targets:
+                  hand_contact: bool = False, given: np.ndarray | None = None) -> Targets:
     """Scaled, ground-aligned IK targets for ``robot``.
 
     Args:
@@ -327,6 +342,8 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         hand_contact: hands that come together in the human come together on the robot
             (:func:`keep_hand_contact`): for keys that ask for it, like a clap. Off for mocap,
             whose clasped hands would press into each other on a robot with thicker limbs.
+        given: (T, 21) bool, the entries a person gave (the keys of a synthesized motion): the
+            segment lengths the limbs are scaled by come from those (default: ``mask``).
     Returns:
         Targets (poses (T, 7) per driven frame, human contacts (T, 2)).
     """
@@ -365,7 +382,8 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
 
     # Root: moves by the leg ratio.
     scale_info = {}
-    robot_leg, human_leg = leg_length(lambda a, b: _median_length(p, a, b), zero, mapped)
+    measured = mask if given is None else given
+    robot_leg, human_leg = leg_length(lambda a, b: _median_length(p, a, b, measured), zero, mapped)
     legs_scale = cfg.scale.get("legs", "auto")
     if legs_scale != "auto":
         root_scale = float(legs_scale)
@@ -388,7 +406,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             continue
         limb_scale = cfg.scale.get(LIMB_OF[j], "auto")
         if limb_scale == "auto":
-            human = _median_length(p, j, a)
+            human = _median_length(p, j, a, measured)
             k = np.linalg.norm(offset0) / human if human > 1e-6 else 0.0
         else:
             k = float(limb_scale)

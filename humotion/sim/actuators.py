@@ -1,18 +1,39 @@
-"""Position servos for an MJCF that has none (e.g. the Unitree G1 in ../shared/robots).
+"""Position servos for the joints an MJCF does not drive by position (none, or motors).
 
-The physics check plays a plan on position servos. A robot whose MJCF defines no actuators
-gets one ``<position>`` actuator per hinge joint through :class:`mujoco.MjSpec`, with gains and
-force limits from the robot config, or, failing that, scaled with the robot's mass.
+The physics check plays a plan on position servos. A joint with a position actuator keeps it;
+a joint with none, or driven by a torque motor (dm_control / gymnasium humanoids), gets one
+``<position>`` actuator through :class:`mujoco.MjSpec`, its motor removed. Gains and force
+limits come from the robot config's ``actuators:`` section, else from defaults
+(:func:`default_servos`): kp and kv scaled with the robot's mass (as for the Unitree G1), the
+force limit from the motor's own torque range (ctrlrange x gear, or its forcerange) where
+there is a motor, else scaled with the mass. Every servo says where its force limit came from
+(:attr:`Servo.source`), so the torque check can say per joint what it compared against.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from humotion.errors import ConfigError
+
+_DRIVEN = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+_TRUE = mujoco.mjtLimited.mjLIMITED_TRUE
+_AUTO = mujoco.mjtLimited.mjLIMITED_AUTO
+
+
+@dataclass(frozen=True)
+class Servo:
+    """A position servo to add: gain kp (N m/rad), damping gain kv (N m s/rad), symmetric force
+    limit (N m), and ``source``: where the force limit came from (said in the torque check)."""
+
+    kp: float
+    kv: float
+    force: float
+    source: str
 
 
 def _per_joint(value, joints: list[str], what: str) -> dict[str, float]:
@@ -31,11 +52,78 @@ def _per_joint(value, joints: list[str], what: str) -> dict[str, float]:
 
 def hinge_joints(spec: mujoco.MjSpec) -> list[str]:
     """Names of the hinge and slide joints of ``spec`` (the ones a servo can drive)."""
-    return [
-        j.name
-        for j in spec.joints
-        if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE) and j.name
-    ]
+    return [j.name for j in spec.joints if j.type in _DRIVEN and j.name]
+
+
+def _is_limited(flag, lo_hi) -> bool:
+    return flag == _TRUE or (flag == _AUTO and lo_hi[1] > lo_hi[0])
+
+
+def is_position_servo(act) -> bool:
+    """True for an actuator with position feedback (``<position>``: affine bias, -kp on qpos)."""
+    return act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and act.biasprm[1] < 0
+
+
+def joint_actuators(spec: mujoco.MjSpec) -> dict[str, list]:
+    """joint name -> the actuators of ``spec`` that act on it directly (joint transmission)."""
+    out: dict[str, list] = {}
+    for act in spec.actuators:
+        if act.trntype in (mujoco.mjtTrn.mjTRN_JOINT, mujoco.mjtTrn.mjTRN_JOINTINPARENT) and act.target:
+            out.setdefault(act.target, []).append(act)
+    return out
+
+
+def unservoed_joints(spec: mujoco.MjSpec) -> list[str]:
+    """Hinge/slide joints with no position servo (none at all, or only motors), in MJCF order."""
+    acts = joint_actuators(spec)
+    return [j for j in hinge_joints(spec) if not any(is_position_servo(a) for a in acts.get(j, []))]
+
+
+def motor_torque(act) -> float | None:
+    """The largest torque (N m) a motor on a joint can give: its forcerange where force-limited,
+    else max |ctrlrange| x |gear| where ctrl-limited; None where unbounded."""
+    gear = abs(float(act.gear[0])) or 1.0
+    limits = []
+    if _is_limited(act.forcelimited, act.forcerange):
+        limits.append(float(np.max(np.abs(act.forcerange))))
+    if _is_limited(act.ctrllimited, act.ctrlrange):
+        limits.append(float(np.max(np.abs(act.ctrlrange))) * gear)
+    return min(limits) if limits else None
+
+
+def default_servos(spec: mujoco.MjSpec, kp_per_kg: float, force_per_kg: float, kv_ratio: float,
+                   joints: list[str] | None = None) -> dict[str, Servo]:
+    """Default servos for ``joints`` (default: :func:`unservoed_joints`), from the robot's mass
+    and its motors.
+
+    kp = kp_per_kg x mass, kv = kv_ratio x kp; force = the joint's motor torque
+    (:func:`motor_torque`) where it has a bounded motor, else force_per_kg x mass.
+    """
+    joints = unservoed_joints(spec) if joints is None else list(joints)
+    mass = float(spec.compile().body_subtreemass[0])
+    acts = joint_actuators(spec)
+    kp = kp_per_kg * mass
+    out = {}
+    for j in joints:
+        torques = [t for t in (motor_torque(a) for a in acts.get(j, [])) if t is not None]
+        if torques:
+            force, source = sum(torques), "MJCF motor range (ctrlrange x gear)"
+        else:
+            force, source = force_per_kg * mass, f"default: {force_per_kg:g} N m/kg x {mass:.3g} kg"
+        out[j] = Servo(kp=kp, kv=kv_ratio * kp, force=force, source=source)
+    return out
+
+
+def install_servos(spec: mujoco.MjSpec, servos: Mapping[str, Servo]) -> list[str]:
+    """Replace the joint actuators (motors) of each joint in ``servos`` by its position servo
+    (in place); the names of the servos added (``<joint>_act``), in ``servos`` order."""
+    acts = joint_actuators(spec)
+    for j in servos:
+        for act in acts.get(j, []):
+            spec.delete(act)
+    return add_position_actuators(spec, {j: s.kp for j, s in servos.items()},
+                                  {j: s.force for j, s in servos.items()},
+                                  {j: s.kv for j, s in servos.items()}, joints=list(servos))
 
 
 def add_position_actuators(
@@ -64,8 +152,7 @@ def add_position_actuators(
     kp_j = _per_joint(kp, joints, "kp")
     force_j = _per_joint(force_limit, joints, "force limit")
     kv_j = _per_joint(kv, joints, "kv")
-    limited = {jt.name: jt.limited == mujoco.mjtLimited.mjLIMITED_TRUE or (
-        jt.limited == mujoco.mjtLimited.mjLIMITED_AUTO and jt.range[1] > jt.range[0]) for jt in spec.joints}
+    limited = {jt.name: _is_limited(jt.limited, jt.range) for jt in spec.joints}
     names = []
     for j in joints:
         if not (kp_j[j] > 0 and np.isfinite(kp_j[j])):
@@ -73,8 +160,11 @@ def add_position_actuators(
         if not force_j[j] > 0:
             raise ConfigError(f"force limit must be positive, got {force_j[j]}", field=j)
         act = spec.add_actuator(name=f"{j}_act", target=j, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        # A servo of its own: nothing from the MJCF's default class (a motor's gear or ctrlrange).
+        act.gear = np.array([1.0, 0, 0, 0, 0, 0])
+        act.ctrllimited, act.ctrlrange = mujoco.mjtLimited.mjLIMITED_FALSE, np.zeros(2)
         act.set_to_position(kp=kp_j[j], kv=max(kv_j[j], 0.0), inheritrange=limited.get(j, False))
-        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcelimited = _TRUE
         act.forcerange = np.array([-force_j[j], force_j[j]])
         names.append(act.name)
     return names

@@ -3,7 +3,9 @@
 :func:`check` runs the per-frame kinematic and inverse-dynamics checks (balance margins of the
 CoM and the ZMP, joint torques and speeds, floor penetration, self-collision) and the dynamic
 check (physics playback on the servos), and returns a :class:`Validation` whose ``reasons``
-say, with times and joint names, why a motion fails.
+say, with times and joint names, why a motion fails. A figure with nothing to measure (no
+joint with a force limit to compare torques with, no physics playback, a single frame) is None
+(``null`` in JSON), never 0 or "did not fall", and ``not_measured`` says why: ``{figure: reason}``.
 """
 
 from __future__ import annotations
@@ -31,14 +33,18 @@ class Validation:
         reasons: why not, one line each (empty when passed).
         min_margin_m: smallest signed CoM margin to the support polygon over the plan, metres.
         min_zmp_margin_m: smallest signed ZMP margin, metres.
-        max_torque_ratio: largest |inverse-dynamics torque| / force limit over joints and frames.
-        max_speed_ratio: largest |joint speed| / speed limit.
-        fell_at_s: time the robot fell in physics, or None.
+        max_torque_ratio: largest |inverse-dynamics torque| / force limit over the joints that
+            have one, and frames; None when no joint has one.
+        max_speed_ratio: largest |joint speed| / speed limit (None for a single frame).
+        fell_at_s: time the robot fell in physics, or None (did not fall, or not simulated:
+            see ``not_measured``).
         first_failure_s: earliest time any check failed, or None.
         tracking: physics-vs-plan error: per-joint RMS/max (rad), per-body RMS/max (m).
         margins: per-frame "com_m" and "zmp_m" margins (T,), and "times_s".
-        torque_ratio_per_joint: joint -> largest torque ratio.
+        torque_ratio_per_joint: joint -> largest torque ratio (None: compared with nothing).
         details: other figures (penetrations, real-time factor, fps, duration).
+        torque_limit_per_joint: joint -> the force limit (N m) its torque was compared with, or None.
+        not_measured: figure -> why it is None (``torque_ratio_per_joint.JOINT`` for a joint).
         balance, feasibility, playback: the full per-frame results (not written to JSON).
     """
 
@@ -57,6 +63,8 @@ class Validation:
     balance: Balance = field(repr=False, default=None)
     feasibility: Feasibility = field(repr=False, default=None)
     playback: Playback | None = field(repr=False, default=None)
+    torque_limit_per_joint: dict = field(default_factory=dict)
+    not_measured: dict = field(default_factory=dict)
 
     @property
     def dynamic_passed(self) -> bool:
@@ -66,7 +74,7 @@ class Validation:
     def to_dict(self) -> dict:
         keys = ("passed", "reasons", "min_margin_m", "min_zmp_margin_m", "max_torque_ratio",
                 "max_speed_ratio", "fell_at_s", "first_failure_s", "tracking", "margins",
-                "torque_ratio_per_joint", "details")
+                "torque_ratio_per_joint", "torque_limit_per_joint", "details", "not_measured")
         return {k: _finite(getattr(self, k)) for k in keys}
 
     def save(self, path) -> Path:
@@ -122,9 +130,9 @@ def judge(sim: SimRobot, fps: float, balance: Balance, feas: Feasibility, playba
         ("torque", feas.torque_ratio, feas.torque, "N m", settings.torque_ratio_max),
         ("speed", feas.speed_ratio, feas.speed, "rad/s", settings.speed_ratio_max),
     ):
-        over = ratio > limit * (1.0 + 1e-3)
+        over = ratio > limit * (1.0 + 1e-3)  # NaN (compared with nothing) is never over
         if over.any():
-            t, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            t, j = np.unravel_index(int(np.nanargmax(ratio)), ratio.shape)
             reasons.append(f"{sim.joint_names[j]} {what} {abs(value[t, j]):.2f} {unit} is "
                            f"{ratio[t, j]:.2f}x its limit at t={t_of(t):.2f}s "
                            f"({int(over.any(axis=1).sum())} frames over)")
@@ -202,8 +210,6 @@ def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings |
                        f"({frames} frames; a servo would clamp it)")
         first = t / fps if first is None else min(first, t / fps)
     T = len(qpos)
-    finite_com = balance.com_margin[np.isfinite(balance.com_margin)]
-    finite_zmp = balance.zmp_margin[np.isfinite(balance.zmp_margin)]
     details = {
         "robot": sim.name, "frames": T, "fps": fps, "duration_s": T / fps,
         "max_floor_penetration_m": float(feas.floor_penetration.max(initial=0.0)),
@@ -217,21 +223,50 @@ def check_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings |
     if pb is not None:
         details.update(realtime_factor=pb.realtime_factor, simulated_s=pb.sim_s,
                        start_offset_m=pb.start_offset_m, fall_reason=pb.fall_reason)
+    figures, not_measured = _figures(sim, balance, feas, pb, T)
     return Validation(
         passed=not reasons,
         reasons=reasons,
-        min_margin_m=float(finite_com.min()) if len(finite_com) == T else -np.inf,
-        min_zmp_margin_m=float(finite_zmp.min()) if len(finite_zmp) == T else -np.inf,
-        max_torque_ratio=float(feas.torque_ratio.max(initial=0.0)),
-        max_speed_ratio=float(feas.speed_ratio.max(initial=0.0)),
         fell_at_s=None if pb is None else pb.fell_at_s,
         first_failure_s=first,
         tracking=_tracking(sim, pb),
         margins={"times_s": np.arange(T) / fps, "com_m": balance.com_margin, "zmp_m": balance.zmp_margin},
-        torque_ratio_per_joint=dict(zip(sim.joint_names, feas.torque_ratio.max(0).tolist())),
         details=details,
         balance=balance, feasibility=feas, playback=pb,
+        not_measured=not_measured,
+        **figures,
     )
+
+
+def _figures(sim: SimRobot, balance: Balance, feas: Feasibility, pb: Playback | None, T: int) -> tuple[dict, dict]:
+    """The verdict's summary figures (margins, torque and speed ratios, per-joint torque use and
+    limits) and, for each one without a value, why: ({field: value}, {figure: reason})."""
+    why = {}
+    no_support = int((~np.isfinite(balance.com_margin)).sum())
+    if no_support:
+        why["min_margin_m"] = why["min_zmp_margin_m"] = f"no foot on the floor in {no_support} frames: no support polygon"
+    uncompared = feas.uncompared
+    for joint, reason in uncompared.items():
+        why[f"torque_ratio_per_joint.{joint}"] = reason
+    compared = np.array([j not in uncompared for j in sim.joint_names], bool)
+    if not compared.any():
+        why["max_torque_ratio"] = "no joint's torque compared: " + "; ".join(
+            sorted({r.removeprefix("not compared: ") for r in uncompared.values()}))
+    if T < 2:
+        why["max_speed_ratio"] = "one frame: no joint speed"
+    if pb is None:
+        why["fell_at_s"] = why["tracking"] = "physics playback not run (dynamic=False)"
+    per_joint = feas.torque_ratio.max(0)  # NaN on the uncompared joints
+    figures = {
+        "min_margin_m": float(balance.com_margin.min()) if not no_support else -np.inf,
+        "min_zmp_margin_m": float(balance.zmp_margin.min()) if not no_support else -np.inf,
+        "max_torque_ratio": float(feas.torque_ratio[:, compared].max(initial=0.0)) if compared.any() else None,
+        "max_speed_ratio": float(feas.speed_ratio.max(initial=0.0)) if T >= 2 else None,
+        "torque_ratio_per_joint": {j: (None if j in uncompared else float(r)) for j, r in zip(sim.joint_names, per_joint)},
+        "torque_limit_per_joint": {j: (None if j in uncompared else float(f))
+                                   for j, f in zip(sim.joint_names, sim.force_limits)},
+    }
+    return figures, why
 
 
 def check(robot_motion, robot, settings: Settings | None = None, dynamic: bool = True) -> Validation:

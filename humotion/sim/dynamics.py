@@ -6,12 +6,14 @@ finite-difference velocities and accelerations (smoothed over ``torque_smoothing
 servo's response time). The floating base cannot push itself, so the
 six root components are supplied by point forces at the foot points on the floor (the
 least-norm forces whose Jacobian transpose balances the root wrench); what remains on each
-joint is what its servo must deliver, compared with the actuator's force limit.
+joint is what its servo must deliver, compared with the actuator's force limit. A joint with
+no servo, or a servo without a force limit, is compared with nothing: its ratio is NaN and
+:func:`uncompared_joints` says why (never a ratio of 0 that reads as "well within").
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -28,13 +30,14 @@ class Feasibility:
 
     Attributes:
         torque: (T, J) N m joint torques needed (inverse dynamics, feet carrying the base).
-        torque_ratio: (T, J) |torque| / force limit.
+        torque_ratio: (T, J) |torque| / force limit; NaN on the joints in ``uncompared``.
         speed: (T, J) rad/s joint speeds.
         speed_ratio: (T, J) |speed| / servo speed limit.
         floor_penetration: (T,) deepest penetration of any robot geom into the floor, metres (>= 0).
         self_penetration: (T,) deepest penetration between two robot geoms, metres (>= 0).
         self_pairs: frame -> names of the deepest colliding pair, for frames with one.
         non_foot_floor: (T,) True where a geom other than a foot touches the floor.
+        uncompared: joint -> why its torque was compared with nothing (:func:`uncompared_joints`).
     """
 
     torque: np.ndarray
@@ -45,6 +48,15 @@ class Feasibility:
     self_penetration: np.ndarray
     self_pairs: dict[int, tuple[str, str]]
     non_foot_floor: np.ndarray
+    uncompared: dict[str, str] = field(default_factory=dict)
+
+
+def uncompared_joints(sim: SimRobot) -> dict[str, str]:
+    """Joints whose torque has no limit to be compared with: joint -> why (from
+    :attr:`SimRobot.torque_limits`: no actuator drives it, or its actuator's force is not
+    limited)."""
+    return {j: lim["source"] or "not compared: no force limit" for j, lim in sim.torque_limits.items()
+            if lim["limit_nm"] is None or lim["limit_nm"] <= 0}
 
 
 def inverse_torques(sim: SimRobot, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray,
@@ -120,8 +132,12 @@ def analyse_feasibility(sim: SimRobot, qpos: np.ndarray, fps: float, settings: S
     torque = inverse_torques(sim, qpos, qvel_s, qacc, settings.contact_height_m)
     speed = qvel[:, sim.dof_adr]
     floor, selfp, pairs, touch = collisions(sim, qpos)
+    uncompared = uncompared_joints(sim)
+    ratio = np.abs(torque) / sim.force_limits
+    ratio[:, [sim.joint_names.index(j) for j in uncompared]] = np.nan
     return Feasibility(
-        torque=torque, torque_ratio=np.abs(torque) / sim.force_limits,
+        torque=torque, torque_ratio=ratio,
         speed=speed, speed_ratio=np.abs(speed) / sim.velocity_limits,
         floor_penetration=floor, self_penetration=selfp, self_pairs=pairs, non_foot_floor=touch,
+        uncompared=uncompared,
     )

@@ -8,6 +8,8 @@ between frames. At every frame time it records the state and looks for a fall:
 - the root body (torso or pelvis) tilts more than ``fall_tilt_rad`` away from the plan's tilt,
 - the root drops below ``fall_height_fraction`` of its planned height,
 - a geom other than a foot touches the floor.
+
+With ``progress``, a bar on stderr counts the plan frames played (:mod:`humotion.progress`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from humotion.progress import bar
 from humotion.sim.derivatives import velocities
 from humotion.sim.scene import SimRobot
 from humotion.sim.settings import Settings, default_settings
@@ -103,8 +106,9 @@ def _fall(sim: SimRobot, d: mujoco.MjData, plan: PlanFrames, k: int, root_h: flo
 
 
 def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
-             stop_on_fall: bool = True) -> Playback:
-    """Play the plan ``qpos`` (T, nq) at ``fps`` on the servos of ``sim``; see the module doc."""
+             stop_on_fall: bool = True, progress: bool = False) -> Playback:
+    """Play the plan ``qpos`` (T, nq) at ``fps`` on the servos of ``sim``; see the module doc.
+    ``progress``: show a bar of the frames played on stderr."""
     settings = settings or default_settings()
     m = sim.model
     d = mujoco.MjData(m)
@@ -137,29 +141,31 @@ def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | N
     force_cols = np.zeros(len(sim.joint_names))
     step = 0
     t0 = time.perf_counter()
-    for k in range(T):
-        t_k = k / fps
-        rec_q.append(d.qpos.copy())
-        force_cols[:] = 0.0
-        force_cols[driven] = d.actuator_force[acts]
-        rec_force.append(force_cols.copy())
-        if fell_at is None:
-            why = _fall(sim, d, plan, k, root_h[k], t_k, settings, feet)
-            if why is not None:
-                fell_at, reason = t_k, why
-                if stop_on_fall:
-                    break
-        if k == T - 1:
-            break
-        n_end = int(round((k + 1) / fps / dt))
-        nxt = targets[k + 1]
-        cur = targets[k]
-        while step < n_end:
-            n = min(substeps, n_end - step)
-            u = (step * dt - t_k) * fps
-            d.ctrl[acts] = cur + min(max(u, 0.0), 1.0) * (nxt - cur)
-            mujoco.mj_step(m, d, nstep=n)
-            step += n
+    with bar(T, "physics playback", enabled=progress) as played:
+        for k in range(T):
+            t_k = k / fps
+            rec_q.append(d.qpos.copy())
+            force_cols[:] = 0.0
+            force_cols[driven] = d.actuator_force[acts]
+            rec_force.append(force_cols.copy())
+            played.update(1)
+            if fell_at is None:
+                why = _fall(sim, d, plan, k, root_h[k], t_k, settings, feet)
+                if why is not None:
+                    fell_at, reason = t_k, why
+                    if stop_on_fall:
+                        break
+            if k == T - 1:
+                break
+            n_end = int(round((k + 1) / fps / dt))
+            nxt = targets[k + 1]
+            cur = targets[k]
+            while step < n_end:
+                n = min(substeps, n_end - step)
+                u = (step * dt - t_k) * fps
+                d.ctrl[acts] = cur + min(max(u, 0.0), 1.0) * (nxt - cur)
+                mujoco.mj_step(m, d, nstep=n)
+                step += n
     wall = time.perf_counter() - t0
     F = len(rec_q)
     sim_q = np.array(rec_q)

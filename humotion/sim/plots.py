@@ -74,8 +74,9 @@ def plot_margins(validation, path) -> Path:
 def plot_torques(validation, path) -> Path:
     """Peak |torque| / force limit per joint (bars); 1.0 is the servo's limit."""
     plt = _pyplot()
-    names = list(validation.torque_ratio_per_joint)
-    vals = np.array([validation.torque_ratio_per_joint[n] for n in names])
+    # Joints compared against no limit (no servo, no force limit) have no bar.
+    names = [n for n, v in validation.torque_ratio_per_joint.items() if v is not None and np.isfinite(v)]
+    vals = np.array([validation.torque_ratio_per_joint[n] for n in names], float)
     fig, ax = plt.subplots(figsize=(max(6, 0.35 * len(names)), 3.8))
     colors = ["tab:red" if v > 1.0 else "tab:green" for v in vals]
     ax.bar(range(len(names)), vals, color=colors)

@@ -11,6 +11,9 @@ The camera is fixed for the whole video and framed on the bounding box of the ro
 top of the frame shows floor, not sky. Each panel carries its label (e.g. "plan", "physics
 playback") and the skeleton a "human" tag, drawn with matplotlib's Agg text renderer once per
 label and blended into the frames.
+
+With ``progress``, a bar on stderr counts the frames rendered (and, side by side, the physics
+playback before them) (:mod:`humotion.progress`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import mujoco
 import numpy as np
 
 from humotion.errors import InputError
+from humotion.progress import bar
 from humotion.sim.scene import SimRobot, build_sim_robot
 
 SKELETON_RGBA = np.array([0.95, 0.35, 0.2, 1.0], np.float32)
@@ -241,7 +245,7 @@ def write_mp4(frames, path, fps: float) -> Path:
 
 def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, width: int = WIDTH, height: int = HEIGHT,
                  human=None, human_mode: str = "beside", human_time: np.ndarray | None = None,
-                 labels: list[str] | None = None) -> Path:
+                 labels: list[str] | None = None, progress: bool = False) -> Path:
     """MP4 with the panels (each (T_i, nq) qpos) side by side; shorter panels hold their last frame.
 
     Args:
@@ -255,6 +259,7 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
         human_time: (T,) seconds into ``human`` to show at each video frame (default t / fps;
             a repaired, slowed plan carries its own in ``meta["source_time_s"]``).
         labels: one title per panel, written in its top-left corner (default: none).
+        progress: show a bar of the video frames on stderr.
     """
     if not panels:
         raise InputError("nothing to render", field="panels")
@@ -279,7 +284,7 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
         k = min(int(round(human_time[min(t, len(human_time) - 1)] * human.fps)), len(skel) - 1)
         return skel[k]
 
-    def frames():
+    def frames(done):
         for t in range(T):
             s = None if skel is None else skeleton_at(t)
             row = []
@@ -293,9 +298,11 @@ def render_video(sim: SimRobot, panels: list[np.ndarray], fps: float, path, widt
                     draw_label(img, labels[i], 2, 2)
                 row.append(img)
             yield np.concatenate(row, axis=1)
+            done.update(1)
 
     try:
-        return write_mp4(frames(), path, fps)
+        with bar(T, "render", enabled=progress) as done:
+            return write_mp4(frames(done), path, fps)
     finally:
         fr.close()
 
@@ -316,21 +323,22 @@ def _framing_points(fr: FrameRenderer, panels: list[np.ndarray], skel: np.ndarra
 
 
 def render_motion(robot_motion, robot, path, human=None, side_by_side: bool = False, width: int = WIDTH,
-                  height: int = HEIGHT, human_mode: str = "beside", settings=None) -> Path:
+                  height: int = HEIGHT, human_mode: str = "beside", settings=None, progress: bool = False) -> Path:
     """MP4 of a RobotMotion, labelled "plan"; with ``side_by_side`` the plan beside its physics
-    playback (labelled "physics playback")."""
+    playback (labelled "physics playback"). ``progress``: bars of the playback and the frames."""
     from humotion.sim.playback import simulate
 
     sim = build_sim_robot(robot, settings)
     q = sim.model_qpos(robot_motion)
     panels, labels = [q], ["plan"]
     if side_by_side:
-        pb = simulate(sim, q, robot_motion.fps, settings, stop_on_fall=False)
+        pb = simulate(sim, q, robot_motion.fps, settings, stop_on_fall=False, progress=progress)
         panels.append(pb.qpos)
         labels.append("physics playback")
     src_t = robot_motion.meta.get("source_time_s")
     human_time = np.asarray(src_t, float) if src_t is not None and len(src_t) == len(q) else None
-    return render_video(sim, panels, robot_motion.fps, path, width, height, human, human_mode, human_time, labels)
+    return render_video(sim, panels, robot_motion.fps, path, width, height, human, human_mode, human_time, labels,
+                        progress=progress)
 
 
 def view(robot_motion, robot, loop: bool = False) -> None:

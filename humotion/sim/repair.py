@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from humotion.progress import bar
 from humotion.sim.check import Validation, check_qpos
 from humotion.sim.derivatives import smooth
 from humotion.sim.ik import BalanceIK
@@ -76,7 +77,7 @@ class Repair:
             parts.append(f"slowed {len(c['stretched_segments'])} segment(s): "
                          f"{c['duration_before_s']:.2f}s -> {c['duration_after_s']:.2f}s")
         parts.append(f"CoM margin {self.before.min_margin_m * 1000:.1f} -> {self.after.min_margin_m * 1000:.1f} mm, "
-                     f"torque ratio {self.before.max_torque_ratio:.2f} -> {self.after.max_torque_ratio:.2f}")
+                     f"torque ratio {_ratio(self.before.max_torque_ratio)} -> {_ratio(self.after.max_torque_ratio)}")
         if not self.repaired:
             parts.append("remaining: " + "; ".join(self.after.reasons))
         return "; ".join(parts)
@@ -156,8 +157,9 @@ def _offending_frames(v: Validation, fps: float, settings: Settings) -> np.ndarr
 
 
 def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | None = None,
-                before: Validation | None = None) -> tuple[np.ndarray, Validation, Validation, dict]:
-    """:func:`repair` on model qpos (T, nq); returns (qpos, before, after, changes)."""
+                before: Validation | None = None, progress: bool = False) -> tuple[np.ndarray, Validation, Validation, dict]:
+    """:func:`repair` on model qpos (T, nq); returns (qpos, before, after, changes).
+    ``progress``: a bar over the rounds (:func:`humotion.progress.bar`)."""
     settings = settings or default_settings()
     rs = settings.repair
     before = before or check_qpos(sim, qpos, fps, settings)
@@ -173,34 +175,36 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     cap = np.ones(T)
     balance_issue = _has(before.reasons, "CoM", "ZMP", "fell", "no foot")
     best = (_score(before), original, before, dict(changes))
-    for rnd in range(rs.max_rounds):
-        changes["rounds"] = rnd + 1
-        # Every round starts from the original plan (stance feet where it puts them), with a
-        # wider inset than the last, and caps the path speed (more) where it still failed.
-        base = original
-        if balance_issue:
-            base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik)
-            changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
-                           mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
-        timed = retime(sim, base, fps, limits, cap=cap, settings=settings)
-        current = timed.qpos
-        v = check_qpos(sim, current, fps, settings)
-        changes.update(duration_after_s=len(current) / fps, stretched_segments=timed.segments)
-        if _score(v) > best[0]:
-            best = (_score(v), current, v, {**changes, "_source_times": timed.source_time_s})
-        if v.passed:
-            break
-        # Slowing can expose a balance problem (resampled frames between a foot's lift-off
-        # and touch-down): rebalance from the next round on.
-        balance_issue = balance_issue or _has(v.reasons, "CoM", "ZMP", "fell", "no foot")
-        mask_new = _offending_frames(v, fps, settings)
-        if not mask_new.any():
-            continue
-        # Offending frames of the retimed plan, back on the original time line.
-        src = np.clip(np.round(timed.source_time_s[mask_new] * fps).astype(int), 0, T - 1)
-        mask = np.zeros(T, bool)
-        mask[src] = True
-        cap = np.maximum(cap / slow_down(T, fps, mask, rs.stretch_factor, rs.stretch_pad_s), 1.0 / rs.max_stretch)
+    with bar(rs.max_rounds, "repair", "round", enabled=progress) as rounds:
+        for rnd in range(rs.max_rounds):
+            rounds.update(1)
+            changes["rounds"] = rnd + 1
+            # Every round starts from the original plan (stance feet where it puts them), with a
+            # wider inset than the last, and caps the path speed (more) where it still failed.
+            base = original
+            if balance_issue:
+                base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik)
+                changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
+                               mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
+            timed = retime(sim, base, fps, limits, cap=cap, settings=settings, zmp_margin=0.0)
+            current = timed.qpos
+            v = check_qpos(sim, current, fps, settings)
+            changes.update(duration_after_s=len(current) / fps, stretched_segments=timed.segments)
+            if _score(v) > best[0]:
+                best = (_score(v), current, v, {**changes, "_source_times": timed.source_time_s})
+            if v.passed:
+                break
+            # Slowing can expose a balance problem (resampled frames between a foot's lift-off
+            # and touch-down): rebalance from the next round on.
+            balance_issue = balance_issue or _has(v.reasons, "CoM", "ZMP", "fell", "no foot")
+            mask_new = _offending_frames(v, fps, settings)
+            if not mask_new.any():
+                continue
+            # Offending frames of the retimed plan, back on the original time line.
+            src = np.clip(np.round(timed.source_time_s[mask_new] * fps).astype(int), 0, T - 1)
+            mask = np.zeros(T, bool)
+            mask[src] = True
+            cap = np.maximum(cap / slow_down(T, fps, mask, rs.stretch_factor, rs.stretch_pad_s), 1.0 / rs.max_stretch)
     _, current, v, changes = best
     return current, before, v, changes
 
@@ -224,11 +228,13 @@ def _score(v: Validation) -> tuple:
     return (v.passed, v.dynamic_passed, -len(v.reasons), v.min_margin_m)
 
 
-def repair(robot_motion, robot, settings: Settings | None = None, before: Validation | None = None) -> Repair:
-    """Repair ``robot_motion`` on ``robot`` where it fails the check; see the module doc."""
+def repair(robot_motion, robot, settings: Settings | None = None, before: Validation | None = None,
+           progress: bool = False) -> Repair:
+    """Repair ``robot_motion`` on ``robot`` where it fails the check; see the module doc.
+    ``progress``: a bar over the repair's rounds."""
     sim = build_sim_robot(robot, settings)
     q0 = sim.model_qpos(robot_motion)
-    q, before, after, changes = repair_qpos(sim, q0, robot_motion.fps, settings, before)
+    q, before, after, changes = repair_qpos(sim, q0, robot_motion.fps, settings, before, progress)
     if changes["rounds"] == 0 or q is q0:  # passed as planned, or no attempt did better
         changes.pop("_source_times", None)
         return Repair(after.passed, robot_motion, before, after, changes)
@@ -238,3 +244,7 @@ def repair(robot_motion, robot, settings: Settings | None = None, before: Valida
         meta["source_time_s"] = np.round(source_times_of(robot_motion, src_t), 5).tolist()
     motion = sim.robot_motion(q, robot_motion.fps, meta=meta)
     return Repair(after.passed, motion, before, after, changes)
+
+
+def _ratio(value) -> str:
+    return "not measured" if value is None else f"{value:.2f}"

@@ -17,7 +17,11 @@ interval, under these limits per joint (all linear in ``u = sdd`` and ``x = sd^2
 - torque: ``tau = a u + b x + c`` from MuJoCo inverse dynamics
   (:func:`humotion.sim.dynamics.inverse_torques`: the floating base carried by the feet) at
   ``(q, 0, q')``, ``(q, q', q'')`` and ``(q, 0, 0)``, without the joints' damping, plus the
-  servo's torque-speed line.
+  servo's torque-speed line,
+- and, with ``zmp_margin``, balance: the zero-moment point ``zmp_margin`` inside the support
+  polygon wherever the CoM is (:mod:`humotion.sim.zmp_rows`: the ZMP is linear in ``u`` and
+  ``x`` too). A quick lean or arm swing whose CoM stays over the feet but whose ZMP leaves them
+  is slowed there, and the report names "ZMP" as what binds.
 
 The torque-speed line. A servo gives its stall torque ``S`` at rest and nothing at its no-load
 speed: ``|tau| <= S - D |qd|`` (the XM430-W350 of humo20 and the OP3: 4.1 N m, 0 at 4.8 rad/s,
@@ -55,8 +59,10 @@ from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 from humotion.errors import ConfigError, InputError
 from humotion.sim.derivatives import accelerations, velocities
 from humotion.sim.dynamics import analyse_feasibility, inverse_torques
+from humotion.sim.balance import analyse_balance
 from humotion.sim.scene import SimRobot
 from humotion.sim.settings import Settings, default_settings
+from humotion.sim.zmp_rows import path_balance
 
 GRID_PER_FRAME = 2     # TOPP-RA gridpoints per frame interval (1 gives ~4 % longer plans)
 SPEED_SAFETY = 0.99    # finite-difference speeds are chords of the continuous ones: little margin needed
@@ -129,6 +135,8 @@ class Retimed:
         frames_before: T, the input's frame count.
         rounds: TOPP-RA solves run (0 when nothing needed changing).
         note: why the plan could not be retimed, when it could not ("" otherwise).
+        zmp_frames_over: frames whose ZMP is outside the check's tolerance (with the CoM
+            inside) when retimed with ``zmp_margin``; 0 otherwise.
     """
 
     qpos: np.ndarray
@@ -143,6 +151,7 @@ class Retimed:
     frames_before: int
     rounds: int = 0
     note: str = ""
+    zmp_frames_over: int = 0
 
     @property
     def changed(self) -> bool:
@@ -154,7 +163,7 @@ class Retimed:
                 "duration_after_s": len(self.qpos) / self.fps, "segments": [dict(s) for s in self.segments],
                 "within_limits": bool(self.within_limits), "frames_over": self.frames_over,
                 "peak_ratios": dict(self.peak), "peak_ratios_before": dict(self.peak_before),
-                "rounds": self.rounds, "note": self.note}
+                "rounds": self.rounds, "note": self.note, "zmp_frames_over": self.zmp_frames_over}
 
 
 # -- the path ------------------------------------------------------------------------------
@@ -245,10 +254,12 @@ class _ServoConstraint(LinearConstraint):
         v0: (N+1, J) tangent speed of the torque-speed bound, rad/s (> 0).
         cap: (N+1,) largest path speed.
         safety: factor on the torque and acceleration limits.
+        zmp: (a, b, c) (N+1, K) rows ``a u + b x + c <= 1`` keeping the ZMP over the feet
+            (:meth:`humotion.sim.zmp_rows.PathBalance.rows`), or None.
     """
 
     def __init__(self, dyn: _Dynamics, names, limits: Limits, scale: np.ndarray, v0: np.ndarray,
-                 cap: np.ndarray, safety: float):
+                 cap: np.ndarray, safety: float, zmp: tuple | None = None):
         super().__init__()
         self.set_discretization_type(DiscretizationType.Interpolation)
         self.identical = True
@@ -281,6 +292,12 @@ class _ServoConstraint(LinearConstraint):
             self.static_joints = names[tq]
         else:
             self.static, self.static_joints = np.zeros((len(cap), 0), bool), names[:0]
+        self._zmp_columns = 0
+        if zmp is not None and zmp[0].shape[1]:
+            for part, rows in zip((a, b, c), zmp):
+                part.append(rows)
+            self._zmp_columns = zmp[0].shape[1]
+            self.labels += ["ZMP"] * self._zmp_columns
         if a:
             self.a, self.b, self.c = (np.hstack(v) for v in (a, b, c))
             m, n_acc = self.a.shape[1], int(acc.sum())
@@ -304,7 +321,11 @@ class _ServoConstraint(LinearConstraint):
     def closeness(self, u: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """(N+1, rows) each limit's use at the solution (u (N+1,), x (N+1,); 1: at the limit),
         and the rows' labels."""
-        cols = [] if self.a is None else [np.abs(self.a * u[:, None] + self.b * x[:, None] + self.c)]
+        cols = []
+        if self.a is not None:
+            v = self.a * u[:, None] + self.b * x[:, None] + self.c
+            k = v.shape[1] - self._zmp_columns
+            cols = [np.abs(v[:, :k]), v[:, k:]]  # the ZMP rows are one-sided
         cols += [self._speed * np.sqrt(x)[:, None], (np.sqrt(x) / self._cap)[:, None]]
         return np.hstack(cols), self.labels + self._speed_labels + ["cap"]
 
@@ -404,7 +425,7 @@ def _over(ratios: dict) -> np.ndarray:
 
 def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = None, *,
            cap: np.ndarray | None = None, settings: Settings | None = None, safety: float = 0.95,
-           max_rounds: int = 4, grid_per_frame: int = GRID_PER_FRAME) -> Retimed:
+           max_rounds: int = 4, grid_per_frame: int = GRID_PER_FRAME, zmp_margin: float | None = None) -> Retimed:
     """Retime the plan ``qpos`` (T, nq) at ``fps`` along its own path; see the module doc.
 
     Args:
@@ -418,6 +439,9 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
         safety: torque and acceleration limits are used at this fraction of their value.
         max_rounds: solves, each tightening the limits near frames still measured over.
         grid_per_frame: TOPP-RA gridpoints per frame interval.
+        zmp_margin: keep the ZMP this far (m) inside the support polygon wherever the CoM is
+            (:mod:`humotion.sim.zmp_rows`); None: no balance rows. Frames whose ZMP the check
+            still finds outside its tolerance get 1 cm more margin in the next round.
     Returns:
         :class:`Retimed`; ``qpos`` is the input itself when nothing needed changing.
     """
@@ -435,10 +459,12 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
     if cap.shape != (T,) or not (cap > 0).all():
         raise InputError(f"cap must be (T,) = ({T},) positive path speeds", field="cap")
     before = measure(sim, qpos, fps, limits, settings)
+    zmp_before = _zmp_over(sim, qpos, fps, settings) if zmp_margin is not None else np.zeros(T, bool)
     same = Retimed(qpos, fps, 1.0, [], np.arange(T) / fps, within_limits=not _over(before).any(),
                    frames_over=int(_over(before).sum()),
-                   peak=_peaks(before), peak_before=_peaks(before), frames_before=T)
-    if T < 2 or (same.within_limits and (cap >= 1.0).all()):
+                   peak=_peaks(before), peak_before=_peaks(before), frames_before=T,
+                   zmp_frames_over=int(zmp_before.sum()))
+    if T < 2 or (same.within_limits and not zmp_before.any() and (cap >= 1.0).all()):
         return same
     path = _Path(sim.model, qpos, fps)
     grid = np.linspace(0.0, path.end, max(int(grid_per_frame), 1) * (T - 1) + 1)
@@ -448,11 +474,16 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
     speed_cap = np.where(np.isfinite(limits.velocity), limits.velocity, np.inf)
     v0 = _tangent_speeds(np.abs(dyn.ps), speed_cap)
     window = max(2.0 / fps, settings.torque_smoothing_s)
+    balance = None
+    if zmp_margin is not None:
+        balance = path_balance(sim, path.qpos_at(grid), path.spline(grid, 1), grid, settings.contact_height_m)
+        margin = np.full(len(grid), float(zmp_margin))
     best, rounds = None, 0
     for _ in range(max_rounds):
         sol = None
+        zmp = None if balance is None else balance.rows(margin)[:3]
         for _refine in range(2):  # solve, then again with the tangent at the solution's speeds
-            c = _ServoConstraint(dyn, sim.joint_names, limits, scale, v0, cap_g, safety)
+            c = _ServoConstraint(dyn, sim.joint_names, limits, scale, v0, cap_g, safety, zmp)
             got = _solve(path, grid, c, float(min(cap_g[0], np.sqrt(c.xbound[0, 1]))),
                          float(min(cap_g[-1], np.sqrt(c.xbound[-1, 1]))))
             rounds += 1
@@ -468,20 +499,29 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
         q_new = _within_ranges(sim, path.qpos_at(s_out))
         after = measure(sim, q_new, fps, limits, settings)
         over = _over(after)
+        zmp_over = _zmp_over(sim, q_new, fps, settings) if balance is not None else np.zeros(len(q_new), bool)
         u = np.append(sdd, sdd[-1:] if len(sdd) else 0.0)
         close, labels = c.closeness(u, sd ** 2)
         result = Retimed(q_new, fps, len(q_new) / T, _segments(grid, sd, cap_g, s_d, t_d, close, labels),
                          s_out, within_limits=not over.any(), frames_over=int(over.sum()), peak=_peaks(after),
-                         peak_before=_peaks(before), frames_before=T, rounds=rounds)
+                         peak_before=_peaks(before), frames_before=T, rounds=rounds,
+                         zmp_frames_over=int(zmp_over.sum()))
         if best is None or _worse(best, result):
             best = result
-        if not over.any():
+        if not over.any() and not zmp_over.any():
             break
-        near = np.abs(grid[:, None] - s_out[over][None, :]).min(axis=1) <= window
-        near &= ~c.static.any(axis=1)  # tightening cannot help a static overload
-        if not near.any():
+        tightened = False
+        if over.any():
+            near = np.abs(grid[:, None] - s_out[over][None, :]).min(axis=1) <= window
+            near &= ~c.static.any(axis=1)  # tightening cannot help a static overload
+            scale[near] *= TIGHTEN
+            tightened |= bool(near.any())
+        if zmp_over.any():
+            near = np.abs(grid[:, None] - s_out[zmp_over][None, :]).min(axis=1) <= window
+            margin[near] += 0.01
+            tightened |= bool(near.any())
+        if not tightened:
             break
-        scale[near] *= TIGHTEN
     if best is None:
         return replace(same, rounds=rounds, note="TOPP-RA found no parameterisation of this path within the limits")
     best.note = _static_note(grid, c)
@@ -519,14 +559,25 @@ def _tangent_speeds(speed: np.ndarray, limit: np.ndarray) -> np.ndarray:
 
 
 def _worse(a: Retimed, b: Retimed) -> bool:
-    """True when ``a`` is a worse outcome than ``b``: more frames over a limit, else longer."""
-    return (a.frames_over, a.stretch) > (b.frames_over, b.stretch)
+    """True when ``a`` is a worse outcome than ``b``: more frames over a limit (the ZMP's
+    included), else longer."""
+    return (a.frames_over + a.zmp_frames_over, a.stretch) > (b.frames_over + b.zmp_frames_over, b.stretch)
 
 
-def retime_motion(robot_motion, robot, *, playback: bool = True, settings: Settings | None = None):
+def _zmp_over(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings) -> np.ndarray:
+    """(T,) frames whose ZMP the check finds outside its tolerance while the CoM is inside it
+    (where the CoM is outside too, timing cannot help)."""
+    bal = analyse_balance(sim, qpos, fps, settings)
+    tol = settings.zmp_margin_m
+    return (bal.zmp_margin < tol) & (bal.com_margin >= tol)
+
+
+def retime_motion(robot_motion, robot, *, playback: bool = True, settings: Settings | None = None,
+                  zmp_margin: float | None = 0.0):
     """Retime a RobotMotion on ``robot`` (a Robot, name, MJCF path or SimRobot) so it respects
     the robot config's limits (``playback``: its playback speed and acceleration limits;
-    else its servo speeds) and the check's torque limits, slowing it only where they force.
+    else its servo speeds) and the check's torque limits, and keeps its ZMP ``zmp_margin``
+    (m; None: not at all) inside the feet, slowing it only where they force.
 
     Returns:
         (RobotMotion, info): the input itself when nothing changed, else the retimed motion
@@ -542,7 +593,7 @@ def retime_motion(robot_motion, robot, *, playback: bool = True, settings: Setti
         limits, kind = Limits.of_robot(sim, config_robot, playback, settings), "playback" if playback else "servo"
     else:
         limits, kind = Limits.of_check(sim, settings), "check"
-    r = retime(sim, sim.model_qpos(robot_motion), robot_motion.fps, limits, settings=settings)
+    r = retime(sim, sim.model_qpos(robot_motion), robot_motion.fps, limits, settings=settings, zmp_margin=zmp_margin)
     src = source_times_of(robot_motion, r.source_time_s)
     info = dict(r.info(), limits=kind, source_time_s=src)
     if not r.changed:

@@ -21,7 +21,12 @@ import mujoco
 import numpy as np
 
 from humotion.errors import ConfigError, InputError
-from humotion.sim.actuators import add_position_actuators
+from humotion.sim.actuators import (
+    Servo,
+    default_servos,
+    install_servos,
+    unservoed_joints,
+)
 from humotion.sim.settings import Settings, default_settings
 
 BUNDLED_ROBOTS = Path(__file__).resolve().parents[1] / "assets" / "robots"
@@ -46,6 +51,8 @@ class SimRobot:
         floor_geom: geom id of the floor plane.
         joint_actuator: (J,) actuator id driving each joint, -1 where none.
         force_limits: (J,) N m torque limit of each joint's actuator (inf where unlimited).
+        force_limit_sources: (J,) where each limit came from ("config actuators.joints.<j>",
+            "MJCF motor range (ctrlrange x gear)", ...; "not compared: ..." where inf).
         velocity_limits: (J,) rad/s servo speed limit of each joint.
         mjcf: the MJCF file, when the model came from one.
     """
@@ -62,8 +69,18 @@ class SimRobot:
     joint_actuator: np.ndarray
     force_limits: np.ndarray
     velocity_limits: np.ndarray
+    force_limit_sources: tuple[str, ...] = ()
     mjcf: Path | None = None
     posture_key: int = -1
+
+    @property
+    def torque_limits(self) -> dict[str, dict]:
+        """joint -> ``{"limit_nm": float | None, "source": str}``: what the torque check compares
+        each joint's torque against; ``limit_nm`` None (with the reason in ``source``) where the
+        joint has no force limit and so is not compared."""
+        sources = self.force_limit_sources or ("",) * len(self.joint_names)
+        return {j: {"limit_nm": float(f) if np.isfinite(f) else None, "source": s}
+                for j, f, s in zip(self.joint_names, self.force_limits, sources)}
 
     @property
     def posture(self) -> np.ndarray:
@@ -143,14 +160,12 @@ def _robot_facts(robot) -> dict:
         facts["foot_geoms"] = {f.side: list(f.geoms) for f in feet}
     facts["velocity_limits"] = dict(getattr(cfg, "velocity_limits", {}) or {}) or None
     facts["posture_keyframe"] = getattr(cfg, "posture_keyframe", None)
-    default = getattr(cfg, "actuators_default", None)
-    per_joint = dict(getattr(cfg, "actuators", {}) or {})
-    if default is not None or per_joint:
-        for key, attr in (("kp", "kp"), ("force_limit", "force"), ("kv", "damping")):
-            m = {j: getattr(a, attr) for j, a in per_joint.items()}
-            if default is not None:
-                m["default"] = getattr(default, attr)
-            facts[key] = m
+    if facts["posture_keyframe"] is None and getattr(cfg, "reference_pose", None):
+        from humotion.retarget.robots import REFERENCE_KEY
+
+        facts["posture_keyframe"] = REFERENCE_KEY  # the standing pose of a model whose zero pose is not
+    facts["actuators_default"] = getattr(cfg, "actuators_default", None)
+    facts["actuators"] = dict(getattr(cfg, "actuators", {}) or {})
     spec = getattr(robot, "spec", None)
     if callable(spec):
         facts["spec"] = spec
@@ -255,8 +270,8 @@ def _custom_numeric(model: mujoco.MjModel, name: str) -> float | None:
 def build_sim_robot(robot, settings: Settings | None = None) -> SimRobot:
     """A :class:`SimRobot` from a Robot object, a robot name, an MJCF path or an MjModel.
 
-    A floor plane is added where the MJCF has none; position actuators are added (via
-    :func:`~humotion.sim.actuators.add_position_actuators`) where it has no actuators.
+    A floor plane is added where the MJCF has none; every joint without a position servo (none,
+    or a torque motor) gets one (:mod:`humotion.sim.actuators`; its motor removed).
     """
     if isinstance(robot, SimRobot):
         return robot
@@ -298,24 +313,55 @@ def _build(robot, settings: Settings | None) -> SimRobot:
         raise InputError(f"cannot read MJCF ({e})", path=mjcf) from None
     if not _has_floor(spec):
         _add_floor(spec)
-    if len(spec.actuators) == 0:
-        mass = spec.compile().body_subtreemass[0]
-        kp = facts.get("kp") if facts.get("kp") is not None else settings.kp_per_kg * mass
-        force = facts.get("force_limit") if facts.get("force_limit") is not None else settings.force_per_kg * mass
-        kv = facts.get("kv") if facts.get("kv") is not None else (
-            {k: settings.kv_ratio * v for k, v in kp.items()} if isinstance(kp, Mapping) else settings.kv_ratio * kp)
-        add_position_actuators(spec, kp, force, kv)
+    servos = _servos(spec, facts, settings)
+    if servos:
+        install_servos(spec, servos)
         # Servos have rotor inertia; without it stiff gains on light links are unstable.
         for j in spec.joints:
-            if j.type in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE) and j.armature == 0:
+            if j.name in servos and j.armature == 0:
                 j.armature = settings.armature
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    facts["servo_sources"] = {j: s.source for j, s in servos.items()}
     try:
         model = spec.compile()
     except Exception as e:
         raise InputError(f"MJCF does not compile ({e})", path=mjcf) from None
     name = facts.get("name") or mjcf.stem
     return _finish(model, facts, mjcf, name, settings)
+
+
+def _servos(spec: mujoco.MjSpec, facts: dict, settings: Settings) -> dict[str, Servo]:
+    """The position servos to add: one per joint the MJCF does not drive by position, from the
+    config's ``actuators:`` (the joint's entry, else its default), else :func:`default_servos`."""
+    joints = unservoed_joints(spec)
+    per_joint, default = facts.get("actuators") or {}, facts.get("actuators_default")
+    derived = default_servos(spec, settings.kp_per_kg, settings.force_per_kg, settings.kv_ratio,
+                             [j for j in joints if j not in per_joint and default is None])
+    out = {}
+    for j in joints:
+        given, where = (per_joint[j], f"config actuators.joints.{j}") if j in per_joint else (default, "config actuators.default")
+        out[j] = derived[j] if given is None else Servo(kp=given.kp, kv=given.damping, force=given.force, source=where)
+    return out
+
+
+def _force_limits(model: mujoco.MjModel, hinges: list[int], joint_actuator: np.ndarray,
+                  installed: Mapping[str, str]) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(J,) N m torque limit of each joint (inf where none) and (J,) where it came from."""
+    limits = np.full(len(hinges), np.inf)
+    sources = []
+    for k, j in enumerate(hinges):
+        a = int(joint_actuator[k])
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or ""
+        source = "not compared: no actuator drives it" if a < 0 else "not compared: its actuator has no force limit"
+        if a >= 0 and model.actuator_forcelimited[a]:
+            gear = abs(model.actuator_gear[a, 0]) or 1.0
+            limits[k] = np.max(np.abs(model.actuator_forcerange[a])) * gear
+            source = installed.get(name, "MJCF actuator forcerange")
+        if model.jnt_actfrclimited[j] and np.max(np.abs(model.jnt_actfrcrange[j])) < limits[k]:
+            limits[k] = np.max(np.abs(model.jnt_actfrcrange[j]))
+            source = "MJCF joint actuatorfrcrange"
+        sources.append(source)
+    return limits, tuple(sources)
 
 
 def _finish(model: mujoco.MjModel, facts: dict, mjcf, name: str, settings: Settings) -> SimRobot:
@@ -340,20 +386,13 @@ def _finish(model: mujoco.MjModel, facts: dict, mjcf, name: str, settings: Setti
     else:
         feet = _detect_feet(model)
     joint_actuator = np.full(len(hinges), -1, int)
-    force_limits = np.full(len(hinges), np.inf)
     for a in range(model.nu):
         if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
             continue
         j = int(model.actuator_trnid[a, 0])
         if j in hinges:
-            k = hinges.index(j)
-            joint_actuator[k] = a
-            gear = abs(model.actuator_gear[a, 0]) or 1.0
-            if model.actuator_forcelimited[a]:
-                force_limits[k] = np.max(np.abs(model.actuator_forcerange[a])) * gear
-    for k, j in enumerate(hinges):
-        if model.jnt_actfrclimited[j]:
-            force_limits[k] = min(force_limits[k], np.max(np.abs(model.jnt_actfrcrange[j])))
+            joint_actuator[hinges.index(j)] = a
+    force_limits, sources = _force_limits(model, hinges, joint_actuator, facts.get("servo_sources") or {})
     vel = _velocity_limits(model, names, facts.get("velocity_limits"), settings)
     key = -1
     for kname in (facts.get("posture_keyframe"), "stand", "home"):
@@ -364,8 +403,8 @@ def _finish(model: mujoco.MjModel, facts: dict, mjcf, name: str, settings: Setti
         qpos_adr=np.array([model.jnt_qposadr[j] for j in hinges], int),
         dof_adr=np.array([model.jnt_dofadr[j] for j in hinges], int),
         has_free_joint=bool(free), root_body=int(root), foot_geoms=feet, floor_geom=int(floors[0]),
-        joint_actuator=joint_actuator, force_limits=force_limits, velocity_limits=vel,
-        mjcf=None if mjcf is None else Path(mjcf), posture_key=int(key),
+        joint_actuator=joint_actuator, force_limits=force_limits, force_limit_sources=sources,
+        velocity_limits=vel, mjcf=None if mjcf is None else Path(mjcf), posture_key=int(key),
     )
 
 

@@ -1,6 +1,8 @@
 """`humotion stream` through the project CLI: dry run, virtual bus, reports, exit codes."""
 
+import io
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -109,3 +111,27 @@ def test_exactly_one_target_is_required(motion_file):
         main(["stream", motion_file])
     with pytest.raises(SystemExit):
         main(["stream", motion_file, "--dry-run", "--virtual"])
+
+
+class _Terminal(io.StringIO):
+    """stderr as a terminal (where progress bars are shown), keeping what is written."""
+
+    def isatty(self):
+        return True
+
+
+def test_stream_shows_a_progress_bar_on_a_terminal_and_none_with_quiet(motion_file, tmp_path, monkeypatch):
+    for quiet in (False, True):
+        err = _Terminal()
+        monkeypatch.setattr(sys, "stderr", err)
+        report = tmp_path / f"r{quiet}.json"
+        argv = ["stream", motion_file, "--virtual", "--rate", "100", "--report", str(report), "--accept-degraded"]
+        assert main(argv + (["--quiet"] if quiet else [])) == 0
+        data = json.loads(report.read_text())
+        assert data["stopped_reason"] in ("completed", "degraded") and data["motion_cycles"] > 30
+        shown = err.getvalue()
+        # tqdm draws "NN%|" (a degraded run's own summary, on a loaded machine, says "cycles" too)
+        if quiet:
+            assert "%|" not in shown
+        else:
+            assert "stream:" in shown and "%|" in shown

@@ -28,6 +28,42 @@ def test_cannot_open_a_port_that_does_not_exist(servo_map):
         ServoLink(servo_map, "/dev/no-such-port").open()
 
 
+@pytest.mark.parametrize("port", ["unix:///no/such/bus.sock", "ftp://example/bus"])
+def test_cannot_open_a_socket_port_that_is_not_there_or_of_another_scheme(servo_map, port):
+    with pytest.raises(HardwareError, match="cannot open " + port.replace(".", r"\.")):
+        ServoLink(servo_map, port).open()
+
+
+def test_a_bus_process_gone_mid_stream_is_a_hardware_error_not_a_traceback(servo_map):
+    from humotion.hardware.virtual_bus import VirtualBusProcess
+
+    bus = VirtualBusProcess(servo_map.ids)
+    with ServoLink(servo_map, bus.start(), latency_timer_ms=LATENCY_MS) as link:
+        link.identify()
+        bus.stop()
+        with pytest.raises(HardwareError):
+            for _ in range(3):  # the first write may still reach the closing socket
+                link.write_goals({s.id: s.to_ticks(0.0) for s in servo_map.servos})
+                link.read_present()
+
+
+def test_the_link_runs_over_each_virtual_bus_transport(servo_map):
+    for transport in ("unix", "tcp", "pty"):
+        with VirtualServoBus(servo_map.ids, transport=transport) as bus:
+            with ServoLink(servo_map, bus.port, latency_timer_ms=LATENCY_MS) as link:
+                link.identify()
+                link.configure()
+                link.torque_on()
+                goals = {s.id: s.to_ticks(0.2) for s in servo_map.servos}
+                link.write_goals(goals)
+                assert set(link.read_present()) == set(servo_map.ids)
+                assert bus.goal_writes()[-1] == goals
+                link.torque_off(broadcast=True)
+                bus.wait_idle()
+            assert not any(v.torque_on for v in bus.servos.values()), transport
+        assert bus.error is None
+
+
 def test_configure_sets_modes_and_narrows_limits_to_the_servos(link, bus, servo_map):
     bus.servos[13].write(48, P.le(2000, 4))  # r_knee: Max Position Limit 2000 ticks
     link.identify()

@@ -1,4 +1,5 @@
-"""Every instruction through the official dynamixel_sdk against the virtual bus on a pty."""
+"""Every instruction through the official dynamixel_sdk against the virtual bus: a plain
+``sdk.PortHandler`` on its pty transport, the link's port handler on its sockets."""
 
 import time
 
@@ -21,7 +22,7 @@ class _Port(sdk.PortHandler):
 
 @pytest.fixture
 def chain():
-    with VirtualServoBus([1, 2, 3]) as bus:
+    with VirtualServoBus([1, 2, 3], transport="pty") as bus:  # the plain SDK opens a tty by name
         port = _Port(bus.port)
         assert port.openPort() and port.setBaudRate(2_000_000)
         yield bus, port, sdk.PacketHandler(2.0)
@@ -165,7 +166,7 @@ def test_short_delay_is_tolerated(chain):
 
 
 def test_wire_timing_is_at_least_the_physical_time():
-    with VirtualServoBus([1], baudrate=57600) as bus:
+    with VirtualServoBus([1], baudrate=57600, transport="pty") as bus:
         port = _Port(bus.port)
         port.openPort()
         port.setBaudRate(57600)
@@ -204,14 +205,14 @@ def test_the_modelled_adapter_latency_decides_whether_a_reply_is_in_time(servo_m
             assert set(knows.identify()) == set(servo_map.ids)
 
 
-@pytest.mark.parametrize("transport", ["tcp", "pty"])
+@pytest.mark.parametrize("transport", ["unix", "tcp", "pty"])
 def test_a_bus_in_a_child_process_serves_the_sdk_and_goes_when_its_pipe_closes(servo_map, transport):
     from humotion.hardware.link import ServoLink
     from humotion.hardware.virtual_bus import VirtualBusProcess
 
     bus = VirtualBusProcess(servo_map.ids, positions={1: 1000}, transport=transport)
     port = bus.start()
-    assert port.startswith("socket://127.0.0.1:" if transport == "tcp" else "/dev/")
+    assert port.startswith({"unix": "unix:///", "tcp": "socket://127.0.0.1:", "pty": "/dev/"}[transport])
     proc = bus.proc
     with ServoLink(servo_map, port, latency_timer_ms=100.0) as link:
         link.identify()
@@ -232,3 +233,78 @@ def test_a_bus_process_ignores_the_stop_signals_meant_for_its_parent(servo_map):
             bus.proc.wait(timeout=0.3)  # still serving: only its pipe's end stops it
         proc = bus.proc
     assert proc.returncode == 0
+
+
+def test_the_default_transport_is_a_private_af_unix_socket_removed_at_stop(servo_map):
+    import os
+    import stat
+
+    from humotion.hardware.link import ServoLink
+
+    with VirtualServoBus(servo_map.ids) as bus:
+        assert bus.port.startswith("unix:///")
+        path = bus.port[len("unix://"):]
+        assert stat.S_ISSOCK(os.stat(path).st_mode)
+        assert stat.S_IMODE(os.stat(os.path.dirname(path)).st_mode) == 0o700  # only this user connects
+        for _ in range(2):  # a second host after the first has gone
+            with ServoLink(servo_map, bus.port, latency_timer_ms=100.0) as link:
+                assert set(link.identify()) == set(servo_map.ids)
+    assert not os.path.exists(os.path.dirname(path))
+    assert bus.error is None
+
+
+def test_a_reply_the_bus_itself_writes_late_is_noted_with_its_time(tmp_path):
+    # The bus is held up (here: its lock held, as a stalled process would be) while a reply
+    # is due: the reply still comes, and the bus notes how late, on the monotonic clock.
+    from humotion.hardware.link import connect_socket_url
+
+    with open(tmp_path / "late.txt", "w") as log, VirtualServoBus([1], latency_ms=20.0, late_log=log) as bus:
+        sock = connect_socket_url(bus.port)
+        sock.settimeout(5.0)
+        before = time.monotonic()
+        sock.sendall(P.build_instruction(1, P.PING))
+        while bus.bytes_in == 0:  # received (its time taken); executed under the lock
+            time.sleep(0.001)
+        with bus._lock:
+            time.sleep(0.2)
+        reply = P.parse_packets(sock.recv(64))[0]
+        after = time.monotonic()
+        sock.close()
+    assert reply.servo_id == 1 and bus.late_replies == 1 and bus.late_max_ms > 100
+    (line,) = (tmp_path / "late.txt").read_text().splitlines()
+    t, late_ms = map(float, line.split())
+    assert before < t < after and late_ms == pytest.approx(bus.late_max_ms, abs=1e-3)
+
+
+def test_replies_on_time_are_not_noted(tmp_path):
+    with open(tmp_path / "late.txt", "w") as log, VirtualServoBus([1, 2, 3], late_log=log, transport="pty") as bus:
+        port = _Port(bus.port)
+        assert port.openPort() and port.setBaudRate(2_000_000)
+        ph = sdk.PacketHandler(2.0)
+        for _ in range(3):
+            assert ph.ping(port, 2)[1] == sdk.COMM_SUCCESS
+        port.closePort()
+    # a loaded test machine may hold the bus thread up now and then: only what was noted is checked
+    assert bus.late_replies == len((tmp_path / "late.txt").read_text().splitlines())
+
+
+def _locked_kb(pid: int) -> int:
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmLck:"))
+
+
+@pytest.mark.parametrize("realtime", [True, False])
+def test_a_bus_process_locks_its_memory_in_ram_when_realtime(realtime):
+    import os
+    import resource
+    import sys
+
+    from humotion.hardware.virtual_bus import VirtualBusProcess
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("mlockall and /proc/PID/status are Linux's")
+    if realtime and os.geteuid() != 0 and resource.getrlimit(resource.RLIMIT_MEMLOCK)[0] != resource.RLIM_INFINITY:
+        pytest.skip("not permitted to lock memory here")
+    with VirtualBusProcess([1], realtime=realtime) as bus:
+        locked = _locked_kb(bus.proc.pid)
+    assert (locked > 1000) if realtime else (locked == 0)

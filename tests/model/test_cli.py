@@ -45,3 +45,22 @@ def test_sample_cli_lists_actions(tiny_models, capsys):
     assert main(["sample", "--list-actions", "--checkpoint", str(tiny_models["cvae"])]) == 0
     assert "walk" in capsys.readouterr().out.split()
     assert main(["sample", "--checkpoint", str(tiny_models["cvae"])]) == EXIT_BAD_INPUT
+
+
+def test_sample_cli_out_and_fps_resample_a_30_fps_input(tiny_models, tmp_path, shared_data):
+    from humotion.motion.datasets import index_clips, load_clip
+
+    clip = next(c for c in index_clips(shared_data, datasets=("bandai2",)) if c.action == "walk")
+    m = load_clip(clip).slice(0, 60)  # 30 fps
+    mask = np.zeros((60, 21), bool)
+    mask[:12] = mask[48:] = True
+    mask &= m.mask
+    src = tmp_path / "p30.npz"
+    np.savez(src, positions=np.where(mask[..., None], m.positions, 0), mask=mask, fps=30.0)
+    out = tmp_path / "o.npz"
+    assert main(["sample", str(src), "--out", str(out), "-n", "2", "--fps", "30", "--guidance", "2",
+                 "--action", "walk", "--checkpoint", str(tiny_models["cvae"])]) == 0
+    z = np.load(out)
+    assert float(z["fps"]) == 30.0 and z["positions"].shape[:2] == (2, 59)
+    assert main(["sample", str(src), "--out", str(out), "--fps", "0",
+                 "--checkpoint", str(tiny_models["cvae"])]) == EXIT_BAD_INPUT

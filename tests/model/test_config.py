@@ -53,3 +53,33 @@ def test_unreadable_and_malformed_files(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_config(bad)
     assert Path(e.value.path) == bad
+
+
+@pytest.mark.parametrize(
+    "raw, field",
+    [
+        ({"loss": {"reduction": "elbo"}}, "loss.reduction"),
+        ({"loss": {"free_bits": -1}}, "loss.free_bits"),
+        ({"train": {"label_dropout": 1.5}}, "train.label_dropout"),
+        ({"train": {"bone_scale": 0.7}}, "train.bone_scale"),
+        ({"data": {"speeds": [3.0]}}, "data.speeds"),
+        ({"data": {"holdout_styles": [1]}}, "data.holdout_styles"),
+    ],
+)
+def test_issue_12_fields_are_checked(raw, field):
+    with pytest.raises(ConfigError) as e:
+        validate(raw)
+    assert e.value.field == field
+
+
+def test_old_checkpoint_configs_get_the_new_fields_off():
+    from humotion.model.config import with_defaults
+    from humotion.model.sampling import BUNDLED
+    import torch
+
+    old = torch.load(BUNDLED, map_location="cpu", weights_only=True)["config"]
+    assert "residual" not in old["model"]
+    cfg = with_defaults(old)
+    assert cfg["model"]["residual"] is False and cfg["model"]["concat_condition"] is True
+    assert cfg["loss"]["reduction"] == "entry" and cfg["train"]["label_dropout"] == 0.0
+    assert cfg["loss"]["lambda_kl"] == old["loss"]["lambda_kl"]

@@ -45,8 +45,38 @@ def test_evaluate_end_to_end_and_cli(tiny_models, tmp_path):
         assert 0.0 <= g[key]["accuracy"] <= 1.0 and np.isfinite(g[key]["fid_g"]) and g[key]["is"] >= 1.0 - 1e-9
     assert g["model"]["diversity"] > 0 and g["last_pose_hold"]["diversity"] == 0
     assert "| linear interpolation |" in format_table(res)
+    st = res["splits"]["test"]
+    assert sum(v["windows"] for v in st["model"]["per_class"].values()) == 6
+    assert 0 <= st["model"]["floor_penetration"] <= 1 and st["model"]["bone_deviation"] >= 0
+    assert st["real_kinematics"]["bone_deviation"] < st["model"]["bone_deviation"]
+    sw = g["model"]["swapped"]
+    assert 0 <= sw["accuracy_within_dataset"] <= 1 and np.isfinite(sw["fid_g"])
+    assert g["model"]["apd"]["model"] > 0 and g["model"]["diversity_norm"] > 0
     out = tmp_path / "eval.json"
     code = main(["evaluate", "--checkpoint", str(tiny_models["cvae"]), "--noaction", str(tiny_models["noaction"]),
                  "--classifier", str(tiny_models["classifier_eval"]), "--max-windows", "3", "--samples", "2",
                  "--json", str(out)])
     assert code == 0 and json.loads(out.read_text())["windows"] == 3
+
+
+def test_pairwise_distance_and_the_class_floor_of_fid_a():
+    from humotion.model.evaluate import fid_per_class, pairwise_distance_mm
+
+    d = np.zeros((3, 4, 2, 3))
+    d[1, :, :, 0] = 0.01
+    w = np.ones((4, 2))
+    assert abs(pairwise_distance_mm(d, w) - 1000 * 0.01 * 4 / 6) < 1e-6  # 4 of the 6 ordered pairs 10 mm apart
+    f = np.random.default_rng(0).standard_normal((40, 3))
+    y = np.array([0] * 29 + [1] * 11)
+    assert np.isnan(fid_per_class(f, y, f, y))  # no class has 30 windows
+    assert np.isfinite(fid_per_class(f, np.zeros(40, int), f, np.zeros(40, int)))
+
+
+def test_swapped_labels_stay_within_the_dataset():
+    from humotion.model.evaluate import _swap_labels
+
+    labels = np.array([0, 1, 2, 3, 4, 5])
+    sets = np.array([0, 0, 0, 1, 1, 2])
+    out = _swap_labels(labels, sets, 0)
+    assert set(out[:3]) <= {0, 1, 2} and set(out[3:5]) <= {3, 4} and out[5] == 5
+    assert (out[:5] != labels[:5]).all()

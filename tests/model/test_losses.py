@@ -47,3 +47,52 @@ def test_classification_l1():
     a = torch.tensor([[1.0, 0.0]])
     b = torch.tensor([[0.0, 1.0]])
     assert L.classification_l1(a, b) == 2.0
+
+
+def test_free_bits_clamp_each_channel_and_report_the_raw_sum():
+    kl = torch.zeros(2, 3, 4)
+    kl[:, 0] = 1.0  # channel 0: 4 nats per sample; channels 1, 2: none
+    obj, raw = L.kl_free_bits(kl, 0.5)
+    assert raw.item() == 4.0 and obj.item() == 4.0 + 2 * 0.5
+    x = torch.zeros(2, 3, 4, requires_grad=True)
+    L.kl_free_bits(x, 0.5)[0].backward()
+    assert x.grad.abs().sum() == 0  # below the free bits nothing pushes the KL down
+
+
+def test_active_units_count_channels_whose_mean_varies_over_the_batch():
+    mu = torch.zeros(16, 4, 2)
+    mu[:, 1] = torch.randn(16, 2)
+    assert L.active_units(mu) == 1
+
+
+def test_beta_schedules():
+    assert L.beta(5, "constant", 10) == 1.0
+    assert L.beta(5, "linear", 10) == 0.5 and L.beta(50, "linear", 10) == 1.0
+    assert L.beta(12, "cyclical", 10) == 0.4 and L.beta(17, "cyclical", 10) == 1.0
+
+
+def test_summed_l1_weighs_every_entry_the_same():
+    pred, target = torch.zeros(2, 2, 4), torch.ones(2, 2, 4)
+    w = torch.zeros(2, 2, 4)
+    w[0, 0, 0] = 1.0
+    assert L.summed_l1(pred, target, w) == 1.0 / 16  # masked_l1 would say 1
+    w[1] = 1.0
+    assert L.summed_l1(pred, target, w) == 9.0 / 16
+
+
+def test_bone_length_error_and_floor():
+    from humotion.motion.canonical import CANONICAL
+
+    gt = torch.randn(2, 21, 3, 5)
+    gt[:, 0] = 0.0
+    valid = torch.ones(2, 21, 5)
+    const = gt[..., :1].expand_as(gt).clone()  # constant bones over time
+    assert L.bone_length_error(const, const, valid, CANONICAL.parents) < 1e-6
+    assert L.bone_length_error(2 * const, const, valid, CANONICAL.parents) > 0.1
+    assert L.floor_penetration(torch.tensor([0.1, -0.2, 0.0])).item() == torch.tensor(0.2 / 3).item()
+
+
+def test_requested_label_nll_only_on_relabelled_windows():
+    scores = torch.tensor([[0.9, 0.1], [0.5, 0.5]])
+    req = torch.tensor([[0.0, 1.0], [1.0, 0.0]])
+    assert abs(L.requested_label_nll(scores, req, torch.tensor([1.0, 0.0])).item() - math.log(10)) < 1e-5

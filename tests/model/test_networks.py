@@ -62,3 +62,39 @@ def test_classifier_logits_and_features():
     x, _, _ = _batch()
     assert c(x).shape == (3, 5)
     assert c.features(x).shape == (3, 16)
+
+
+def test_interpolate_given_lines_between_given_frames_and_holds_outside():
+    from humotion.model.networks import interpolate_given
+
+    x = torch.zeros(1, 2, 7)
+    m = torch.zeros(1, 2, 7)
+    x[0, 0, 2], x[0, 0, 5], m[0, 0, [2, 5]] = 4.0, 10.0, 1.0
+    out = interpolate_given(x, m)
+    assert torch.allclose(out[0, 0], torch.tensor([4.0, 4, 4, 6, 8, 10, 10]))
+    assert torch.equal(out[0, 1], torch.zeros(7))  # never given
+
+
+def test_residual_model_starts_as_the_interpolation_and_guidance_mixes_two_decodings():
+    from humotion.model.networks import MotionCVAE, interpolate_given
+
+    torch.manual_seed(0)
+    net = MotionCVAE(features=63, channels=16, latent_channels=4, levels=3, num_actions=3, embed_dim=8,
+                     concat_condition=False, residual=True).eval()
+    x = torch.randn(2, 63, 64)
+    m = torch.zeros(2, 63, 64)
+    m[:, :, :10] = 1.0
+    a = torch.eye(3)[:2]
+    out = net.generate(x, m, a, torch.Generator().manual_seed(0), raw=True)
+    assert torch.allclose(out, interpolate_given(x * m, m), atol=1e-6)
+    torch.nn.init.normal_(net.decoder.out.weight, std=0.1)
+    for name, p in net.decoder.named_parameters():
+        if "to_gamma_beta.2" in name:  # a fresh AAM ignores the label (identity start)
+            torch.nn.init.normal_(p, std=0.1)
+    feats, mu, lv = net.prior(x, m)
+    z = mu
+    cond = net.decode(z, feats, x, m, a)
+    null = net.decode(z, feats, x, m, torch.zeros_like(a))
+    guided = net.decode(z, feats, x, m, a, guidance=3.0)
+    assert torch.allclose(guided, null + 3.0 * (cond - null), atol=1e-5)
+    assert not torch.allclose(cond, null)

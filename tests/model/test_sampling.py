@@ -149,3 +149,25 @@ def test_temperature_spreads_the_draws_and_keeps_the_given_values(walk):
         assert np.array_equal(s.positions[mask], partial.positions[mask])
     with pytest.raises(InputError, match="temperature"):
         model.sample(partial, n=1, temperature=0.0)
+
+
+def test_guidance_is_checked_and_one_is_the_plain_model(tiny_models, walk):
+    from humotion.errors import InputError
+
+    model = load_model(tiny_models["cvae"])
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 40) & walk.mask[:64])
+    a = model.sample(partial, n=2, action="walk", seed=3)
+    b = model.sample(partial, n=2, action="walk", seed=3, guidance=1.0)
+    c = model.sample(partial, n=2, action="walk", seed=3, guidance=4.0)
+    assert np.array_equal(a[0].positions, b[0].positions)
+    assert not np.array_equal(a[0].positions, c[0].positions)
+    with pytest.raises(InputError, match="guidance"):
+        model.sample(partial, guidance=float("nan"))
+
+
+def test_the_bundled_checkpoint_still_loads_and_samples(walk):
+    model = load_model()
+    assert not model.net.residual and not model.knows_no_label
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 30) & walk.mask[:64])
+    out = model.sample(partial, n=2, seed=0)
+    assert np.isfinite(out[0].positions).all()

@@ -126,3 +126,41 @@ def test_dataset2_tabs_and_left_hand(shared_data):
     assert m.joint("l_wrist")[:, 2].max() > m.joint("head")[:, 2].max()  # the left hand waves above the head
     assert m.joint("r_wrist")[:, 2].max() < 1.2
     assert not m.mask[:, m.skeleton.index("l_hand")].any()  # Bandai has no hand point: missing, not invented
+
+
+PARTIAL = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Arm
+  {
+    OFFSET 10 7 0
+    CHANNELS 3 Zposition Xrotation Xposition
+    JOINT Hand
+    {
+      OFFSET 0 10 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 0 0 0
+      }
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.04
+0 100 0 0 0 0 5 90 20 30 40 50
+"""
+
+
+def test_position_channels_in_any_order_or_some_only_and_a_leafs_rotation_moves_nothing():
+    # Arm: Z and X from its channels (5, 20), Y from its OFFSET (7), then turned 90 deg about X,
+    # which carries Hand's (0, 10, 0) onto +Z; Hand's own rotation moves no joint.
+    m = parse_bvh(PARTIAL, unit_scale=0.01)
+    arm, hand = np.array([20, 107, 5]), np.array([20, 107, 15])  # file frame, cm
+    np.testing.assert_allclose(m.positions[0, 1], arm[[2, 0, 1]] * 0.01, atol=1e-6)  # ours: (Z, X, Y)
+    np.testing.assert_allclose(m.positions[0, 2], hand[[2, 0, 1]] * 0.01, atol=1e-6)
+    still = parse_bvh(PARTIAL.replace("20 30 40 50", "20 0 0 0"), unit_scale=0.01)
+    assert np.array_equal(m.positions, still.positions)

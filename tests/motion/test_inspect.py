@@ -84,3 +84,16 @@ def test_unknown_npz_pickle_and_orphan_csv_exit_2(written, tmp_path, capsys):
                           ("orphan.csv", "needs its sidecar orphan.joints.json")):
         assert main(["inspect", str(tmp_path / name)]) == 2
         assert message in capsys.readouterr().err
+
+
+HEAVY = ("torch", "mujoco", "mink")
+
+
+@pytest.mark.parametrize("name", ["plan.npz", "robot_motion.npz", "robot_motion.csv", "motion.pkl", "tracking.csv",
+                                  "human.npz", "human.bvh"])
+def test_inspect_imports_neither_torch_nor_mujoco_nor_mink(written, name):
+    code = ("import sys; from humotion.pipeline.cli import main; "
+            f"rc = main(['inspect', {str(written / name)!r}]); "
+            f"heavy = sorted(set({HEAVY!r}) & set(sys.modules)); assert rc == 0 and not heavy, (rc, heavy)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr

@@ -8,7 +8,7 @@ from humotion.retarget.balance import SupportLimit
 from humotion.retarget.ik import IkOptions
 from humotion.retarget.retarget import Retargeter
 
-from rt_helpers import J, motion_from, standing
+from rt_helpers import J, motion_from, shared_robot, standing
 
 
 def _lean(frames=60, fps=30.0, reach=0.45):
@@ -66,3 +66,47 @@ def test_rows_push_an_outside_com_back_in(humo20):
     assert len(lim.polygon(conf.data)) >= 3
     c = lim.compute_qp_inequalities(conf, 1 / 30)
     assert (c.h < 0).any()
+
+
+def test_centre_task_error_and_jacobian(humo20):
+    """The CoM's offset from the centroid of the planted soles, and its Jacobian against a
+    finite difference of the CoM."""
+    import mujoco
+
+    from humotion.retarget.balance import SupportCentreTask
+
+    solver = Retargeter(humo20, IkOptions(playback=True)).solver
+    lim = solver._support
+    task = SupportCentreTask(lim, 1.0)
+    conf = mink.Configuration(solver.model, solver.posture_q)
+    np.testing.assert_array_equal(task.compute_error(conf), 0.0)  # no foot down: no pull
+    task.feet = (0, 1)
+    centre = np.concatenate([conf.data.geom_xpos[c, :2] for c in lim.corners]).mean(axis=0)
+    np.testing.assert_allclose(task.compute_error(conf), conf.data.subtree_com[lim.root, :2] - centre)
+    jac = task.compute_jacobian(conf)
+    rng = np.random.default_rng(0)
+    dq = rng.normal(size=solver.model.nv) * 1e-6
+    dq[:6] = 0.0
+    q1 = conf.q.copy()
+    mujoco.mj_integratePos(solver.model, q1, dq, 1.0)
+    before = conf.data.subtree_com[lim.root, :2].copy()
+    after = mink.Configuration(solver.model, q1).data.subtree_com[lim.root, :2]
+    np.testing.assert_allclose(after - before, jac @ dq, atol=1e-9)
+
+
+def test_a_key_out_of_reach_does_not_lean_the_body_off_its_feet():
+    """A hand raised past the G1's reach: without the CoM centring the key solve leans the
+    trunk back (the CoM moves toward the heels); with it the CoM stays near the middle."""
+    g1 = shared_robot("g1")
+    fps = 25.0
+    p = standing(50, fps)
+    u = np.clip(np.linspace(0, 1.4, 50), 0, 1)[:, None]
+    p[:, J["l_wrist"]] = p[0, J["l_wrist"]] + u * (np.array([0.05, 0.3, 2.1]) - p[0, J["l_wrist"]])
+    p[:, J["l_elbow"]] = p[0, J["l_elbow"]] + u * (np.array([0.02, 0.25, 1.8]) - p[0, J["l_elbow"]])
+    motion = motion_from(p, fps)
+    margins = {}
+    for w in (0.0, 4.0):
+        rt = Retargeter(g1, IkOptions(playback=True, path_only=True, balance_weight=w))
+        margins[w] = _com_margins(rt, rt(motion, np.array([0, 49])))
+    assert margins[4.0].min() > margins[0.0].min() + 0.02
+    assert margins[4.0].min() > 0.04

@@ -118,10 +118,10 @@ def test_robot_config_proposal_loads_and_retargets(tmp_path, clip):
     out = tmp_path / "proposed.yaml"
     assert main(["robot-config", str(xml), "--out", str(out)]) == 0
     text = out.read_text()
-    assert "root_body: body_link" in text and "l_knee: {frame: l_knee_link" in text
+    assert "root_body: body_link" in text and "l_knee: {frame: hm_l_knee, type: site" in text
     robot = load_robot(xml, out)
     assert main(["retarget", str(clip), "--robot", str(xml), "--config", str(out), "--out", str(tmp_path / "o")]) == 0
-    assert robot.config.feet[0].geoms == ("l_foot_long", "l_foot_wide")
+    assert {"l_foot_long", "l_foot_wide"} <= set(robot.config.feet[0].geoms)
     # the forearms are kept off the trunk and the head
-    trunk_pairs = [(a, b) for a, b in robot.config.collision_pairs if {"torso", "head"} <= set(b)]
-    assert {"l_forearm", "r_forearm"} <= {g for a, _ in trunk_pairs for g in a}
+    trunk_pairs = [(a, b) for a, b in robot.config.collision_pairs if {"body_link", "head_tilt_link"} <= set(b)]
+    assert {"l_el_link", "r_el_link"} <= {g for a, _ in trunk_pairs for g in a}

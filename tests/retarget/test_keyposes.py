@@ -81,3 +81,24 @@ def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
                 v = q[m.jnt_qposadr[j]]
                 assert lo + 0.05 < v < hi - 0.05, (m.joint(j).name, v, lo, hi)
     assert np.abs(r.motion.qpos[-1, 7:] - r.keys.qpos[-1, 7:]).max() <= 0.1
+
+
+def test_a_key_solution_the_arm_cannot_reach_from_the_last_key_is_passed_over():
+    """Of two equally good solutions, the nearest is taken, unless the straight joint-space way
+    from the previous key to it runs through the body (the forearm through the hip): then the
+    one whose way is clear."""
+    robot = load_robot("humo20")
+    rt = Retargeter(robot, IkOptions(playback=True))
+    ks, m = rt.key_solver, rt.solver.model
+    stand = rt.solver.posture_q.copy()
+
+    def arm(pitch, elbow):
+        q = stand.copy()
+        q[m.joint("l_sho_pitch").qposadr[0]], q[m.joint("l_el").qposadr[0]] = pitch, elbow
+        return q
+
+    blocked, clear = arm(0.5, -1.32), arm(-1.2, -1.2)
+    assert not ks.way_clear(stand, blocked) and ks.way_clear(stand, clear)
+    solved = [("blocked", blocked, 0.01), ("clear", clear, 0.01)]
+    assert ks._choose(solved, stand)[0] == "blocked"  # the nearer of two equals
+    assert ks._choose(solved, stand, from_key=True)[0] == "clear"

@@ -77,6 +77,10 @@ def test_collision_pair_with_unknown_geom_names_the_pair(tmp_path):
     (lambda r: r["playback"].__setitem__("speed", 1.0), "playback.speed"),
     (lambda r: r.__setitem__("leg_reach", 1.2), "leg_reach"),
     (lambda r: r.__setitem__("leg_reach", 0.1), "leg_reach"),
+    (lambda r: r.__setitem__("frame", [1, 0, 0]), "frame"),
+    (lambda r: r.__setitem__("frame", [2, 0, 0, 0]), "frame"),
+    (lambda r: r.__setitem__("reference_pose", {"l_knee": "bent"}), "reference_pose.l_knee"),
+    (lambda r: r.__setitem__("sites", {"s": {"body": "b", "pos": [0, 0, 0], "quat": [1, 0]}}), "sites.s.quat"),
 ])
 def test_invalid_fields_are_named(tmp_path, edit, field):
     raw = _humo20_raw()
@@ -124,3 +128,12 @@ def test_playback_limits_naming_an_unknown_joint_are_a_clear_error(tmp_path):
     with pytest.raises(RobotConfigMismatch) as e:
         load_robot("humo20", _write(tmp_path, raw))
     assert e.value.field == "playback.acceleration_limits.l_kneee"
+
+
+def test_reference_pose_out_of_range_is_named(tmp_path):
+    raw = _humo20_raw()
+    raw["mjcf"] = str(robot_config_path("humo20").parent / raw["mjcf"])
+    raw["reference_pose"] = {"l_knee": 9.0}
+    with pytest.raises(RobotConfigMismatch) as e:
+        load_robot("humo20", _write(tmp_path, raw))
+    assert e.value.field == "reference_pose.l_knee"

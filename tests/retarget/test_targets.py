@@ -45,3 +45,26 @@ def test_standing_figure_has_neutral_orientations():
     turned = p @ R.T
     np.testing.assert_allclose(orientation_rule("pelvis", turned, present)[0], R, atol=1e-6)
     assert frame_from_axes(np.array([[0, 1.0, 0]]), np.array([[0, 0, 1.0]])).shape == (1, 3, 3)
+
+
+def test_limbs_are_scaled_by_the_bones_the_keys_give(humo20):
+    """A hand-written key that puts the elbow 11 cm from the shoulder (the stand has 28 cm):
+    interpolated, most frames carry that short upper arm. Scaled from the given full-body keys
+    the arm keeps the stand's scale; scaled from the filled frames it would double."""
+    from rt_helpers import J
+
+    fps, T = 25.0, 60
+    p = standing(T, fps)
+    sho = p[0, J["r_shoulder"]]
+    key = np.array([0.05, -0.1, 0.0]) + sho  # elbow 11 cm out from the shoulder, at its height
+    u = np.clip(1.0 - np.abs(np.arange(T) - 30) / 25.0, 0, 1)[:, None]
+    p[:, J["r_elbow"]] = p[:, J["r_elbow"]] + u * (key - p[:, J["r_elbow"]])
+    mask = np.ones((T, 21), bool)
+    given = np.zeros((T, 21), bool)
+    given[[0, T - 1]] = True  # the two stand keys, whole bodies
+    given[30, [J["r_elbow"]]] = True
+    stand = build_targets(standing(T, fps), mask, fps, humo20).scale_info["r_elbow"]
+    from_keys = build_targets(p, mask, fps, humo20, given=given).scale_info["r_elbow"]
+    from_frames = build_targets(p, mask, fps, humo20).scale_info["r_elbow"]
+    assert from_keys == pytest.approx(stand, rel=1e-6)
+    assert from_frames > 1.3 * stand

@@ -4,8 +4,8 @@ import pytest
 
 from humotion.errors import ConfigError
 from humotion.sim.actuators import add_position_actuators
-from humotion.sim.scene import build_sim_robot
 from humotion.sim.scenarios import standing
+from humotion.sim.scene import build_sim_robot
 
 ARM = """<mujoco><worldbody><body name="base"><joint name="a" axis="0 1 0"/><geom size="0.1"/>
 <body name="link" pos="0 0 0.2"><joint name="b" axis="1 0 0"/><geom size="0.05"/></body></body></worldbody></mujoco>"""
@@ -41,3 +41,48 @@ def test_g1_without_actuators_gets_servos_and_stands():
 
     plan = standing(sim, seconds=1.0)
     assert simulate(sim, sim.model_qpos(plan), plan.fps).fell_at_s is None
+
+
+# A torque-motor-driven humanoid (like dm_control's and gymnasium's): motors, a default class
+# giving them gear and ctrlrange, and one joint ("c") with no actuator at all.
+MOTORS = """<mujoco><default><motor ctrlrange="-1 1" ctrllimited="true" gear="30"/></default>
+<worldbody><body name="base"><joint name="a" axis="0 1 0" range="-1 1"/><geom size="0.1"/>
+<body name="link" pos="0 0 0.2"><joint name="b" axis="1 0 0" range="-1 1"/><geom size="0.05"/>
+<body name="tip" pos="0 0 0.2"><joint name="c" axis="1 0 0"/><geom size="0.05"/></body></body></body></worldbody>
+<actuator><motor joint="a" gear="80"/><motor joint="b"/><position joint="a" kp="1" name="already"/></actuator></mujoco>"""
+
+
+def test_motors_are_replaced_by_servos_with_their_torque_range():
+    from humotion.sim.actuators import default_servos, install_servos, unservoed_joints
+
+    spec = mujoco.MjSpec.from_string(MOTORS)
+    assert unservoed_joints(spec) == ["b", "c"]  # "a" has a position servo besides its motor
+    servos = default_servos(spec, kp_per_kg=7.0, force_per_kg=1.7, kv_ratio=0.05)
+    mass = spec.compile().body_subtreemass[0]
+    assert servos["b"].force == pytest.approx(30.0) and "ctrlrange x gear" in servos["b"].source
+    assert servos["c"].force == pytest.approx(1.7 * mass) and servos["c"].source.startswith("default")
+    assert servos["b"].kp == pytest.approx(7.0 * mass) and servos["b"].kv == pytest.approx(0.35 * mass)
+    install_servos(spec, servos)
+    m = spec.compile()
+    targets = sorted(m.joint(int(m.actuator_trnid[i, 0])).name for i in range(m.nu))
+    assert targets == ["a", "a", "b", "c"]  # a's motor and servo kept, b's motor replaced, c added
+    b = m.actuator("b_act")
+    assert b.gear[0] == 1.0 and not b.ctrllimited[0]  # nothing inherited from the motor class
+    assert np.allclose(b.forcerange, [-30.0, 30.0]) and b.biasprm[1] < 0
+    motors_left = [i for i in range(m.nu) if m.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_NONE
+                   and m.actuator_trnid[i, 0] == m.joint("b").id]
+    assert not motors_left
+
+
+def test_sim_robot_says_what_each_joint_torque_is_compared_against(tmp_path):
+    xml = tmp_path / "motors.xml"
+    xml.write_text(MOTORS.replace('<worldbody>', '<worldbody><body name="torso" pos="0 0 1"><freejoint/>'
+                                  '<body name="l_foot"><geom size="0.1"/></body><body name="r_foot" pos="0.3 0 0"><geom size="0.1"/></body>')
+                   .replace('</worldbody>', '</body></worldbody>'))
+    sim = build_sim_robot(str(xml))
+    limits = sim.torque_limits
+    # "a" keeps the MJCF's position servo, which has no force limit: not compared, said so (not 0)
+    assert limits["a"] == {"limit_nm": None, "source": "not compared: its actuator has no force limit"}
+    assert limits["b"]["limit_nm"] == pytest.approx(30.0) and "motor" in limits["b"]["source"]
+    assert limits["c"]["limit_nm"] == pytest.approx(1.7 * sim.total_mass)
+    assert (sim.joint_actuator >= 0).all()

@@ -67,3 +67,31 @@ def test_a_joint_outside_its_range_fails_the_check(sim, standing):
     assert not v.passed and any("r_el" in r and "outside its range" in r and "4 frames" in r for r in v.reasons)
     ok = check(standing, sim, dynamic=False)
     assert not any("outside its range" in r for r in ok.reasons)
+
+
+@pytest.fixture(scope="module")
+def unservoed():
+    """humo20 with its knee servos taken out (the rest keep their force limits), and with none."""
+    from test_dynamics import humo20_without_servos
+
+    return humo20_without_servos(lambda joint: joint.endswith("knee")), humo20_without_servos(lambda joint: True)
+
+
+def test_torque_compared_with_nothing_is_null_with_a_reason(standing, unservoed, tmp_path):
+    knees_out, none = unservoed
+    v = check(standing, knees_out, dynamic=False)
+    assert v.torque_ratio_per_joint["l_knee"] is None and v.torque_limit_per_joint["l_knee"] is None
+    assert v.not_measured["torque_ratio_per_joint.l_knee"] == "not compared: no actuator drives it"
+    assert v.torque_limit_per_joint["l_hip_pitch"] == pytest.approx(4.1)
+    assert v.torque_ratio_per_joint["l_hip_pitch"] > 0 and v.max_torque_ratio > 0
+    v = check(standing, none, dynamic=False)
+    assert v.max_torque_ratio is None  # was 0.0: "well within the limits" of nothing
+    assert v.not_measured["max_torque_ratio"] == "no joint's torque compared: no actuator drives it"
+    data = json.loads(v.save(tmp_path / "validation.json").read_text())
+    assert data["max_torque_ratio"] is None and "max_torque_ratio" in data["not_measured"]
+
+
+def test_no_playback_is_not_read_as_did_not_fall(sim, standing):
+    v = check(standing, sim, dynamic=False)
+    assert v.fell_at_s is None and v.not_measured["fell_at_s"] == "physics playback not run (dynamic=False)"
+    assert "fell_at_s" not in check(standing, sim).not_measured

@@ -48,3 +48,36 @@ def test_floor_penetration_is_measured(sim, standing):
     q[:, 2] -= 0.02
     feas = analyse_feasibility(sim, q, standing.fps, qvel=velocities(sim.model, q, standing.fps))
     assert np.allclose(feas.floor_penetration, 0.02, atol=2e-3)
+
+
+def humo20_without_servos(drop):
+    """The bundled humo20 as the physics check sees it, its actuators on joints where
+    ``drop(joint name)`` taken out of the MJCF."""
+    import mujoco
+
+    from humotion.retarget.robots import load_robot
+    from humotion.sim.scene import build_sim_robot
+
+    spec = mujoco.MjSpec.from_file(str(load_robot("humo20").mjcf))
+    for act in [a for a in spec.actuators if drop(a.target)]:
+        spec.delete(act)
+    kept = len(spec.actuators)
+    for key in spec.keys:
+        key.ctrl = np.zeros(kept)
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    return build_sim_robot(spec.compile())
+
+
+def test_joint_without_servo_is_compared_with_nothing(sim):
+    """No actuator on the knees: their torque ratio is NaN (not 0) and they are named."""
+    from humotion.sim.dynamics import uncompared_joints
+
+    knees_out = humo20_without_servos(lambda joint: joint.endswith("knee"))
+    assert uncompared_joints(knees_out) == {"l_knee": "not compared: no actuator drives it", "r_knee": "not compared: no actuator drives it"}
+    assert uncompared_joints(sim) == {}
+    slow = scenarios.gesture(knees_out, seconds=1.0)
+    feas = analyse_feasibility(knees_out, knees_out.model_qpos(slow), slow.fps)
+    k = knees_out.joint_names.index("l_knee")
+    assert np.isnan(feas.torque_ratio[:, k]).all()
+    assert np.isfinite(np.delete(feas.torque_ratio, [k, knees_out.joint_names.index("r_knee")], 1)).all()
+    assert np.abs(feas.torque[:, k]).max() > 0  # the torque is still computed, only not compared

@@ -195,3 +195,22 @@ def test_a_static_overload_is_reported_not_slowed_for(sim):
     assert not r.within_limits and r.frames_over > 0
     assert sim.joint_names[j] in r.note and "timing cannot fix" in r.note
     assert r.stretch < 1.1
+
+
+def test_a_quick_lean_is_slowed_until_its_zmp_stays_over_the_feet(sim):
+    """A 4 cm lean in 0.4 s: the CoM stays over the feet but the ZMP leaves them by ~4 cm;
+    retimed with the ZMP rows it stays inside, and the slowed stretch says ZMP."""
+    from humotion.sim.balance import analyse_balance
+
+    q = sim.model_qpos(scenarios.lean(sim, distance=0.04, seconds=0.4, fps=FPS))
+    q = np.vstack([q, np.repeat(q[-1:], 10, axis=0)])
+    settings = default_settings()
+    before = analyse_balance(sim, q, FPS, settings)
+    assert before.com_margin.min() > 0.02 and before.zmp_margin.min() < -0.02
+    plain = retime(sim, q, FPS)
+    assert plain.stretch == 1.0  # within the servo limits: unchanged without the ZMP rows
+    r = retime(sim, q, FPS, zmp_margin=0.0)
+    after = analyse_balance(sim, r.qpos, FPS, settings)
+    assert after.zmp_margin.min() >= settings.zmp_margin_m and r.zmp_frames_over == 0
+    assert 1.0 < r.stretch < 2.0
+    assert r.segments and all(s["limit"] == "ZMP" for s in r.segments)

@@ -1,0 +1,271 @@
+"""`humotion robot-config ROBOT.xml --verify`: does a (proposed) config work on its robot?
+
+Retargets the bundled verify motions (``humotion/assets/verify/``: stand, T-pose, arms up, bow,
+a 2 s walk; no ../shared needed), checks each in physics (:func:`humotion.sim.check.check`) and
+judges each clip on:
+
+* upright: the robot's trunk axis (its standing feet -> head direction, carried by the pelvis
+  target frame; the frame's own axes do not matter) within 10 deg of the human's;
+* feet on the floor: in the human's contact frames the robot's feet are held (contact
+  coverage >= 0.8) with their lowest point within 20 mm of the floor;
+* arms: each shoulder -> wrist direction within 15 deg of the human's (every frame);
+* self-collision: 0 frames over all geom pairs that can collide;
+* torque compared: every joint has a force limit the torque check compares against;
+* physics: the check's verdict (balance, torques, speeds, no fall) on the still poses (stand,
+  T-pose, arms up, bow); on the walk it is shown, not judged: a raw retarget of a human walk is
+  not a plan (``humotion plan`` repairs and retimes it), and its failing says little about the config.
+
+A figure that could not be measured fails its row with the reason (never a pass). Each failing
+row says what to change in the config.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from humotion.motion.canonical import CANONICAL_INDEX
+from humotion.motion.rotations import matrix_from_quat
+from humotion.retarget.robots import Robot, frame_type_of
+
+VERIFY_DIR = Path(__file__).resolve().parents[1] / "assets" / "verify"
+CLIPS = ("stand", "t-pose", "arms-up", "bow", "walk")
+UPRIGHT_DEG = 10.0
+ARM_DEG = 15.0
+COVERAGE_MIN = 0.8
+FOOT_HEIGHT_MM = 20.0
+ARMS = {"l": ("l_shoulder", "l_wrist"), "r": ("r_shoulder", "r_wrist")}
+LOCOMOTION = ("walk",)  # the physics verdict of a raw retargeted walk is shown, not judged
+
+
+# -- measures ------------------------------------------------------------------------------------
+
+def _frame_rotations(robot: Robot, qpos: np.ndarray, name: str, kind: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 3) positions and (T, 3, 3) rotations of robot frame ``name`` over ``qpos`` (T, nq)."""
+    from humotion.retarget.targets import frame_pose
+
+    m = robot.model
+    d = mujoco.MjData(m)
+    kind = frame_type_of(m, name, kind)
+    pos, rot = [], []
+    for q in qpos:
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        p, r = frame_pose(m, d, name, kind)
+        pos.append(p)
+        rot.append(r)
+    return np.array(pos), np.array(rot)
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(T,) angles in degrees between unit-normalised rows of ``a`` and ``b`` (T, 3)."""
+    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-12)
+    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-12)
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))
+
+
+def standing_up(robot: Robot) -> np.ndarray:
+    """(3,) the robot's own up in its standing reference pose: feet (sole frames' midpoint) to
+    head target, unit; world z where the config maps no head. A robot turned wrong by its
+    ``frame:`` (lying on its side) has this horizontal."""
+    from humotion.retarget.targets import zero_pose_frames
+
+    head = robot.config.target("head")
+    if head is None or not robot.config.feet:
+        return np.array([0.0, 0.0, 1.0])
+    zero = zero_pose_frames(robot)
+    up = zero[head.frame][0] - np.mean([zero[f.frame][0] for f in robot.config.feet], axis=0)
+    return up / np.linalg.norm(up)
+
+
+def trunk_tilt(robot: Robot, qpos: np.ndarray, targets) -> tuple[np.ndarray, np.ndarray]:
+    """Trunk tilt of the robot against the human's, frame by frame.
+
+    The robot's trunk axis is its standing feet -> head direction (:func:`standing_up`) carried
+    by the pelvis target frame's rotation since the standing reference pose; so the frame's own
+    axes (a site whose z is not up) do not matter, while a robot that lies on its side in its
+    reference pose reads 90 deg. The human's is world z carried by the pelvis target's
+    orientation (from the hips and spine, relative to the same reference).
+
+    Args:
+        qpos: (T, nq) the retargeted motion; targets: its :class:`~humotion.retarget.targets.Targets`.
+    Returns:
+        (error (T,), human (T,)): degrees between the robot's and the human's trunk axis, and the
+        human's own tilt from vertical.
+    """
+    from humotion.retarget.targets import zero_pose_frames
+
+    spec = robot.config.target("pelvis")
+    _, rot = _frame_rotations(robot, qpos, spec.frame, spec.frame_type)
+    rest = zero_pose_frames(robot)[spec.frame][1]
+    z = np.array([0.0, 0.0, 1.0])
+    robot_axis = rot @ (rest.T @ standing_up(robot))
+    target = next(f for f in targets.frames if f.joint == "pelvis")
+    human_axis = matrix_from_quat(target.pose[:, :4]) @ (rest.T @ z)
+    return _angle_deg(robot_axis, human_axis), _angle_deg(human_axis, np.tile(z, (len(human_axis), 1)))
+
+
+def arm_error(robot: Robot, qpos: np.ndarray, targets) -> dict[str, np.ndarray | None]:
+    """side -> (T,) degrees between the robot's shoulder -> wrist direction and the human's;
+    None where the config maps no shoulder and wrist on that side."""
+    out: dict[str, np.ndarray | None] = {}
+    for side, (a, b) in ARMS.items():
+        ta, tb = robot.config.target(a), robot.config.target(b)
+        if ta is None or tb is None:
+            out[side] = None
+            continue
+        pa, _ = _frame_rotations(robot, qpos, ta.frame, ta.frame_type)
+        pb, _ = _frame_rotations(robot, qpos, tb.frame, tb.frame_type)
+        h = targets.human
+        out[side] = _angle_deg(pb - pa, h[:, CANONICAL_INDEX[b]] - h[:, CANONICAL_INDEX[a]])
+    return out
+
+
+# -- the table -----------------------------------------------------------------------------------
+
+@dataclass
+class Row:
+    """One clip's sanity figures; ``failures``: (what failed, what to change in the config);
+    ``notes``: what was seen but is not a config criterion."""
+
+    clip: str
+    figures: dict = field(default_factory=dict)
+    failures: list[tuple[str, str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return not self.failures
+
+
+def _fmt(x, spec: str) -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def verify_clip(robot: Robot, retargeter, motion, sim, settings=None) -> Row:
+    """Retarget ``motion`` with ``retargeter``, check it in physics on ``sim`` (a SimRobot) and
+    judge it (see the module docstring)."""
+    from humotion.sim.check import check
+
+    res = retargeter(motion)
+    row = Row(motion.action or Path(motion.source).stem)
+    metrics = res.metrics.to_dict()
+    _judge_upright(row, robot, res, motion.fps)
+    _judge_feet(row, metrics)
+    _judge_arms(row, robot, res)
+    _judge_self_collision(row, metrics)
+    _judge_torque(row, sim)
+    _judge_physics(row, check(res.motion, sim, settings))
+    return row
+
+
+def _judge_upright(row: Row, robot: Robot, res, fps: float) -> None:
+    tilt, human = trunk_tilt(robot, res.motion.qpos, res.targets)
+    row.figures.update(tilt_deg=float(tilt.max()), human_tilt_deg=float(human.max()))
+    if tilt.max() > UPRIGHT_DEG:
+        row.failures.append((
+            f"trunk {tilt.max():.0f} deg off the human's (at {int(tilt.argmax()) / fps:.1f} s)",
+            ("check `frame:` (which way is up and forward) and the pelvis target's site `quat`; "
+            "a robot lying on its side has the wrong up axis")))
+
+
+def _judge_feet(row: Row, metrics: dict) -> None:
+    coverage, height = metrics["contact_coverage"], metrics["contact_height_max_mm"]
+    row.figures.update(coverage=coverage, foot_height_mm=height)
+    why = (metrics.get("not_measured") or {}).get("contact_coverage")
+    if coverage is None or coverage < COVERAGE_MIN:
+        row.failures.append((
+            f"feet held in {_fmt(coverage, '.2f')} of the human's contact frames" + (f" ({why})" if why else ""),
+            ("check feet.*.frame (a site on the sole, level in the standing pose), feet.*.geoms and "
+            "`contact: {height, speed}`; a zero pose that does not stand needs `reference_pose`")))
+    elif height is None or height > FOOT_HEIGHT_MM:
+        row.failures.append((f"a held foot {_fmt(height, '.0f')} mm above the floor",
+                             "the sole site must sit on the foot's lowest face: move feet.*.frame's site down"))
+
+
+def _judge_arms(row: Row, robot: Robot, res) -> None:
+    arms = {s: v for s, v in arm_error(robot, res.motion.qpos, res.targets).items() if v is not None}
+    worst = max(arms, key=lambda s: arms[s].max(), default=None)
+    row.figures["arm_deg"] = None if worst is None else float(arms[worst].max())
+    if worst is None:
+        row.failures.append(("no arm mapped (shoulder and wrist)",
+                             "map targets.l_shoulder / l_wrist and r_shoulder / r_wrist"))
+    elif arms[worst].max() > ARM_DEG:
+        row.failures.append((
+            f"{worst} arm {arms[worst].max():.0f} deg off the human's",
+            (f"check targets.{worst}_shoulder / {worst}_wrist frames (left and right swapped? then `frame:` "
+            "faces backwards) and the arm joints' ranges")))
+
+
+def _judge_self_collision(row: Row, metrics: dict) -> None:
+    frames = metrics["self_collision_frames"]
+    row.figures["self_collision_frames"] = frames
+    if frames is None or frames > 0:
+        worst = ", ".join("-".join(w["geoms"]) for w in metrics.get("self_collision_worst") or [])
+        row.failures.append((f"self-collision in {_fmt(frames, 'd')} frames",
+                             f"add these pairs to collision_pairs: {worst}" if worst else "see retarget_metrics.json"))
+
+
+def _judge_torque(row: Row, sim) -> None:
+    limits = sim.torque_limits
+    missing = [j for j, v in limits.items() if v["limit_nm"] is None]
+    row.figures.update(torque_compared=f"{len(limits) - len(missing)}/{len(limits)}", all_torques_compared=not missing)
+    if missing:
+        row.failures.append((
+            (f"torque not compared on {len(missing)} joints ({', '.join(missing[:4])}"
+            f"{', ...' if len(missing) > 4 else ''}): {limits[missing[0]]['source']}"),
+            (f"give {missing[0]}'s position actuator a forcerange in the MJCF (the config's `actuators:` "
+            "serve only joints without a position servo)")))
+
+
+def _judge_physics(row: Row, val) -> None:
+    compared = row.figures.pop("all_torques_compared")
+    row.figures.update(torque_ratio=val.max_torque_ratio if compared else None,
+                       physics="passed" if val.passed else "failed")
+    if val.passed:
+        return
+    what = "physics check failed: " + "; ".join(val.reasons[:2])
+    if row.clip in LOCOMOTION:
+        row.notes.append(what + " (a raw retarget of a walk; `humotion plan` repairs and retimes it: not judged)")
+    else:
+        row.failures.append((what, ("a robot that cannot hold a still pose: raise actuators kp / force (over "
+                             "its torque limit or falling), or fix the feet (feet.*.frame, geoms) and the "
+                             "reference pose (balance)")))
+
+
+def load_verify_clips(names=CLIPS) -> list:
+    """The bundled verify motions, in order."""
+    from humotion.motion.io import load_motion
+
+    return [load_motion(VERIFY_DIR / f"{n}.npz") for n in names]
+
+
+def verify_robot(robot: Robot, clips=CLIPS, settings=None) -> list[Row]:
+    """A :class:`Row` per bundled verify clip for ``robot``."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.sim.scene import build_sim_robot
+
+    rt = Retargeter(robot)
+    sim = build_sim_robot(robot, settings)
+    return [verify_clip(robot, rt, motion, sim, settings) for motion in load_verify_clips(clips)]
+
+
+def format_table(rows: list[Row]) -> str:
+    """The sanity table (markdown) and, below it, each failure with what to change."""
+    head = ("clip", "trunk vs human deg", "feet held", "held foot mm", "arms deg", "self-coll frames",
+            "torque compared", "peak torque/limit", "physics", "ok")
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        f = r.figures
+        out.append(f"| {r.clip} | {f['tilt_deg']:.1f} | {_fmt(f['coverage'], '.2f')} | "
+                   f"{_fmt(f['foot_height_mm'], '.0f')} | {_fmt(f['arm_deg'], '.1f')} | "
+                   f"{_fmt(f['self_collision_frames'], 'd')} | {f['torque_compared']} | "
+                   f"{_fmt(f['torque_ratio'], '.2f')} | {f['physics']} | {'yes' if r.passed else 'NO'} |")
+    for r in rows:
+        for what, change in r.failures:
+            out.append(f"{r.clip}: {what}\n    -> {change}")
+        out += [f"{r.clip} (note): {n}" for n in r.notes]
+    return "\n".join(out)

@@ -1,0 +1,71 @@
+"""`robot-config --verify`: the bundled motions retargeted and checked; a sanity table; exit 1
+with what to change where a config is wrong."""
+
+import numpy as np
+import yaml
+from test_frames import humanoid_xml
+
+from humotion.pipeline.cli import main
+from humotion.retarget.propose import propose_config
+from humotion.retarget.robots import load_robot, robot_config_path
+from humotion.retarget.verify import (
+    CLIPS,
+    VERIFY_DIR,
+    load_verify_clips,
+    standing_up,
+    verify_robot,
+)
+
+
+def _rows(out: str) -> dict[str, list[str]]:
+    return {cells[0]: cells for cells in ([c.strip() for c in line.strip("|").split("|")]
+                                          for line in out.splitlines() if line.startswith("| ")) if cells[0] in CLIPS}
+
+
+def test_bundled_clips_need_no_shared_folder():
+    clips = load_verify_clips()
+    assert [c.action for c in clips] == list(CLIPS)
+    assert all(c.num_frames >= 60 and VERIFY_DIR in (VERIFY_DIR / f"{n}.npz").parents for c, n in zip(clips, CLIPS))
+    up = clips[CLIPS.index("arms-up")]
+    wrist = up.joint("l_wrist")[:, 2] - up.joint("l_shoulder")[:, 2]
+    reach = np.linalg.norm(up.joint("l_wrist") - up.joint("l_shoulder"), axis=1)
+    assert wrist[-1] > 0.4 and reach.min() > 0.9 * reach.max()  # raised, never folded through the shoulder
+
+
+def test_bundled_humo20_verifies_and_exits_0(capsys):
+    cfg = robot_config_path("humo20")
+    assert main(["robot-config", str(cfg.parent / "humo20.xml"), "--config", str(cfg), "--verify"]) == 0
+    out = capsys.readouterr().out
+    rows = _rows(out)
+    assert list(rows) == list(CLIPS) and all(r[-1] == "yes" for r in rows.values())
+    assert rows["stand"][6] == "20/20" and "verify: 5 of 5 clips pass" in out
+
+
+def test_motor_driven_y_up_test_robot_gets_servos_and_a_table(tmp_path, capsys):
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("yup", splay=0.3, motors=True))
+    out_cfg = tmp_path / "bot.yaml"
+    code = main(["robot-config", str(xml), "--out", str(out_cfg), "--verify"])
+    out = capsys.readouterr().out
+    rows = _rows(out)
+    assert list(rows) == list(CLIPS)
+    assert all(r[6] == "18/18" for r in rows.values())  # every motor joint's torque compared
+    for clip in ("stand", "t-pose", "arms-up"):
+        assert rows[clip][-1] == "yes", out
+    assert code == (0 if all(r[-1] == "yes" for r in rows.values()) else 1)
+    raw = yaml.safe_load(out_cfg.read_text())
+    assert raw["actuators"]["joints"]["lknee"]["force"] == 50  # ctrlrange 1 x gear 50
+
+
+def test_a_robot_turned_on_its_side_fails_upright_and_names_frame(tmp_path):
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup"))
+    raw = yaml.safe_load(propose_config(xml))
+    raw["frame"] = [2 ** -0.5, 2 ** -0.5, 0.0, 0.0]  # 90 deg about x: lying on its side
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    robot = load_robot(xml, cfg)
+    assert abs(standing_up(robot)[2]) < 0.1
+    (row,) = verify_robot(robot, clips=("stand",))
+    assert not row.passed and row.figures["tilt_deg"] > 80
+    assert any("trunk" in what and "`frame:`" in change for what, change in row.failures)
