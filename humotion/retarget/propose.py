@@ -353,9 +353,12 @@ def _site(m, d, frame: Frame, body: int, point) -> dict:
             "quat": [round(float(x), 6) for x in q]}
 
 
+SOLE_FACE_M = 0.005  # points this close above a foot's lowest point are its sole face
+
+
 def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
     """side -> (sole centre (3,), foot geoms, sole body): the centre of the lowest points in the
-    standing pose."""
+    standing pose, and the foot's geoms that reach down to that sole face."""
     out = {}
     up = anatomy.frame.up
     for side, leg in anatomy.legs.items():
@@ -363,13 +366,17 @@ def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
         if not geoms:
             raise ConfigError(f"the {side} foot (body `{m.body(leg.end[0]).name}`) has no colliding geom",
                               field=f"feet.{'left' if side == 'l' else 'right'}.geoms")
+        bottoms = {g: float((_lowest_points(m, d, g, up) @ up).min()) for g in geoms}
         low = np.concatenate([_lowest_points(m, d, g, up) for g in geoms])
         h = low @ up
-        face = low[h <= h.min() + 0.005]
+        face = low[h <= h.min() + SOLE_FACE_M]
         centre = (face.min(axis=0) + face.max(axis=0)) / 2
         # The sole frame rides on the body of the lowest geom (past every ankle joint).
-        lowest = min(geoms, key=lambda g: float((_lowest_points(m, d, g, up) @ up).min()))
-        out[side] = (centre - (centre @ up - h.min()) * up, geoms, int(m.geom_bodyid[lowest]))
+        lowest = min(geoms, key=bottoms.get)
+        # The foot is what stands on the floor: an ankle geom above the sole would make its
+        # corners (the soles' bounding box) tilt and never settle flat, so no foot is ever held.
+        standing = [g for g in geoms if bottoms[g] <= h.min() + SOLE_FACE_M]
+        out[side] = (centre - (centre @ up - h.min()) * up, standing, int(m.geom_bodyid[lowest]))
     return out
 
 

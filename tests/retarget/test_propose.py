@@ -109,3 +109,18 @@ def test_motor_driven_model_gets_an_actuators_section_and_servo_model_none(tmp_p
     assert len(joints) == 16 and all(j["force"] == 50 for j in joints.values())  # ctrlrange 1 x gear 50
     assert raw["actuators"]["default"]["force"] > 0  # spine_y and neck have no motor: from the mass
     assert "actuators" not in yaml.safe_load(propose_config(robot_config_path("humo20").parent / "humo20.xml"))
+
+
+def test_the_proposed_feet_are_the_geoms_that_stand_on_the_floor(tmp_path):
+    """humo20's ankle geom sits above its sole: a foot that included it has corners that never
+    settle flat, and no foot is ever held (coverage 0.04 on a Bandai walk, 0.94 without it).
+    The proposal names the sole geoms only, and holds the feet of a standing figure."""
+    from humotion.retarget.retarget import Retargeter, stand_motion
+
+    mjcf = robot_config_path("humo20").parent / "humo20.xml"
+    cfg = tmp_path / "p.yaml"
+    cfg.write_text(propose_config(mjcf))
+    robot = load_robot(mjcf, cfg)
+    assert {f.geoms for f in robot.config.feet} == {("l_foot_long", "l_foot_wide"), ("r_foot_long", "r_foot_wide")}
+    metrics = Retargeter(robot)(stand_motion(30, 30.0)).metrics
+    assert metrics.contact_coverage > 0.9
