@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from humotion.model.config import SAMPLING_TEMPERATURE
+
 
 def register(sub) -> None:
     p = sub.add_parser("train", help="train the CVAE or an action classifier from a YAML config",
@@ -27,8 +29,8 @@ def register(sub) -> None:
     p.add_argument("-n", type=int, default=1, help="number of samples")
     p.add_argument("--action", help="action label (see `humotion sample --list-actions`)")
     p.add_argument("--seed", type=int)
-    p.add_argument("--temperature", type=float, default=1.0,
-                   help="scale of the prior's spread: above 1 gives more varied draws (default 1)")
+    p.add_argument("--temperature", type=float, default=SAMPLING_TEMPERATURE,
+                   help="scale of the prior's spread: above 1 gives more varied draws (as `plan`)")
     p.add_argument("--guidance", type=float, default=1.0,
                    help="classifier-free guidance scale for --action (default 1: the plain conditional model)")
     p.add_argument("--fps", type=float, help="frame rate of the output (default: the model's); an input at "

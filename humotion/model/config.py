@@ -15,6 +15,11 @@ from pathlib import Path
 from humotion.errors import ConfigError
 from humotion.yamlfile import load_yaml
 
+# Sampling temperature of `sample` and `plan`: the bundled model's latent is nearly collapsed
+# (issue 12), and at 3 its draws differ 2.8x more with the same FID and action accuracy (MODEL_CARD).
+# One default for both commands; back to 1 once a retrained model has real diversity.
+SAMPLING_TEMPERATURE = 3.0
+
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 
 DEFAULTS: dict = {

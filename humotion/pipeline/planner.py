@@ -22,6 +22,7 @@ import numpy as np
 
 from humotion import __version__
 from humotion.errors import ModelError
+from humotion.model.config import SAMPLING_TEMPERATURE
 from humotion.motion.feet import plant_feet, planted_intervals
 from humotion.motion.interpolate import interpolate_missing
 from humotion.motion.motion import Motion
@@ -73,7 +74,7 @@ class Candidate:
         }
 
 
-PLAN_TEMPERATURE = 3.0  # candidates 18 mm apart instead of 6.5 (wave), the model's FID_g 1.09 -> 1.11
+PLAN_TEMPERATURE = SAMPLING_TEMPERATURE  # candidates 18 mm apart instead of 6.5 (wave), FID_g 1.09 -> 1.11
 
 
 def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None,

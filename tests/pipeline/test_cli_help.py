@@ -98,3 +98,16 @@ def test_descriptions_keep_their_lines_and_examples_but_wrap_long_prose(monkeypa
 def test_no_command_prints_help_and_exits_2(capsys):
     assert main([]) == 2
     assert "COMMAND" in capsys.readouterr().err
+
+
+def test_sample_and_plan_draw_at_the_same_temperature_by_default():
+    """One model, one default: `sample` used 1 where `plan` used 3."""
+    from humotion.model.config import SAMPLING_TEMPERATURE
+    from humotion.pipeline.cli import build_parser
+
+    parser = build_parser()
+    sample = parser.parse_args(["sample", "x.npz"])
+    assert sample.temperature == SAMPLING_TEMPERATURE
+    from humotion.pipeline.planner import PLAN_TEMPERATURE
+
+    assert PLAN_TEMPERATURE == SAMPLING_TEMPERATURE
