@@ -64,7 +64,10 @@ def print_table(summary: dict, out: Path | None = None, extra: dict | None = Non
     rt = summary.get("retarget") or {}
     for key in ("hand_error_mean_mm", "foot_sliding_mean_mm_per_frame", "joint_limit_violations", "frames_per_second"):
         if key in rt:
-            rows.append((f"retarget {key}", rt[key]))
+            value = rt[key]
+            if value is None:  # nothing to measure: say why, never a bare "-"
+                value = f"not measured ({(rt.get('not_measured') or {}).get(key, 'no value')})"
+            rows.append((f"retarget {key}", value))
     rows += list((extra or {}).items())
     width = max(len(str(k)) for k, _ in rows)
     line = "-" * (width + 40)
