@@ -366,8 +366,9 @@ def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
         if not geoms:
             raise ConfigError(f"the {side} foot (body `{m.body(leg.end[0]).name}`) has no colliding geom",
                               field=f"feet.{'left' if side == 'l' else 'right'}.geoms")
-        bottoms = {g: float((_lowest_points(m, d, g, up) @ up).min()) for g in geoms}
-        low = np.concatenate([_lowest_points(m, d, g, up) for g in geoms])
+        points = {g: _lowest_points(m, d, g, up) for g in geoms}
+        bottoms = {g: float((pts @ up).min()) for g, pts in points.items()}
+        low = np.concatenate(list(points.values()))
         h = low @ up
         face = low[h <= h.min() + SOLE_FACE_M]
         centre = (face.min(axis=0) + face.max(axis=0)) / 2

@@ -227,9 +227,9 @@ def _undamped(sim: SimRobot) -> SimRobot:
     return replace(sim, model=model)
 
 
-def _path_dynamics(sim: SimRobot, path: _Path, grid: np.ndarray, settings: Settings) -> _Dynamics:
-    q = path.qpos_at(grid)
-    ps, pss = path.spline(grid, 1), path.spline(grid, 2)
+def _path_dynamics(sim: SimRobot, q: np.ndarray, ps: np.ndarray, pss: np.ndarray, settings: Settings) -> _Dynamics:
+    """The path's dynamics from its configurations ``q`` (N+1, nq) and derivatives ``ps``,
+    ``pss`` (N+1, nv) at the gridpoints."""
     rigid = _undamped(sim)
     zero = np.zeros_like(ps)
     h = settings.contact_height_m
@@ -468,7 +468,8 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
         return same
     path = _Path(sim.model, qpos, fps)
     grid = np.linspace(0.0, path.end, max(int(grid_per_frame), 1) * (T - 1) + 1)
-    dyn = _path_dynamics(sim, path, grid, settings)
+    q_grid, ps, pss = path.qpos_at(grid), path.spline(grid, 1), path.spline(grid, 2)
+    dyn = _path_dynamics(sim, q_grid, ps, pss, settings)
     cap_g = np.interp(grid, path.knots, cap)
     scale = np.ones(len(grid))
     speed_cap = np.where(np.isfinite(limits.velocity), limits.velocity, np.inf)
@@ -476,7 +477,7 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
     window = max(2.0 / fps, settings.torque_smoothing_s)
     balance = None
     if zmp_margin is not None:
-        balance = path_balance(sim, path.qpos_at(grid), path.spline(grid, 1), grid, settings.contact_height_m)
+        balance = path_balance(sim, q_grid, ps, grid, settings.contact_height_m)
         margin = np.full(len(grid), float(zmp_margin))
     best, rounds = None, 0
     for _ in range(max_rounds):
