@@ -1,7 +1,7 @@
 """Read a 200 MB BVH (about 90 minutes of motion): the bulk numpy reader of
 ``humotion.motion.bvh`` against the line-by-line parser it replaced, run in the same process.
 
-    python benchmarks/bvh_load.py [--mb 200] [--repeat 3] [--no-memory]
+    python benchmarks/bvh_load.py [--mb 200] [--repeat 3] [--no-memory] [--options [--options-mb 20]]
 
 Writes a Bandai-Namco-like BVH (23 joints x 6 channels, 30 fps, numbers as ``%.6g``) of about
 ``--mb`` megabytes into a temp dir, then prints for each reader the wall time (the best of
@@ -9,14 +9,26 @@ Writes a Bandai-Namco-like BVH (23 joints x 6 channels, 30 fps, numbers as ``%.6
 machine), the peak memory traced while it runs (tracemalloc: numpy arrays and Python objects;
 a separate, slower pass) and its ratio to the file size, and the speed-up. Target (issue 13): peak <= 3x the file size, >= 5x faster than the
 old parser. The old parser lives only here, as the baseline.
+
+``--options`` then times each candidate text-to-float parser on the first ``--options-mb`` MB
+of the same MOTION section, in the reader's blocks of whole lines: ms per MB, the ratio to the
+reader's own parser (``np.loadtxt``) and whether its values are bit for bit the same, and the
+reader's speed-up over the old parser *projected* from the measured times (the reader's time
+with its parse time replaced by the option's). The thread rows run 2 threads (the figure on
+1 core is the single-thread row above them); a parser that holds the GIL gains nothing. The
+last row is a reference, not a candidate: a compiled C++ parser (scipy's fast_matrix_market)
+on the numbers rewritten one per line, the rewrite not timed and nothing validated.
 """
 
 import argparse
 import gc
+import os
 import re
 import tempfile
 import time
 import tracemalloc
+import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -275,8 +287,7 @@ def write_big_bvh(path: Path, megabytes: float, seed: int = 0) -> int:
     reps = max(1, int(megabytes * 1e6 / len(block)))
     with open(path, "w") as f:
         f.write("\n".join(out) + f"\nMOTION\nFrames:\t{30 * reps}\nFrame Time:\t0.0333333\n")
-        for _ in range(reps):
-            f.write(block)
+        f.writelines(block for _ in range(reps))
     return 30 * reps
 
 
@@ -297,11 +308,147 @@ def _peak(fn, path) -> int:
     return peak
 
 
+# -- the parser options (issue 13 item 9) -----------------------------------------------------
+
+
+def motion_blocks(path: Path, megabytes: float, block: int = 1 << 20) -> list[bytes]:
+    """The first ``megabytes`` of the MOTION frames of ``path`` in blocks of whole lines."""
+    raw = path.read_bytes()
+    start = raw.index(b"\n", raw.index(b"Frame Time")) + 1
+    body = raw[start:start + int(megabytes * 1e6)]
+    body = body[:body.rfind(b"\n") + 1]
+    blocks, at = [], 0
+    while at < len(body):
+        cut = body.find(b"\n", at + block) + 1 or len(body)
+        blocks.append(body[at:cut])
+        at = cut
+    return blocks
+
+
+def _lines(block: bytes) -> list[bytes]:
+    return block.split(b"\n")[:-1]
+
+
+def _fromstring(block: bytes) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return np.fromstring(block, sep=" ")
+
+
+def _threads(parse):
+    def run(blocks):
+        with ThreadPoolExecutor(2) as pool:
+            return list(pool.map(parse, blocks))
+    return run
+
+
+def _per_block(parse):
+    return lambda blocks: [parse(b) for b in blocks]
+
+
+def _fromfile(path: Path, blocks: list[bytes]):
+    """np.fromfile over the same frames read from the file itself (no Python bytes at all)."""
+    raw = path.read_bytes()
+    start = raw.index(b"\n", raw.index(b"Frame Time")) + 1
+    count = sum(len(b.split()) for b in blocks)
+
+    def run(_):
+        with open(path, "rb") as f:
+            f.seek(start)
+            return [np.fromfile(f, sep=" ", count=count)]
+    return run
+
+
+def _compiled_reference(path: Path, blocks: list[bytes]):
+    """scipy's fast_matrix_market (C++, fast_float: correctly rounded) on the same numbers
+    rewritten one per line into a Matrix Market file beside ``path``: the speed of a compiled
+    parser. Only the parse is timed, not the rewrite, and it checks nothing (the rest of a line
+    after a number is skipped), so it could not replace the reader as it is."""
+    try:
+        import scipy.io._fast_matrix_market as fmm
+    except ImportError:
+        return "scipy without fast_matrix_market (scipy < 1.12)"
+    lines = sum(b.count(b"\n") for b in blocks)
+    cols = len(blocks[0].split(b"\n", 1)[0].split()) if blocks else 0
+    mtx = path.with_suffix(".mtx")
+    with open(mtx, "wb") as f:
+        f.write(b"%%%%MatrixMarket matrix array real general\n%d %d\n" % (cols, lines))
+        f.writelines(b.replace(b" ", b"\n") for b in blocks)
+
+    def run(_):
+        fmm.PARALLELISM = 1
+        return [fmm.mmread(str(mtx)).T]
+    return run
+
+
+def parser_options(path: Path, blocks: list[bytes]):
+    """(name, run(blocks) -> list of arrays, or the reason it is not measured)."""
+    loadtxt = lambda b: np.loadtxt(_lines(b), dtype=np.float64, comments=None, ndmin=2, encoding="latin1")
+    return [
+        ("np.loadtxt (the reader's)", _per_block(loadtxt)),
+        ("np.loadtxt delimiter=' '", _per_block(lambda b: np.loadtxt(_lines(b), comments=None, ndmin=2,
+                                                                      delimiter=" ", encoding="latin1"))),
+        ("np.fromstring sep=' '", _per_block(_fromstring)),
+        ("np.fromfile sep=' ' (whole)", _fromfile(path, blocks)),
+        ("bytes.split + np.array", _per_block(lambda b: np.array(b.split(), dtype=np.float64))),
+        ("np.loadtxt, 2 threads", _threads(loadtxt)),
+        ("np.fromstring, 2 threads", _threads(_fromstring)),
+        ("torch", "no text-to-float function: torch.frombuffer, from_file and load read binary"),
+        ("compiled, parse only (ref.)", _compiled_reference(path, blocks)),
+    ]
+
+
+def _best(fn, arg, repeat: int):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        gc.collect()
+        t = time.perf_counter()
+        out = fn(arg)
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _flat(arrays) -> np.ndarray:
+    return np.concatenate([np.asarray(a, np.float64).ravel() for a in arrays]) if arrays else np.empty(0)
+
+
+def print_options(path: Path, megabytes: float, repeat: int, t_new: float, t_old: float, size: int) -> None:
+    """Time each parser option on the MOTION blocks; project the reader's speed-up from it."""
+    blocks = motion_blocks(path, megabytes)
+    mb = sum(len(b) for b in blocks) / 1e6
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"\nparser options on {mb:.1f} MB of MOTION frames ({cores} cores; baseline in this process: "
+          f"old reader {t_old / size * 1e9:.1f} ms/MB, bulk reader {t_new / size * 1e9:.1f} ms/MB)")
+    print(f"{'parser':30s} {'ms/MB':>7s} {'x loadtxt':>9s} {'same values':>12s} {'projected reader speed-up':>26s}")
+    ref_time = reference = None
+    for name, run in parser_options(path, blocks):
+        if isinstance(run, str):
+            print(f"{name:30s} {'null':>7s}  not measured: {run}")
+            continue
+        t, out = _best(run, blocks, repeat)
+        values = _flat(out)
+        if reference is None:
+            ref_time, reference = t, values
+        same = values.shape == reference.shape and np.array_equal(values.view(np.uint64), reference.view(np.uint64))
+        per_mb = t / mb  # seconds per MB
+        reader = t_new - (ref_time / mb - per_mb) * size / 1e6  # the reader with this parse time instead
+        print(f"{name:30s} {per_mb * 1e3:7.2f} {ref_time / t:9.2f} {'bit for bit' if same else 'NO':>12s} "
+              f"{t_old / reader:25.1f}x")
+    target = t_old / 5
+    other = t_new - ref_time / mb * size / 1e6
+    need = (f"a parse of {(target - other) / size * 1e9:.1f} ms/MB or less" if target > other
+            else "out of reach of a faster parse alone")
+    print(f"5x needs the reader in {target / size * 1e9:.1f} ms/MB: its parts other than the parse take "
+          f"{other / size * 1e9:.1f} ms/MB, so {need}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mb", type=float, default=200.0, help="size of the generated BVH (default 200 MB)")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs of each reader, taking turns (default 3)")
     ap.add_argument("--no-memory", action="store_true", help="skip the traced-memory passes (they are slow)")
+    ap.add_argument("--options", action="store_true", help="also time each candidate parser (see above)")
+    ap.add_argument("--options-mb", type=float, default=20.0, help="MB of MOTION frames the options parse (default 20)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "big.bvh"
@@ -330,6 +477,8 @@ def main() -> None:
         if peaks:
             new_peak = peaks["bulk (humotion.motion.bvh)"]
             print(f"bulk reader peak: {new_peak / size:.2f}x the file (target <= 3x)")
+        if a.options:
+            print_options(path, a.options_mb, a.repeat, t_new, t_old, size)
 
 
 if __name__ == "__main__":

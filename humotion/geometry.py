@@ -1,4 +1,5 @@
-"""Plane geometry shared by the stages: convex hulls of points seen from above and their edges."""
+"""Geometry shared by the stages: convex hulls of points seen from above and their edges, and
+the points of a geom that can touch a plane."""
 
 from __future__ import annotations
 
@@ -33,3 +34,32 @@ def edge_normals(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     edges = np.roll(poly, -1, axis=0) - poly
     normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1) / np.linalg.norm(edges, axis=1, keepdims=True)
     return normals, (normals * poly).sum(axis=1)
+
+
+def geom_points(model, g: int) -> tuple[np.ndarray, float]:
+    """(P, 3) points of geom ``g`` in its own frame where it can touch a plane, and the radius to
+    lower them by: a box's corners, a capsule's cap centres, a sphere's centre, a cylinder's rim,
+    a mesh's vertices; another shape, its bounding box corners.
+
+    The physics check's foot points (:class:`humotion.sim.support.FootPoints`) and the IK's
+    support polygon (:func:`humotion.retarget.limits.ik_model`) both come from these, so the
+    polygon the retarget keeps the CoM in is the one the check measures it against.
+    """
+    import mujoco
+
+    t, size = int(model.geom_type[g]), model.geom_size[g]
+    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return np.array([[0.0, 0.0, -size[1]], [0.0, 0.0, size[1]]]), float(size[0])
+    if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return np.zeros((1, 3)), float(size[0])
+    if t == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+        ring = np.stack([size[0] * np.cos(ang), size[0] * np.sin(ang), np.zeros(8)], 1)
+        return np.concatenate([ring + [0, 0, -size[1]], ring + [0, 0, size[1]]]), 0.0
+    if t == mujoco.mjtGeom.mjGEOM_MESH:
+        mid = model.geom_dataid[g]
+        a, n = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
+        return np.asarray(model.mesh_vert[a:a + n], float), 0.0
+    sx, sy, sz = size  # a box, an ellipsoid and others: the box corners
+    return np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)]), 0.0
+

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 DESCRIPTION = """\
 Stream a RobotMotion .npz (or the robot motion of a plan.npz) to the robot's servos over
@@ -20,9 +21,18 @@ more than 1 % of the motion's cycles skipped; --accept-degraded makes it 0), 128
 signal's number when stopped by one (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 A progress bar of the cycles is shown on stderr when it is a terminal (--quiet: none).
 
+With --config (a robot's retarget config, as given to retarget, check and plan) the joint
+limits are that config's robot model's ranges, the ones the plan was retargeted and checked
+in: the servo map (default: servo_map.yaml beside the config) must give exactly those, and a
+plan made for another robot, or with other joints, is refused (exit 2). A robot with no servo
+map yet: --dry-run streams with a provisional one (IDs 1..N in the model's joint order) and
+prints it to start from.
+
 examples:
   humotion stream wave-plan/plan.npz --dry-run                   # opens no port, prints the packets
   humotion stream wave-plan/plan.npz --virtual --report r.json   # against the emulated servo chain
+  humotion stream wave-plan/plan.npz --config humotion/assets/robots/humo20/retarget.yaml --virtual
+  humotion stream plan/plan.npz --config my_robot.yaml --dry-run   # my_robot has no servo map yet: a provisional one
   humotion stream out/walk/robot_motion.npz --port /dev/ttyUSB0 --baud 2000000
 """
 
@@ -39,7 +49,11 @@ def register(subparsers) -> None:
                    help="control rate in Hz, or 'motion' for the motion's fps (default: the map's, 125)")
     p.add_argument("--report", metavar="JSON", help="write the stream report here")
     p.add_argument("--log", metavar="CSV|NPZ", help="write the per-cycle goal/present log here")
-    p.add_argument("--servo-map", metavar="YAML", default=None, help="servo map (default: the bundled humo20 map)")
+    p.add_argument("--config", metavar="YAML", default=None,
+                   help="robot retarget config: stream within its robot model's joint ranges (the plan must be "
+                        "for its robot; the servo map must agree with them)")
+    p.add_argument("--servo-map", metavar="YAML", default=None,
+                   help="servo map (default: servo_map.yaml beside --config, else the bundled humo20 map)")
     p.add_argument("--mjcf", metavar="XML", help="also clamp goals to this MJCF's joint ranges")
     p.add_argument("--on-end", choices=("hold", "torque_off"), default=None,
                    help="at the end, on a stop signal and on a fault: hold the last pose or go limp "
@@ -74,7 +88,6 @@ def run(args) -> int:
     import signal
 
     from humotion.errors import InputError
-    from humotion.hardware.servo_map import load_servo_map
     from humotion.hardware.stream import load_stream_input, stream_motion
     from humotion.pipeline.plan_file import plan_verdict
     from humotion.progress import wanted
@@ -85,7 +98,7 @@ def run(args) -> int:
             raise InputError("this plan failed its physics check: it may topple the robot or overload a servo; "
                              "see its report.html, or pass --force to stream it anyway", path=args.file)
         print(f"warning: {args.file} failed its physics check", file=sys.stderr)
-    servo_map = load_servo_map(args.servo_map, mjcf=args.mjcf)
+    servo_map = _servo_map(args, motion)
     target = "dry-run" if args.dry_run else "virtual" if args.virtual else args.port
     try:
         report = stream_motion(motion, target, servo_map=servo_map, rate_hz=args.rate, on_end=args.on_end,
@@ -105,6 +118,84 @@ def run(args) -> int:
         _say(f"humotion stream: degraded: {report.degraded_reason} (--accept-degraded to accept)", sys.stderr)
         return EXIT_DEGRADED
     return 0
+
+
+def _servo_map(args, motion):
+    """The servo map to stream ``motion`` with: ``--servo-map`` (default the bundled humo20
+    map) checked against the MJCF it names; with ``--config``, checked against that config's
+    robot model instead (default ``servo_map.yaml`` beside the config), once the motion is
+    known to be for that robot. ``--mjcf`` narrows the limits further."""
+    from humotion.hardware.servo_map import (
+        RobotRanges,
+        load_servo_map,
+        servo_map_beside,
+    )
+    from humotion.retarget.robots import load_config_robot
+
+    if args.config is None:
+        return load_servo_map(args.servo_map, mjcf=args.mjcf)
+    robot = load_config_robot(args.config)
+    _check_motion_is_for(robot, motion, args.file)
+    ranges = RobotRanges.of_robot(robot)
+    path = Path(args.servo_map) if args.servo_map else servo_map_beside(args.config)
+    if args.servo_map is None and not path.exists():
+        smap = _provisional_map(robot.name, ranges, path, dry_run=args.dry_run)
+    else:
+        smap = load_servo_map(path, robot=ranges)
+        if smap.robot != robot.name:
+            _say(f"warning: the servo map {path} is for robot `{smap.robot}`, the config for `{robot.name}` "
+                 "(their joint ranges agree)", sys.stderr)
+    return smap.clamped_to_mjcf(args.mjcf) if args.mjcf else smap
+
+
+def _check_motion_is_for(robot, motion, path) -> None:
+    """InputError unless ``motion`` was made for ``robot``: the same robot (where the motion
+    names one) and the same joints."""
+    from humotion.errors import InputError
+
+    made_for = motion.robot
+    if made_for and made_for != robot.name and not _is_file(made_for, robot.mjcf):
+        raise InputError(f"this motion is for robot `{made_for}`, the config ({robot.config.path}) is for "
+                         f"`{robot.name}`: stream it with its own robot's config, or plan it on this robot",
+                         path=path, field="robot")
+    mine, theirs = set(motion.joint_names), set(robot.joint_names)
+    if mine != theirs:
+        lacks = ", ".join(j for j in robot.joint_names if j not in mine) or "none"
+        extra = ", ".join(j for j in motion.joint_names if j not in theirs) or "none"
+        raise InputError(f"the motion's joints are not those of `{robot.name}` ({robot.config.path}): it lacks "
+                         f"{lacks}; the robot lacks {extra}", path=path, field="joint_names")
+
+
+def _is_file(text: str, path: Path) -> bool:
+    """Whether ``text`` names the file ``path`` (a motion made for an MJCF names its path)."""
+    try:
+        return Path(text).resolve() == path
+    except (OSError, ValueError):  # not a path at all (a NUL byte, a loop of links)
+        return False
+
+
+def _provisional_map(name: str, ranges, path, *, dry_run: bool):
+    """A dry run's servo map for a robot that has none (printed, with what to do); any other
+    target is refused with the file to write and an example."""
+    from humotion.errors import ConfigError
+    from humotion.hardware.servo_map import (
+        SCHEMA_PATH,
+        parse_servo_map,
+        provisional_servo_map_text,
+    )
+
+    text, left_out = provisional_servo_map_text(name, ranges)
+    if not dry_run:
+        first = [line for line in text.splitlines() if not line.startswith("#")][:3]
+        raise ConfigError(f"no servo map for robot `{name}`: write {path} (or pass --servo-map YAML), one line per "
+                          "servo with its Dynamixel ID and the joint's range in the robot model, e.g.\n  "
+                          + "\n  ".join(first) + f"\n(fields: {SCHEMA_PATH}); --dry-run streams with a provisional "
+                          "map (IDs 1..N in the model's joint order) and prints it", path=path, field="--servo-map")
+    skipped = f"; left out (no range a servo can turn through): {', '.join(left_out)}" if left_out else ""
+    _say(f"warning: no servo map for robot `{name}` ({path} is absent): dry run with this provisional map, "
+         f"IDs 1..N in the model's joint order{skipped}; set the real IDs, directions and offsets and save it "
+         f"as {path} before streaming to servos:\n{text}", sys.stderr)
+    return parse_servo_map(text, robot=ranges)
 
 
 def _finish(report, args) -> None:

@@ -10,25 +10,34 @@ the field. Example::
     joints:
       r_sho_pitch: {id: 1, direction: 1, zero_offset_ticks: 0, lower: -2.6, upper: 2.6}
 
-Limits are radians. A map that names its robot model (``mjcf: humo20.xml``, relative to the
-map) must give every joint exactly that model's joint range (within
-:data:`LIMIT_TOLERANCE_RAD`), checked on load: the range the plan was retargeted and checked
-in is then the range that is streamed, and nothing a passed plan holds is clamped on the way.
-The effective limits of a joint are the intersection of its radian limits, the servo's
-Min/Max Position Limit ticks, and, when a MJCF is given (:meth:`ServoMap.clamped_to_mjcf`),
-that MJCF's joint range.
+Limits are radians. They must equal the robot's joint ranges (within
+:data:`LIMIT_TOLERANCE_RAD`), checked on load by one function, :func:`check_limits`, against a
+:class:`RobotRanges`: those of the MJCF the map names (``mjcf: humo20.xml``, relative to the
+map), or, loaded with ``robot=`` (``humotion stream --config``), those of a robot config's model
+(its ``joint_ranges`` applied; the map's own ``mjcf:`` is then not read). The range the plan was
+retargeted and checked in is then the range that is streamed, and nothing a passed plan holds
+is clamped on the way. The effective limits of a joint are the intersection of its radian
+limits, the servo's Min/Max Position Limit ticks, and, when a MJCF is given
+(:meth:`ServoMap.clamped_to_mjcf`), that MJCF's joint range.
+
+A robot with no map yet: :func:`provisional_servo_map_text` writes one from its ranges (IDs 1..N
+in the model's joint order), what ``stream --config --dry-run`` runs with and the example the
+missing-map error shows.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
 import yaml
 
-from humotion.errors import ConfigError
+from humotion.errors import ConfigError, InputError
+from humotion.fileio import read_text
 from humotion.hardware import units
 from humotion.hardware.control_table import MODELS, ServoModel
 from humotion.yamlfile import line_index, parse_yaml
@@ -101,7 +110,9 @@ class ServoMap:
         approach_speed: rad/s cap while moving to the first frame.
         on_end: ``"hold"`` (keep the last goal, torque on) or ``"torque_off"``.
         path: the file it came from, if any.
-        mjcf: the robot model whose joint ranges the limits agree with, if the map names one.
+        mjcf: the robot model whose joint ranges the limits agree with, if checked against one.
+        config: the robot config whose model's ranges (its ``joint_ranges`` applied) the limits
+            agree with, when loaded with one.
     """
 
     robot: str
@@ -114,6 +125,7 @@ class ServoMap:
     on_end: str = "hold"
     path: str | None = None
     mjcf: str | None = None
+    config: str | None = None
 
     @property
     def joints(self) -> tuple[str, ...]:
@@ -142,17 +154,20 @@ class ServoMap:
         except KeyError:
             return f"servo {servo_id}"
 
-    def clamped_to_mjcf(self, mjcf) -> "ServoMap":
-        """A copy whose joint limits are also inside the MJCF joint ranges (limited hinges).
+    def clamped_to_mjcf(self, mjcf) -> ServoMap:
+        """A copy whose joint limits are also inside the MJCF joint ranges (limited hinges)."""
+        return self.clamped_to(RobotRanges.of_mjcf(mjcf))
 
-        Raises ConfigError if a mapped joint is not in the MJCF, or the intersection is empty.
+    def clamped_to(self, robot: RobotRanges) -> ServoMap:
+        """A copy whose joint limits are also inside ``robot``'s ranges (limited hinges).
+
+        Raises ConfigError if a mapped joint is not in the model, or the intersection is empty.
         """
-        ranges = mjcf_joint_ranges(str(mjcf))
         servos = []
         for s in self.servos:
-            if s.joint not in ranges:
-                raise ConfigError(f"joint is not in the MJCF {mjcf}", path=self.path, field=s.joint)
-            rng = ranges[s.joint]
+            if s.joint not in robot.ranges:
+                raise ConfigError(f"joint is not in the MJCF {robot.model}", path=self.path, field=s.joint)
+            rng = robot.ranges[s.joint]
             if rng is None:
                 servos.append(s)
                 continue
@@ -166,6 +181,43 @@ class ServoMap:
         return replace(self, servos=tuple(servos))
 
 
+@dataclass(frozen=True)
+class RobotRanges:
+    """The joint ranges of a robot model, which a servo map's limits must equal.
+
+    Attributes:
+        ranges: {hinge joint name: (lower, upper) radians, or None where unlimited}.
+        model: the MJCF they were read from (named in messages).
+        config: the robot config whose ``joint_ranges`` were applied to that model, if any.
+    """
+
+    ranges: dict
+    model: str
+    config: str | None = None
+
+    @classmethod
+    def of_mjcf(cls, mjcf) -> RobotRanges:
+        """The ranges written in a MJCF file (raises ConfigError if it does not load)."""
+        return cls(mjcf_joint_ranges(str(mjcf)), str(mjcf))
+
+    @classmethod
+    def of_robot(cls, robot) -> RobotRanges:
+        """The ranges a retarget :class:`~humotion.retarget.robots.Robot` plans and checks in:
+        its compiled model, the config's ``joint_ranges`` applied."""
+        config = robot.config.path
+        return cls(model_joint_ranges(robot.model), str(robot.mjcf), None if config is None else str(config))
+
+    @property
+    def source(self) -> str:
+        """What the ranges are, for messages: the MJCF, and the config that set them."""
+        return self.model if self.config is None else f"{self.model} (as the robot config {self.config} loads it)"
+
+    @property
+    def remedy(self) -> str:
+        """What to change where the map disagrees (besides the map itself)."""
+        return "change the model" if self.config is None else "change the config's joint_ranges"
+
+
 @lru_cache(maxsize=8)
 def mjcf_joint_ranges(mjcf: str) -> dict[str, tuple[float, float] | None]:
     """{hinge joint name: (lo, hi) radians, or None if unlimited} of a MJCF file."""
@@ -175,6 +227,13 @@ def mjcf_joint_ranges(mjcf: str) -> dict[str, tuple[float, float] | None]:
         model = mujoco.MjModel.from_xml_path(mjcf)
     except (ValueError, FileNotFoundError) as e:
         raise ConfigError(f"cannot load MJCF ({e})", path=mjcf) from None
+    return model_joint_ranges(model)
+
+
+def model_joint_ranges(model) -> dict[str, tuple[float, float] | None]:
+    """{hinge joint name: (lo, hi) radians, or None if unlimited} of a compiled ``mujoco.MjModel``."""
+    import mujoco
+
     out = {}
     for j in range(model.njnt):
         if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
@@ -197,22 +256,34 @@ def default_servo_map_path(robot: str = "humo20") -> Path:
     return ASSETS / robot / "servo_map.yaml"
 
 
-def load_servo_map(path=None, *, mjcf=None) -> ServoMap:
+def servo_map_beside(config) -> Path:
+    """Where the servo map of a robot config lives by default: ``servo_map.yaml`` beside it."""
+    return Path(config).with_name("servo_map.yaml")
+
+
+def load_servo_map(path=None, *, mjcf=None, robot: RobotRanges | None = None) -> ServoMap:
     """Load and validate a servo map YAML (default: the bundled humo20 map).
 
-    With ``mjcf``, the joint limits are also clamped to that MJCF's joint ranges.
+    With ``robot``, the limits must equal those ranges (instead of the map's own ``mjcf:``);
+    with ``mjcf``, the joint limits are also clamped to that MJCF's joint ranges.
     """
     path = Path(path) if path is not None else default_servo_map_path()
+    if not path.exists():
+        raise ConfigError("no such servo map", path=path)
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError("no such servo map", path=path) from None
-    smap = parse_servo_map(text, path=path)
+        text = read_text(path)  # a regular UTF-8 file of bounded size: never /dev/zero or a pipe
+    except InputError as e:
+        raise ConfigError(e.reason, path=path, line=e.line) from None
+    smap = parse_servo_map(text, path=path, robot=robot)
     return smap.clamped_to_mjcf(mjcf) if mjcf is not None else smap
 
 
-def parse_servo_map(text: str, *, path=None) -> ServoMap:
-    """Validate servo-map YAML ``text``; errors name ``path``, the line and the field."""
+def parse_servo_map(text: str, *, path=None, robot: RobotRanges | None = None) -> ServoMap:
+    """Validate servo-map YAML ``text``; errors name ``path``, the line and the field.
+
+    The limits are checked against ``robot`` if given, else against the MJCF the map names
+    (``mjcf:``, relative to ``path``), else not at all (a map without a robot model).
+    """
     data = parse_yaml(text, path=path)
     if not isinstance(data, dict):
         raise ConfigError("a servo map must be a YAML mapping", path=path)
@@ -254,36 +325,66 @@ def parse_servo_map(text: str, *, path=None) -> ServoMap:
         if lo >= hi:
             fail("limits and zero offset leave no reachable ticks inside min_ticks..max_ticks", key)
         servos.append(servo)
-    mjcf = None
-    if top["mjcf"] is not None:
+    if robot is None and top["mjcf"] is not None:
         mjcf = str((Path(path).parent if path is not None else Path.cwd()) / top["mjcf"])
-        _check_against_mjcf(servos, mjcf, fail)
+        try:
+            robot = RobotRanges.of_mjcf(mjcf)
+        except ConfigError as e:
+            fail(f"cannot load the robot model {mjcf}: {e.reason}", ("mjcf",))
+    if robot is not None:
+        check_limits(servos, robot, fail)
     return ServoMap(
         robot=top["robot"], servos=tuple(servos), baudrate=top["baudrate"],
         control_rate_hz=top["control_rate_hz"], latency_timer_ms=top["latency_timer_ms"],
         status_timeout_cycles=top["status_timeout_cycles"], approach_speed=top["approach_speed"], on_end=top["on_end"],
-        path=None if path is None else str(path), mjcf=mjcf,
+        path=None if path is None else str(path), mjcf=None if robot is None else robot.model,
+        config=None if robot is None else robot.config,
     )
 
 
-def _check_against_mjcf(servos, mjcf: str, fail) -> None:
-    """Every servo's joint is a limited hinge of ``mjcf`` whose range equals its limits."""
-    try:
-        ranges = mjcf_joint_ranges(mjcf)
-    except ConfigError as e:
-        fail(f"cannot load the robot model {mjcf}: {e.reason}", ("mjcf",))
+def check_limits(servos, robot: RobotRanges, fail) -> None:
+    """Every servo's joint is a limited hinge of ``robot`` whose range equals its lower and
+    upper (within :data:`LIMIT_TOLERANCE_RAD`); else ``fail(message, key)``, key the map's
+    field path, e.g. ``("joints", "r_el", "upper")``."""
     for s in servos:
         key = ("joints", s.joint)
-        if s.joint not in ranges:
-            fail(f"{s.joint} is not a hinge joint of the robot model {mjcf}", key)
-        rng = ranges[s.joint]
+        if s.joint not in robot.ranges:
+            fail(f"{s.joint} is not a hinge joint of the robot model {robot.source}", key)
+        rng = robot.ranges[s.joint]
         if rng is None:
-            fail(f"the robot model {mjcf} gives {s.joint} no range to agree with (set limited and range)", key)
+            fail(f"the robot model {robot.source} gives {s.joint} no range to agree with (set limited and range)", key)
         for name, mine, theirs in (("lower", s.lower, rng[0]), ("upper", s.upper, rng[1])):
             if abs(mine - theirs) > LIMIT_TOLERANCE_RAD:
-                fail(f"{name} {mine:g} disagrees with the robot model: {mjcf} joint {s.joint} has "
-                     f"range=\"{rng[0]:g} {rng[1]:g}\" (set {name}: {theirs:g}, or change the model)",
+                fail(f"{name} {mine:g} disagrees with the robot model: {robot.source} joint {s.joint} has "
+                     f"range=\"{rng[0]:g} {rng[1]:g}\" (set {name}: {theirs:g}, or {robot.remedy})",
                      key + (name,))
+
+
+def provisional_servo_map_text(robot_name: str, robot: RobotRanges) -> tuple[str, list[str]]:
+    """A servo map for a robot that has none: (YAML text, joints left out). Every limited
+    hinge whose range a position-mode servo can turn through (within +-pi) gets IDs 1..N in the
+    model's joint order, the XM430-W350 defaults and its range as limits; unlimited or wider
+    joints are left out. The IDs, directions and offsets are placeholders for the real robot's."""
+    limit = _schema()["joint"]["upper"]["max"]
+    lines, left_out = [], []
+    for joint, rng in robot.ranges.items():
+        if rng is None or not (-limit <= rng[0] < rng[1] <= limit):
+            left_out.append(joint)
+            continue
+        lines.append(f"  {_yaml_key(joint)}: {{id: {len(lines) + 1}, lower: {rng[0]!r}, upper: {rng[1]!r}}}")
+    if not lines:
+        raise ConfigError(f"no joint of robot `{robot_name}` has a range a position servo can turn through "
+                          f"(a limited hinge within +-{limit}): nothing to map", path=robot.config or robot.model)
+    header = (f"# Provisional servo map of {robot_name}: IDs in the model's joint order, limits = the joint\n"
+              f"# ranges of {robot.source}.\n"
+              "# Set each joint's id, direction and zero_offset_ticks for the real robot before streaming.\n")
+    return header + f"robot: {_yaml_key(robot_name)}\njoints:\n" + "\n".join(lines) + "\n", left_out
+
+
+def _yaml_key(name: str) -> str:
+    """``name`` as a YAML scalar: plain where that reads back as the same string, else quoted."""
+    plain = re.fullmatch(r"[A-Za-z_][\w.-]*", name) and yaml.safe_load(name) == name  # not `true`, `null`, `on`
+    return name if plain else json.dumps(name)
 
 
 _TYPES = {"str": str, "int": int, "float": float, "map": dict}

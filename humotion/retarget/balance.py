@@ -1,7 +1,8 @@
 """Static balance as a QP limit: the centre of mass stays over the feet that hold the robot.
 
 :class:`SupportLimit` keeps the ground projection of the whole-body centre of mass inside the
-support polygon of the planted feet (the convex hull of their sole corners, seen from above),
+support polygon of the planted feet (the convex hull, seen from above, of the corners of the
+part of each sole that bears weight: the points the physics check finds its polygon from),
 ``margin`` inside its edges: one row per edge, ``n_i . J_com dq <= gain * (b_i - margin -
 n_i . com)``, so the CoM approaches an edge no faster than a fraction of its room, and one that
 is outside is brought back in. The physics check fails a plan whose CoM leaves the polygon; a
@@ -11,6 +12,8 @@ motion the robot will play is retargeted with this limit on (``IkOptions(playbac
 ground projection from the centre of that polygon. The limit alone lets the CoM sit at its
 margin whenever a key pulls the body (a hand raised out of reach leans the trunk back until the
 CoM is at the heel edge), and position servos without balance feedback tip over from there.
+With key solutions, the tracking pulls the CoM along the key solutions' own CoM instead
+(:func:`humotion.retarget.keyposes.reference_com`, :attr:`SupportCentreTask.target`).
 """
 
 from __future__ import annotations
@@ -29,8 +32,8 @@ class SupportLimit(mink.Limit):
     Args:
         model: MuJoCo model.
         root_body: the robot's root body (its subtree's CoM is the robot's).
-        corners: per foot, the geom ids whose centres outline its sole (the IK model's sole
-            corner spheres).
+        corners: per foot, the geom ids whose centres outline the part of its sole that bears
+            weight (the IK model's support spheres, :func:`humotion.retarget.limits.ik_model`).
         margin: how far inside the polygon's edges the CoM is kept, metres.
         gain: fraction of its room to an edge the CoM may close in one solve.
     """
@@ -69,7 +72,8 @@ class SupportCentreTask(mink.Task):
     """Cost on the CoM's ground projection away from the centroid of the support polygon.
 
     Error: (2,) ``com_xy - centre_xy`` (metres); :attr:`feet` as in :class:`SupportLimit`
-    (no foot down: zero error, no pull).
+    (no foot down: zero error, no pull). :attr:`target`, when set, is the (2,) ground point to
+    pull to instead of the centroid (the tracking's CoM path through the key solutions).
 
     Args:
         limit: the :class:`SupportLimit` whose corners and root body this task shares.
@@ -80,11 +84,15 @@ class SupportCentreTask(mink.Task):
         super().__init__(cost=np.full(2, float(cost)), gain=1.0, lm_damping=0.0)
         self.limit = limit
         self.feet: tuple[int, ...] = ()
+        self.target: np.ndarray | None = None
 
     def centre(self, data: mujoco.MjData) -> np.ndarray | None:
-        """(2,) centroid of the sole corners of :attr:`feet` now, or None with no foot down."""
+        """(2,) where the CoM is pulled: :attr:`target` when set, else the centroid of the sole
+        corners of :attr:`feet` now; None with no foot down."""
         if not self.feet:
             return None
+        if self.target is not None:
+            return self.target
         return np.concatenate([data.geom_xpos[self.limit.corners[s], :2] for s in self.feet]).mean(axis=0)
 
     def compute_error(self, configuration) -> np.ndarray:

@@ -25,6 +25,7 @@ from humotion.retarget.floor import FloorClearance
 from humotion.retarget.limits import (
     FLOOR_GEOM,
     SOLE_CORNER,
+    SUPPORT_POINT,
     CollisionLimit,
     JointBoxLimit,
     floor_pair_geoms,
@@ -81,8 +82,14 @@ class IkOptions:
             the hands' position cost (3/m) still shapes the path.
         balance_weight: with ``playback``, cost (1/m) on the CoM's ground projection away from
             the centre of the planted feet (:class:`humotion.retarget.balance.SupportCentreTask`),
-            in the key solves and the tracking alike: the body keeps its weight over the feet
-            while an arm reaches, instead of leaning to the support limit's margin.
+            in the key solves and a tracking without keys: the body keeps its weight over the
+            feet while an arm reaches, instead of leaning to the support limit's margin.
+        com_path_weight: with ``playback`` and key solutions, the same cost toward the key
+            solutions' CoM eased from key to key (``solve(com_path=)``) in the tracking. At the
+            centre weight, a G1 whose elbow stopped at its limit while the human's arms came
+            down leaned back until its CoM sat at the heel edge, and tipped over in physics
+            (arms-up-down, raise-alternate); a stronger pull to the centre itself fought the keys
+            (a bow's CoM is ahead of the centre: its hands missed by 40-50 mm).
     """
 
     velocity_limit: bool = True
@@ -113,6 +120,7 @@ class IkOptions:
     path_speed_factor: float = 2.0
     reference_weight: float = 1.0
     balance_weight: float = 4.0
+    com_path_weight: float = 12.0
 
 
 class IkSolver:
@@ -165,7 +173,10 @@ class IkSolver:
         self._corners = [[g for g in range(self.model.ngeom)
                           if (self.model.geom(g).name or "").startswith(f"{SOLE_CORNER}{f.side}_")]
                          for f in robot.config.feet]
-        self._support = SupportLimit(self.model, robot.config.root_body, self._corners, margin=o.support_margin)
+        bearing = [[g for g in range(self.model.ngeom)
+                    if (self.model.geom(g).name or "").startswith(f"{SUPPORT_POINT}{f.side}_")]
+                   for f in robot.config.feet]
+        self._support = SupportLimit(self.model, robot.config.root_body, bearing, margin=o.support_margin)
         self.centre_task = SupportCentreTask(self._support, o.balance_weight if o.playback else 0.0)
         foot_geoms = [[g for n in f.geoms for g in collision_geoms(self.model, n)] for f in robot.config.feet]
         lim = self._collision_limit
@@ -234,7 +245,8 @@ class IkSolver:
         return task
 
     def solve(self, targets: Targets, fps: float, reference: np.ndarray | None = None,
-              reference_weight: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+              reference_weight: float | None = None,
+              com_path: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Run the IK over all frames.
 
         Args:
@@ -245,6 +257,10 @@ class IkSolver:
                 posture; the first frame starts from it.
             reference_weight: the posture cost toward ``reference``, one number or (T,) per frame
                 (default: the options').
+            com_path: (T, 2) in playback, the ground point the CoM is pulled to in each frame
+                (the key solutions' CoM eased between keys,
+                :func:`humotion.retarget.keyposes.reference_com`), at ``com_path_weight``,
+                instead of the centre of the planted feet.
         Returns:
             qpos (T, nq) float64, pinned (T, 2) bool (robot foot pinned on the floor).
         """
@@ -276,6 +292,9 @@ class IkSolver:
             # are pinned where the first frame puts them.
             start = np.array(reference[0], float)
             weights = np.broadcast_to(self.options.reference_weight if reference_weight is None else reference_weight, T)
+        centre = self.centre_task
+        centre.target = None
+        centre.cost[:] = (o.com_path_weight if com_path is not None else o.balance_weight) if o.playback else 0.0
         conf.update(start)
         limits = self.limits(targets, fps)
 
@@ -323,6 +342,8 @@ class IkSolver:
                 self._collision_limit.skip = skip | self._feet_pairs if pinned[t].all() else skip
                 self._collision_limit.relaxed = False
             self._support.feet = self.centre_task.feet = tuple(s for s in range(2) if pinned[t, s])
+            if com_path is not None:
+                centre.target = com_path[t]
             box = self._box_limit
             if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
@@ -364,6 +385,8 @@ class IkSolver:
                     pinned[t, s] = False
                     pin[s] = hold[s] = None
             qpos[t] = conf.q
+        centre.target = None
+        centre.cost[:] = o.balance_weight if o.playback else 0.0
         return qpos, pinned
 
     def tasks(self, task: StackedFrameTask) -> list:

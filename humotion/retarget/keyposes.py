@@ -213,6 +213,7 @@ class KeyPoseSolver:
         # In playback the weight stays over the feet the key stands on: the IK's CoM centring
         # and its support limit, as in the tracking.
         ik.centre_task.feet = ik._support.feet = tuple(int(s) for s in np.flatnonzero(targets.contacts[t]))
+        ik.centre_task.target = None  # the centre of those feet
         tasks = ik.tasks(task)
         limits = ik.base_limits + ([ik._support] if ik.options.playback else [])
         residual = np.inf
@@ -358,19 +359,41 @@ def _one_frame(targets, t: int):
     return Targets(frames, targets.contacts[t:t + 1], targets.scale_info, targets.human[t:t + 1])
 
 
-def reference_posture(keys: KeyPoses, num_frames: int, qadr: np.ndarray) -> np.ndarray:
-    """(T, nq) posture reference: the key solutions' hinge angles (``qadr``) eased in joint
-    space from one key to the next (smoothstep: at rest at each key), held before the first
-    key and after the last. Other columns are copied from the nearest key."""
-    T = num_frames
-    f = keys.frames
-    ref = np.empty((T, keys.qpos.shape[1]))
-    t = np.arange(T)
+def _eased(frames: np.ndarray, num_frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, j, u), each (T,): the keys before and after each frame and the smoothstep from one to
+    the other (0 at key i, 1 at key j: at rest at each key); held before the first key and after
+    the last (i = j, u = 0)."""
+    f = np.asarray(frames, int)
+    t = np.arange(num_frames)
     i = np.clip(np.searchsorted(f, t, side="right") - 1, 0, len(f) - 1)
     j = np.minimum(i + 1, len(f) - 1)
-    span = np.maximum(f[j] - f[i], 1)
-    u = np.clip((t - f[i]) / span, 0.0, 1.0)
-    u = np.where(j == i, 0.0, u * u * (3.0 - 2.0 * u))
-    ref[:] = keys.qpos[i]
-    ref[:, qadr] = keys.qpos[i][:, qadr] + u[:, None] * (keys.qpos[j][:, qadr] - keys.qpos[i][:, qadr])
+    u = np.clip((t - f[i]) / np.maximum(f[j] - f[i], 1), 0.0, 1.0)
+    return i, j, np.where(j == i, 0.0, u * u * (3.0 - 2.0 * u))
+
+
+def reference_posture(keys: KeyPoses, num_frames: int, qadr: np.ndarray) -> np.ndarray:
+    """(T, nq) posture reference: the key solutions' hinge angles (``qadr``) eased in joint
+    space from one key to the next (:func:`_eased`). Other columns are copied from the key
+    before."""
+    i, j, u = _eased(keys.frames, num_frames)
+    ref = keys.qpos[i].copy()
+    ref[:, qadr] += u[:, None] * (keys.qpos[j][:, qadr] - keys.qpos[i][:, qadr])
     return ref
+
+
+def reference_com(keys: KeyPoses, num_frames: int, model: mujoco.MjModel, root: int) -> np.ndarray:
+    """(T, 2) ground projection of the centre of mass (of body ``root``'s subtree) eased from
+    each key solution's to the next's (:func:`_eased`).
+
+    The tracking pulls the CoM along this path: each key's solution stands balanced, and between
+    two keys the weight moves from one stance to the other, whatever the limbs do on the way
+    (an arm held back by its elbow limit no longer leans the whole body to the heel edge)."""
+    d = mujoco.MjData(model)
+    com = np.empty((len(keys.frames), 2))
+    for k, q in enumerate(keys.qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(model, d)
+        mujoco.mj_comPos(model, d)
+        com[k] = d.subtree_com[root, :2]
+    i, j, u = _eased(keys.frames, num_frames)
+    return com[i] + u[:, None] * (com[j] - com[i])

@@ -12,12 +12,17 @@ import mujoco
 import numpy as np
 from mink import Constraint
 
+from humotion.geometry import geom_points
 from humotion.retarget import mink_compat
 from humotion.retarget.jacobians import PointJacobians
 from humotion.retarget.robots import Robot, collision_geoms
 
 FLOOR_GEOM = "humotion_ik_floor"
 SOLE_CORNER = "humotion_sole_"
+SUPPORT_POINT = "humotion_support_"
+# A foot point this close to its lowest bears weight (the check counts 12 mm: the IK's polygon
+# is never larger than the check's).
+SOLE_FACE_M = 0.005
 
 
 def ik_model(robot: Robot) -> mujoco.MjModel:
@@ -30,7 +35,9 @@ def ik_model(robot: Robot) -> mujoco.MjModel:
 
 
 def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
-    """Four tiny spheres at the lower corners of each foot's bounding box (IK model only).
+    """Four tiny spheres at the lower corners of each foot's bounding box (IK model only), and
+    four (colliding with nothing) at the corners of the part of the sole that bears weight, which
+    outline the support polygon (:class:`humotion.retarget.balance.SupportLimit`).
 
     The floor limit then sees every corner of a tilting sole, not only the currently lowest
     point; the sole face is the convex hull of its corners, so corners above the floor keep the
@@ -48,6 +55,28 @@ def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
             for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
                 body.add_geom(name=f"{SOLE_CORNER}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                               size=[1e-4, 0, 0], pos=[x, y, lo[2]], contype=2, conaffinity=2, mass=0, group=5)
+            lo, hi = _bearing_box(model, gs)
+            for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
+                body.add_geom(name=f"{SUPPORT_POINT}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                              size=[1e-4, 0, 0], pos=[x, y, lo[2]], contype=0, conaffinity=0, mass=0, group=5)
+
+
+def _bearing_box(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Box (body frame) around the points of ``geoms`` that bear weight on a floor below them:
+    those within :data:`SOLE_FACE_M` of the lowest, as the check finds its support polygon
+    (:func:`humotion.geometry.geom_points`: a sphere-footed sole stands on the spheres' lowest
+    points, not on their bounding box)."""
+    pts = []
+    for g in geoms:
+        local, r = geom_points(model, g)
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, model.geom_quat[g])
+        p = model.geom_pos[g] + local @ R.reshape(3, 3).T
+        p[:, 2] -= r
+        pts.append(p)
+    pts = np.concatenate(pts)
+    pts = pts[pts[:, 2] <= pts[:, 2].min() + SOLE_FACE_M]
+    return pts.min(axis=0), pts.max(axis=0)
 
 
 def _body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ from humotion.motion.canonical import to_canonical
 from humotion.motion.motion import Motion
 from humotion.motion.robot_motion import RobotMotion
 from humotion.retarget.ik import IkOptions, IkSolver
-from humotion.retarget.keyposes import KeyPoses, KeyPoseSolver, reference_posture
+from humotion.retarget.keyposes import KeyPoses, KeyPoseSolver, reference_com, reference_posture
 from humotion.retarget.metrics import MetricsEvaluator, RetargetMetrics
 from humotion.retarget.robots import Robot, load_robot
 from humotion.retarget.targets import Targets, build_targets
@@ -65,11 +65,12 @@ class Retargeter:
             given = None  # not on this motion's frames and joints: measure the motion itself
         targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact,
                                 given=given)
-        keys = reference = None
+        keys = reference = com_path = None
         if key_frames is not None and len(key_frames):
             keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint)
             reference = reference_posture(keys, canon.num_frames, self.solver.hinge_qadr)
-        qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference)
+            com_path = reference_com(keys, canon.num_frames, self.solver.model, self.solver.centre_task.limit.root)
+        qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference, com_path=com_path)
         metrics, residuals = self.evaluator.evaluate(qpos, canon.fps, targets, pinned)
         elapsed = time.perf_counter() - start
         metrics.frames_per_second = canon.num_frames / max(elapsed, 1e-9)

@@ -140,6 +140,15 @@ def load_robot(name_or_mjcf, config=None) -> Robot:
     return robot
 
 
+def load_config_robot(config) -> Robot:
+    """The Robot a config describes: its own MJCF (``mjcf:``), ``frame:`` and ``joint_ranges``
+    applied; what ``--config`` without ``--robot`` means on every command."""
+    from humotion.retarget.robot_config import load_robot_config
+
+    cfg = config if isinstance(config, RobotConfig) else load_robot_config(config)
+    return load_robot(resolve_mjcf(cfg), config=cfg)
+
+
 def resolve_mjcf(cfg: RobotConfig) -> Path:
     """The MJCF a config points at, resolving ``shared:`` paths."""
     text = str(cfg.mjcf)

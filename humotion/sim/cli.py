@@ -36,16 +36,17 @@ def _load_motion(path):
 
 
 def _robot(args, motion):
-    """What to check or play ``motion`` on: ``--robot`` (else the robot the motion names) as given,
-    or, with ``--config``, the Robot loaded with that config."""
+    """What to check or play ``motion`` on: ``--robot`` (else the robot the motion names) as given;
+    with ``--config``, the Robot loaded with that config (on ``--robot``, else on the config's
+    own MJCF: a motion made for a robot nobody bundled names it only by the config's name)."""
+    if args.config is not None:
+        from humotion.retarget.robots import load_config_robot, load_robot
+
+        return load_robot(args.robot, config=args.config) if args.robot else load_config_robot(args.config)
     robot = args.robot or motion.robot or motion.meta.get("mjcf")
     if not robot:
         raise InputError("the motion names no robot; pass --robot NAME_OR_MJCF", field="--robot")
-    if args.config is None:
-        return robot  # build_sim_robot finds the bundled config, or retarget.yaml beside the MJCF
-    from humotion.retarget.robots import load_robot
-
-    return load_robot(robot, config=args.config)
+    return robot  # build_sim_robot finds the bundled config, or retarget.yaml beside the MJCF
 
 
 def _settings(args):

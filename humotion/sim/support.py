@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from humotion.geometry import convex_hull, edge_normals
+from humotion.geometry import convex_hull, edge_normals, geom_points
 from humotion.sim.scene import SIDES, SimRobot
 
 
@@ -33,11 +33,6 @@ class Support:
     lowest: np.ndarray
 
 
-def _box_corners(size) -> np.ndarray:
-    sx, sy, sz = size
-    return np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)])
-
-
 class FootPoints:
     """Sample points on the foot geoms of a robot (corners, cap ends, mesh vertices)."""
 
@@ -47,25 +42,7 @@ class FootPoints:
         self.geoms, self.local, self.radius, self.side = [], [], [], []
         for side in SIDES:
             for g in sim.foot_geoms[side]:
-                t = int(m.geom_type[g])
-                size = m.geom_size[g]
-                r = 0.0
-                if t == mujoco.mjtGeom.mjGEOM_BOX:
-                    pts = _box_corners(size)
-                elif t in (mujoco.mjtGeom.mjGEOM_CAPSULE,):
-                    pts, r = np.array([[0, 0, -size[1]], [0, 0, size[1]]]), size[0]
-                elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
-                    pts, r = np.zeros((1, 3)), size[0]
-                elif t == mujoco.mjtGeom.mjGEOM_CYLINDER:
-                    ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
-                    ring = np.stack([size[0] * np.cos(ang), size[0] * np.sin(ang), np.zeros(8)], 1)
-                    pts = np.concatenate([ring + [0, 0, -size[1]], ring + [0, 0, size[1]]])
-                elif t == mujoco.mjtGeom.mjGEOM_MESH:
-                    mid = m.geom_dataid[g]
-                    a, n = m.mesh_vertadr[mid], m.mesh_vertnum[mid]
-                    pts = np.asarray(m.mesh_vert[a:a + n], float)
-                else:  # ellipsoid and others: the bounding box
-                    pts = _box_corners(size)
+                pts, r = geom_points(m, g)
                 for p in pts:
                     self.geoms.append(g)
                     self.local.append(p)

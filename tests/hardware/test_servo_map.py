@@ -1,11 +1,21 @@
-"""Servo map YAML: the bundled humo20 map, validation errors naming file, line and field."""
+"""Servo map YAML: the bundled humo20 map, validation errors naming file, line and field; the
+one range check, against a MJCF or a robot config's model; the provisional map of a robot
+without one."""
 
+import os
 from pathlib import Path
 
 import pytest
 
 from humotion.errors import ConfigError
-from humotion.hardware.servo_map import default_servo_map_path, load_servo_map, parse_servo_map
+from humotion.hardware.servo_map import (
+    RobotRanges,
+    default_servo_map_path,
+    load_servo_map,
+    mjcf_joint_ranges,
+    parse_servo_map,
+    provisional_servo_map_text,
+)
 
 OP3_IDS = {
     "r_sho_pitch": 1, "l_sho_pitch": 2, "r_sho_roll": 3, "l_sho_roll": 4, "r_el": 5, "l_el": 6,
@@ -142,3 +152,65 @@ def test_schema_file_sits_next_to_the_loader():
     from humotion.hardware import servo_map
 
     assert Path(servo_map.SCHEMA_PATH).exists()
+
+
+def test_the_ranges_given_replace_the_maps_own_mjcf_in_the_one_check(tmp_path):
+    # robot= (stream --config): the map is checked against a robot config's model, its mjcf:
+    # not read (nope.xml here); the message names the map's line and field and the config.
+    path = tmp_path / "map.yaml"
+    path.write_text("robot: test\nmjcf: nope.xml\njoints:\n  a: {id: 1, lower: -0.2, upper: 0.2}\n")
+    agree = RobotRanges({"a": (-0.2, 0.2)}, "robot.xml", "retarget.yaml")
+    smap = load_servo_map(path, robot=agree)
+    assert smap["a"].limits == pytest.approx((-0.2, 0.2), abs=2e-3)
+    assert smap.config == "retarget.yaml" and smap.mjcf == "robot.xml"
+    narrower = RobotRanges({"a": (-0.2, 0.1)}, "robot.xml", "retarget.yaml")
+    with pytest.raises(ConfigError) as e:
+        load_servo_map(path, robot=narrower)
+    assert e.value.path == str(path) and e.value.line == 4 and e.value.field == "joints.a.upper"
+    assert "as the robot config retarget.yaml loads it" in str(e.value)
+    assert "set upper: 0.1, or change the config's joint_ranges" in str(e.value)
+    with pytest.raises(ConfigError, match="not a hinge joint") as e:
+        load_servo_map(path, robot=RobotRanges({"b": (-1.0, 1.0)}, "robot.xml", "retarget.yaml"))
+    assert e.value.field == "joints.a"
+    with pytest.raises(ConfigError, match="cannot load the robot model"):
+        load_servo_map(path)  # without robot=, its own mjcf: is the source, and it is absent
+
+
+def test_a_robots_ranges_are_its_configs_model(servo_map):
+    from humotion.retarget.robots import load_robot, robot_config_path
+
+    ranges = RobotRanges.of_robot(load_robot("humo20"))
+    assert ranges.ranges == mjcf_joint_ranges(str(HUMO20_XML))
+    assert ranges.model == str(HUMO20_XML) and ranges.config == str(robot_config_path("humo20"))
+    assert load_servo_map(robot=ranges).joints == servo_map.joints  # the bundled map agrees
+
+
+def test_the_mjcf_clamp_uses_the_same_ranges(tmp_path):
+    m = parse_servo_map(GOOD)
+    clamped = m.clamped_to(RobotRanges({"a": (-0.3, 2.0), "b": None}, "robot.xml"))
+    assert (clamped["a"].lower, clamped["a"].upper) == (-0.3, 1.0) and clamped["b"].upper == 0.5
+    with pytest.raises(ConfigError, match="do not overlap") as e:
+        m.clamped_to(RobotRanges({"a": (2.0, 3.0), "b": None}, "robot.xml"))
+    assert e.value.field == "a"
+
+
+def test_a_provisional_map_maps_every_joint_a_servo_can_turn_through():
+    ranges = RobotRanges({"neck": (-1.5, 1.5), "wheel": None, "spin": (-6.0, 6.0), "r el": (0.0, 2.4),
+                          "on": (-0.1, 0.1)}, "robot.xml")
+    text, left_out = provisional_servo_map_text("my bot", ranges)
+    assert left_out == ["wheel", "spin"]
+    smap = parse_servo_map(text, robot=ranges)  # reads back (odd names quoted), and agrees with the ranges
+    assert smap.robot == "my bot" and smap.joints == ("neck", "r el", "on") and smap.ids == (1, 2, 3)
+    assert smap["r el"].upper == 2.4 and text.startswith("# Provisional servo map of my bot")
+    with pytest.raises(ConfigError, match="nothing to map"):
+        provisional_servo_map_text("bot", RobotRanges({"wheel": None}, "robot.xml"))
+
+
+def test_a_servo_map_that_is_not_a_regular_file_is_refused_unread(tmp_path):
+    with pytest.raises(ConfigError, match="is a folder"):
+        load_servo_map(tmp_path)
+    fifo = tmp_path / "map.yaml"
+    os.mkfifo(fifo)  # read, it would block: the check must come before any read
+    with pytest.raises(ConfigError, match="not a regular file") as e:
+        load_servo_map(fifo)
+    assert e.value.path == str(fifo)

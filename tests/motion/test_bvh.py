@@ -164,3 +164,52 @@ def test_position_channels_in_any_order_or_some_only_and_a_leafs_rotation_moves_
     np.testing.assert_allclose(m.positions[0, 2], hand[[2, 0, 1]] * 0.01, atol=1e-6)
     still = parse_bvh(PARTIAL.replace("20 30 40 50", "20 0 0 0"), unit_scale=0.01)
     assert np.array_equal(m.positions, still.positions)
+
+
+
+BIG_FRAMES = 70_000  # 20-byte frame lines: 1.4 MB, so the frames span two of the bulk reader's 1 MB blocks
+BAD_FRAME = 60_000  # a frame in the second block
+FIRST_FRAME_LINE = SMALL.splitlines().index("Frame Time: 0.04") + 2
+FRAMES_LINE = FIRST_FRAME_LINE - 2
+
+
+def _big_bvh(tmp_path, bad=None, lines=BIG_FRAMES):
+    """SMALL's hierarchy stating BIG_FRAMES frames, with ``lines`` frame lines; frame
+    ``BAD_FRAME`` replaced by ``bad``."""
+    head = SMALL[:SMALL.index("Frames:")] + f"Frames: {BIG_FRAMES}\nFrame Time: 0.04\n"
+    rows = ["0 100 0 0 0 0 0 0 0"] * lines
+    if bad is not None:
+        rows[BAD_FRAME] = bad
+    path = tmp_path / "big.bvh"
+    path.write_text(head + "\n".join(rows) + "\n")
+    assert path.stat().st_size > 1 << 20
+    return path
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ("0 100 0 nan 0 0 0 0 0", "NaN or infinity"),
+        ("0 100 0 abc 0 0 0 0 0", "non-number"),
+        ("0 100 0 0 0 0 0 0", "expected 9 values"),
+        ("0 100 0 0 0 0 0 0 0 0", "expected 9 values"),
+        ("0 100 0 1e300 0 0 0 0 0", "beyond"),
+    ],
+)
+def test_a_bad_frame_past_the_first_block_names_its_line(tmp_path, bad, message):
+    path = _big_bvh(tmp_path, bad=bad)
+    with pytest.raises(InputError, match=message) as e:
+        read_bvh(path)
+    assert e.value.path == str(path) and e.value.line == FIRST_FRAME_LINE + BAD_FRAME, str(e.value)
+
+
+def test_frame_count_is_checked_past_the_first_block(tmp_path):
+    m = read_bvh(_big_bvh(tmp_path))
+    assert m.num_frames == BIG_FRAMES
+    np.testing.assert_array_equal(m.positions[-1], m.positions[0])
+    with pytest.raises(InputError, match="more frame lines") as e:
+        read_bvh(_big_bvh(tmp_path, lines=BIG_FRAMES + 1))
+    assert e.value.line == FIRST_FRAME_LINE + BIG_FRAMES
+    with pytest.raises(InputError, match=f"has {BIG_FRAMES - 1} frame lines") as e:
+        read_bvh(_big_bvh(tmp_path, lines=BIG_FRAMES - 1))
+    assert e.value.line == FRAMES_LINE

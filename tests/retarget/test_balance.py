@@ -95,8 +95,8 @@ def test_centre_task_error_and_jacobian(humo20):
 
 
 def test_a_key_out_of_reach_does_not_lean_the_body_off_its_feet():
-    """A hand raised past the G1's reach: without the CoM centring the key solve leans the
-    trunk back (the CoM moves toward the heels); with it the CoM stays near the middle."""
+    """A hand raised past the G1's reach: without the CoM centring (key solves and tracking) the
+    trunk leans back (the CoM moves toward the heels); with it the CoM stays near the middle."""
     g1 = shared_robot("g1")
     fps = 25.0
     p = standing(50, fps)
@@ -106,7 +106,70 @@ def test_a_key_out_of_reach_does_not_lean_the_body_off_its_feet():
     motion = motion_from(p, fps)
     margins = {}
     for w in (0.0, 4.0):
-        rt = Retargeter(g1, IkOptions(playback=True, path_only=True, balance_weight=w))
+        rt = Retargeter(g1, IkOptions(playback=True, path_only=True, balance_weight=w, com_path_weight=3 * w))
         margins[w] = _com_margins(rt, rt(motion, np.array([0, 49])))
     assert margins[4.0].min() > margins[0.0].min() + 0.02
     assert margins[4.0].min() > 0.04
+
+
+def _polygons(robot):
+    """(IK support polygon, the check's support polygon) of ``robot`` at its standing reference."""
+    import mujoco
+
+    from humotion.retarget.ik import IkSolver
+    from humotion.sim.scene import build_sim_robot
+    from humotion.sim.settings import default_settings
+    from humotion.sim.support import FootPoints
+
+    ik = IkSolver(robot, IkOptions(playback=True, path_only=True))
+    conf = mink.Configuration(ik.model)
+    conf.update(robot.reference_qpos)
+    ik._support.feet = (0, 1)
+    sim = build_sim_robot(robot)
+    d = mujoco.MjData(sim.model)
+    d.qpos[:] = robot.reference_qpos
+    mujoco.mj_kinematics(sim.model, d)
+    floor = FootPoints(sim).world(d)[:, 2].min()
+    return ik._support.polygon(conf.data), FootPoints(sim).support(d, default_settings().contact_height_m, floor).polygon
+
+
+def _extent(poly):
+    return np.concatenate([poly.min(axis=0), poly.max(axis=0)])
+
+
+def test_the_support_polygon_is_the_checks_on_box_feet(humo20):
+    ik_poly, check_poly = _polygons(humo20)
+    np.testing.assert_allclose(_extent(ik_poly), _extent(check_poly), atol=2e-3)
+
+
+def test_the_support_polygon_of_sphere_feet_is_where_the_spheres_touch():
+    """The G1's soles are rows of spheres: they stand on the spheres' lowest points, not on their
+    bounding box (10 mm larger all round, which let the CoM sit at the real heel edge)."""
+    g1 = shared_robot("g1")
+    ik_poly, check_poly = _polygons(g1)
+    np.testing.assert_allclose(_extent(ik_poly), _extent(check_poly), atol=2e-3)
+
+
+def test_the_tracking_keeps_the_com_near_the_key_poses_while_the_arms_come_down():
+    """Both arms up, down, up, down on the G1: its elbow stops at its limit while the arms come
+    down, and the tracking used to lean the whole body back for the hands until the CoM sat at
+    the heel edge (4 mm inside; the G1 tipped over in physics). Pulled along the key solutions'
+    CoM, it stays well inside."""
+    from humotion.motion.canonical import CANONICAL
+    from humotion.motion.interpolate import interpolate_missing
+    from humotion.motion.motion import Motion
+    from humotion.motion.poses import pose
+    from humotion.sim.balance import analyse_balance
+    from humotion.sim.scene import build_sim_robot
+
+    g1 = shared_robot("g1")
+    keys = {0: "stand", 30: "arms-up", 55: "stand", 85: "arms-up", 125: "stand"}
+    pos = np.zeros((126, 21, 3), np.float32)
+    mask = np.zeros((126, 21), bool)
+    for t, name in keys.items():
+        pos[t], mask[t] = pose(name), True
+    human = interpolate_missing(Motion(pos, 25.0, CANONICAL, mask=mask))
+    frames = np.array(sorted(keys))
+    result = Retargeter(g1, IkOptions(playback=True, path_only=True))(human, frames, given=mask)
+    margins = analyse_balance(build_sim_robot(g1), result.motion.qpos, 25.0).com_margin
+    assert margins.min() > 0.04

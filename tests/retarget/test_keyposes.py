@@ -9,7 +9,7 @@ from humotion.motion.canonical import CANONICAL
 from humotion.motion.motion import Motion
 from humotion.motion.poses import pose
 from humotion.retarget.ik import IkOptions
-from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_posture,
+from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_com, reference_posture,
                                         _mirror_name)
 from humotion.retarget.retarget import Retargeter
 from humotion.retarget.robots import frame_type_of, load_robot
@@ -55,6 +55,19 @@ def test_reference_eases_between_key_solutions():
     assert ref[0, 1] == 0.0 and ref[10, 1] == 2.0 and ref[14, 1] == 2.0  # held after the last key
     assert ref[5, 1] == pytest.approx(1.0)  # smoothstep midpoint
     assert ref[1, 1] < 0.1 * 2.0  # at rest at the key
+
+
+def test_the_com_path_eases_from_one_key_solutions_com_to_the_next():
+    """A free body of one mass: its CoM is its position; two keys 0.3 m apart in x."""
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body name='b'><freejoint/><geom size='0.1' mass='2'/></body></worldbody></mujoco>")
+    q0, q1 = np.array([0, 0, 1, 1, 0, 0, 0.0]), np.array([0.3, -0.1, 1, 1, 0, 0, 0.0])
+    keys = KeyPoses(np.array([0, 10]), np.stack([q0, q1]), ["a", "b"], np.zeros(2))
+    com = reference_com(keys, 15, model, model.body("b").id)
+    np.testing.assert_allclose(com[0], [0, 0], atol=1e-12)
+    np.testing.assert_allclose(com[5], [0.15, -0.05], atol=1e-12)  # smoothstep midpoint
+    np.testing.assert_allclose(com[14], [0.3, -0.1], atol=1e-12)  # held after the last key
+    assert np.linalg.norm(com[1]) < 0.1 * 0.3  # at rest at the key
 
 
 def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():

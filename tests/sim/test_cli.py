@@ -76,6 +76,18 @@ def test_play_takes_the_robot_config(sim, tmp_path, monkeypatch):
     assert iio.imread(out).shape[0] == 4
 
 
+def test_config_alone_means_its_own_mjcf(sim, standing, tmp_path):
+    """A motion made for a robot nobody bundled names it by the config's name only: --config
+    without --robot checks it on the config's own MJCF."""
+    mjcf, config = _robot_elsewhere(tmp_path)
+    text = config.read_text().replace("robot: humo20", "robot: my_robot").replace("mjcf: humo20.xml", "mjcf: my_robot.xml")
+    config.write_text(text)
+    standing.robot = "my_robot"
+    f = standing.save(tmp_path / "stand.npz")
+    assert main(["check", str(f), "--config", str(config), "--no-dynamic", "--out", str(tmp_path / "a")]) == 0
+    assert json.loads((tmp_path / "a" / "validation.json").read_text())["passed"] is True
+
+
 def test_a_config_beside_the_mjcf_is_found_without_config(sim, standing, tmp_path):
     mjcf, config = _robot_elsewhere(tmp_path)
     f = standing.save(tmp_path / "stand.npz")
