@@ -3,7 +3,7 @@
 For humanoid MJCFs that ship inside PyPI packages (unpacked wheels; nothing is installed) and
 the three bundled robots, this proposes a config with :func:`humotion.retarget.propose.propose_config`,
 loads it as is, retargets a walk and a wave (Bandai Namco clips from ../shared) and prints, per
-robot: the detected frame, whether a standing reference pose was proposed, the largest trunk tilt
+robot: the detected frame, the standing reference pose proposed (its knee bend), the largest trunk tilt
 against the human's (:func:`humotion.retarget.verify.trunk_tilt`: the pelvis target frame's
 rotation since the standing pose, against the human's pelvis orientation; the human's own lean is
 printed beside it: the wave's performer leans 18 deg, so an absolute tilt reads 18 on every
@@ -12,7 +12,7 @@ frames/s against the bundled robot of the nearest DoF count (its bundled config)
 same process, and the `robot-config --verify` outcome on the proposal (:mod:`humotion.retarget.verify`).
 
     pip download --no-deps dm-control gymnasium -d /work/tmp/pkgs   # then unzip the wheels there
-    python benchmarks/robot_onboarding.py [--pkgs /work/tmp/pkgs] [--frames 300] [--no-verify]
+    python benchmarks/robot_onboarding.py [--pkgs /work/tmp/pkgs] [--frames 300] [--repeat 3] [--no-verify]
 
 Targets (issue #14): zero edits, trunk within 10 deg of the human's, wave hand error <= 60 mm,
 throughput within 2x of the bundled robot of similar DoF, `--verify` passing.
@@ -26,6 +26,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import re  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -59,22 +60,27 @@ def bundled_mjcfs() -> dict[str, Path]:
     return out
 
 
-def run_robot(robot, motions: dict) -> dict:
+def run_robot(robot, motions: dict, repeat: int = 1) -> dict:
+    """Metrics and trunk tilt per clip; frames/s of the fastest of ``repeat`` passes over the
+    clips (the machine is shared: one pass's figure follows its load)."""
     rt = Retargeter(robot)
     out = {"dof": len(robot.joint_names)}
-    frames = seconds = 0.0
-    tilt = human = 0.0
-    for name, motion in motions.items():
-        t0 = time.perf_counter()
-        res = rt(motion)
-        seconds += time.perf_counter() - t0
-        frames += res.motion.num_frames
-        err, lean = trunk_tilt(robot, res.motion.qpos, res.targets)
-        tilt = max(tilt, float(err.max()))
-        human = max(human, float(lean.max()))
-        out[name] = res.metrics.to_dict()
+    passes = []
+    for _ in range(repeat):
+        frames = seconds = 0.0
+        tilt = human = 0.0
+        for name, motion in motions.items():
+            t0 = time.perf_counter()
+            res = rt(motion)
+            seconds += time.perf_counter() - t0
+            frames += res.motion.num_frames
+            err, lean = trunk_tilt(robot, res.motion.qpos, res.targets)
+            tilt = max(tilt, float(err.max()))
+            human = max(human, float(lean.max()))
+            out[name] = res.metrics.to_dict()
+        passes.append(frames / seconds)
     out["tilt_deg"], out["human_tilt_deg"] = tilt, human
-    out["fps"] = frames / seconds
+    out["fps"] = max(passes)
     return out
 
 
@@ -82,6 +88,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pkgs", default="/work/tmp/pkgs", help="folder with the unpacked wheels")
     ap.add_argument("--frames", type=int, default=300, help="frames of each clip (from its start)")
+    ap.add_argument("--repeat", type=int, default=3, help="frames/s: the fastest of this many passes over the clips")
     ap.add_argument("--no-verify", dest="verify", action="store_false",
                     help="skip `robot-config --verify` on each proposal (its column then says `not run`)")
     args = ap.parse_args(argv)
@@ -99,7 +106,7 @@ def main(argv=None) -> int:
         print(f"skipped {k}: {models[k]} absent (pip download --no-deps dm-control gymnasium; unzip)")
     models = {k: p for k, p in models.items() if p.exists()}
     bundled = bundled_mjcfs()
-    baselines = {name: run_robot(load_robot(name), motions) for name in bundled}
+    baselines = {name: run_robot(load_robot(name), motions, args.repeat) for name in bundled}
     rows = []
     tmp = Path(tempfile.mkdtemp(prefix="onboarding-"))
     for name, mjcf in [*models.items(), *((f"{k} (proposed)", v) for k, v in bundled.items())]:
@@ -110,8 +117,9 @@ def main(argv=None) -> int:
             cfg.write_text(text)
             robot = load_robot(mjcf, cfg)
             row["frame"] = "turned" if "\nframe:" in text else "as is"
-            row["reference"] = "yes" if "\nreference_pose:" in text else "no"
-            res = run_robot(robot, motions)
+            bend = re.search(r"^# knees bent ([0-9.]+) rad", text, re.MULTILINE)
+            row["reference"] = (f"knees {bend.group(1)}" if bend else "yes") if "\nreference_pose:" in text else "no"
+            res = run_robot(robot, motions, args.repeat)
             base = min(baselines, key=lambda b: abs(baselines[b]["dof"] - res["dof"]))
             row.update(res, base=base, ratio=res["fps"] / baselines[base]["fps"])
             if args.verify:

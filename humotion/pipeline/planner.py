@@ -196,7 +196,8 @@ def plan(
         if partial is not None:  # the keys' times, the model's path, an even pace between them
             human = pace_between_keys(human, key_frames)
         # Keys that bring the hands together (a clap) bring the robot's together too.
-        result = retarget(human, key_frames, key_hint=hint[0], hand_contact=partial is not None, given=given)
+        result = retarget(human, key_frames, key_hint=hint[0], hand_contact=partial is not None, given=given,
+                          key_joints=key_mask if partial is not None else None)
         hint[0] = hint[0] or result.keys
         return Candidate(i, human, result.motion, _metrics_dict(result.metrics), None, None, result.keys,
                          targets=result.targets)

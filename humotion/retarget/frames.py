@@ -9,8 +9,11 @@ turned so the robot stands z-up facing +x with an identity free-joint quaternion
 contents are re-expressed in a frame so every joint angle keeps its meaning. The IK, the physics
 check and the renderer all build their models from that spec.
 
-:func:`standing_pose` finds a standing reference pose for a model whose zero pose does not
-stand (legs splayed, toes below the heels): legs vertical under the hips, soles level.
+:func:`standing_pose` finds the standing reference pose: the legs under the hips (a splayed
+zero pose is brought in), each foot flat (every sole geom's lowest points at one height, toe
+joints included), the knees bent forward by a given angle (a straight knee is singular: a
+millimetre of pelvis height takes tenths of a radian there) and the whole-body centre of mass
+over the centre of the soles.
 """
 
 from __future__ import annotations
@@ -165,78 +168,196 @@ def apply_frame(spec: mujoco.MjSpec, root_name: str, quat) -> mujoco.MjsFrame:
     return inner
 
 
-def standing_pose(model: mujoco.MjModel, legs, up: np.ndarray, *, max_tilt_deg: float = 6.0) -> dict[str, float]:
-    """Joint angles (rad) that make the legs stand: each ankle under its hip, each sole level.
+@dataclass(frozen=True)
+class Leg:
+    """One leg for :func:`standing_pose`: body ids of its hip, knee and ankle and the foot's
+    colliding geoms whose lowest points make the sole."""
+
+    hip: int
+    knee: int
+    ankle: int
+    sole_geoms: tuple[int, ...]
+
+
+def bottom_points(model: mujoco.MjModel, d: mujoco.MjData, g: int, up: np.ndarray) -> np.ndarray:
+    """(k, 3) the lowest points of geom ``g`` along ``up``: a sphere's 1, a capsule's 2 (its end
+    centres minus the radius), else the 4 corners of its bounding box's face that looks down."""
+    t = int(model.geom_type[g])
+    R = d.geom_xmat[g].reshape(3, 3)
+    if t == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+        return (d.geom_xpos[g] - model.geom_size[g, 0] * up)[None]
+    if t == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+        ends = [d.geom_xpos[g] + s * model.geom_size[g, 1] * R[:, 2] for s in (-1, 1)]
+        return np.array([e - model.geom_size[g, 0] * up for e in ends])
+    c = d.geom_xpos[g] + R @ model.geom_aabb[g, :3]
+    half = model.geom_aabb[g, 3:]
+    k = int(np.argmax(np.abs(R.T @ up)))
+    down = -np.sign((R.T @ up)[k])
+    a, b = [i for i in range(3) if i != k]
+    return np.array([c + R @ (half * _corner(k, down, a, sa, b, sb)) for sa in (-1, 1) for sb in (-1, 1)])
+
+
+def _corner(k, sk, a, sa, b, sb) -> np.ndarray:
+    """(3,) signs of a box corner: ``sk`` on axis ``k``, ``sa`` on ``a``, ``sb`` on ``b``."""
+    v = np.zeros(3)
+    v[k], v[a], v[b] = sk, sa, sb
+    return v
+
+
+SPLAY_DEG = 6.0
+
+
+def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forward: np.ndarray,
+                  knee_bend: float = 0.0) -> dict[str, float]:
+    """Joint angles (rad) of the leg joints that make the robot stand (see the module docstring).
+
+    The root stays where ``model.qpos0`` puts it (level); both legs are solved together.
 
     Args:
-        model: the robot (any frame; ``up`` says which way is up in it).
-        legs: per leg, ``(hip_body, knee_body, ankle_body, sole_normal)``: body ids and the
-            sole's normal (3,) in the ankle body's frame, or None for a foot with no flat sole.
-        up: (3,) up direction in the model frame.
-        max_tilt_deg: shins within this angle of vertical and soles within it of level count as
-            standing already (the thigh is not asked: a servo hip's links sit off the leg's line).
+        model: the robot (any frame; ``up`` and ``forward`` (3,) say which way is up and
+            forward in it).
+        legs: the two :class:`Leg`.
+        knee_bend: the knees' bend (rad): the angle between thigh (hip -> knee) and shin
+            (knee -> ankle), the knee ahead of the hip-ankle line; not asked of a leg whose foot
+            has no joint of its own (it would tilt the foot).
     Returns:
-        ``{joint: angle}`` for the leg joints that must move; empty when the zero pose stands.
+        ``{joint: angle}`` for the joints that move from ``model.qpos0``; empty when it stands so.
     """
     from scipy.optimize import least_squares
 
+    up = np.asarray(up, float)
+    left = np.cross(up, forward)
+    forward = np.cross(left, up)
     d = mujoco.MjData(model)
+    joints = [j for leg in legs for j in _leg_joints(model, leg)]
+    adr = np.array([int(model.jnt_qposadr[j]) for j in joints], int)
+    lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in joints])
+    hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in joints])
+    x0 = np.clip(model.qpos0[adr], lo, hi)
+    root = int(model.body_rootid[legs[0].hip])
+    xpos0 = _pos(model, d, x0, adr).copy()
+    reach = max(np.linalg.norm(xpos0[leg.hip] - xpos0[leg.ankle]) for leg in legs)
+    foot_up = {leg.ankle: d.xmat[leg.ankle].reshape(3, 3).T @ up for leg in legs  # in the ankle body
+               if not _has_plane(np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or
+                                                [np.zeros((1, 3))]), up)}
+    ankle_hinged = {leg.ankle: any(model.jnt_bodyid[j] == leg.ankle or _is_below(model, int(model.jnt_bodyid[j]), leg.ankle)
+                                   for j in _leg_joints(model, leg)) for leg in legs}
+    # Legs within SPLAY_DEG of vertical seen from the front are left so (a servo hip's links sit
+    # off the leg's line): only a splayed zero pose is brought under the hips.
+    splayed = any(abs(left @ _unit_vec(xpos0[leg.ankle] - xpos0[leg.knee])) > np.sin(np.radians(SPLAY_DEG))
+                  for leg in legs)
+
+    def residual(x):
+        xpos = _pos(model, d, x, adr)
+        out = []
+        soles = []
+        for leg in legs:
+            hip, knee, ankle = xpos[leg.hip], xpos[leg.knee], xpos[leg.ankle]
+            bend = _signed_bend(*pivot_points(model, d, leg), left)
+            if splayed:
+                out += [left @ _unit_vec(ankle - hip), left @ _unit_vec(ankle - knee)]
+            if ankle_hinged[leg.ankle]:  # with the foot welded to the shin a bend would tilt it
+                out.append(bend - knee_bend)
+            if leg.ankle in foot_up:  # a foot that shows no sole plane (a ball) keeps its zero-pose tilt
+                out += list(np.cross(d.xmat[leg.ankle].reshape(3, 3) @ foot_up[leg.ankle], up))
+            pts = np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or [ankle[None]])
+            h = pts @ up
+            out += list((h - h.mean()) / max(horizontal_extent(pts, up), 1e-3))
+            soles.append(pts)
+        centre = np.concatenate(soles).mean(axis=0)
+        com = d.subtree_com[root]
+        out += [forward @ (com - centre) / reach, left @ (com - centre) / reach]
+        return np.concatenate([out, 0.05 * (x - x0)])
+
+    sol = least_squares(residual, x0, bounds=(lo - 1e-9, hi + 1e-9))
+    # Rounded for the YAML, but never past a joint limit the solution sits on.
+    return {model.joint(j).name: float(np.clip(round(float(a), 4), l, h))
+            for j, a, a0, l, h in zip(joints, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3}
+
+
+def _has_plane(pts: np.ndarray, up: np.ndarray, size: float = 0.01) -> bool:
+    """True when points (k, 3) span a horizontal area (not one point, not one line) of ``size`` (m) across."""
+    flat = pts - np.outer(pts @ up, up)
+    flat = flat - flat.mean(axis=0)
+    return len(pts) >= 3 and np.linalg.svd(flat, compute_uv=False)[1] / np.sqrt(len(pts)) > size / 4
+
+
+def _pos(model, d, x, adr) -> np.ndarray:
+    """(nbody, 3) body positions with the leg joints at ``x`` (and the CoM in ``d.subtree_com``)."""
+    d.qpos[:] = model.qpos0
+    d.qpos[adr] = x
     mujoco.mj_kinematics(model, d)
-    if all(_leg_tilt(model, d, leg, up) <= np.radians(max_tilt_deg) for leg in legs):
-        return {}
-    out: dict[str, float] = {}
-    for leg in legs:
-        joints = _leg_joints(model, leg[0], leg[2])
-        adr = [int(model.jnt_qposadr[j]) for j in joints]
-        lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in joints])
-        hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in joints])
-        x0 = np.clip(model.qpos0[adr], lo, hi)
-
-        def residual(x, leg=leg, adr=adr):
-            d.qpos[:] = model.qpos0
-            d.qpos[adr] = x
-            mujoco.mj_kinematics(model, d)
-            return np.concatenate([_leg_residual(model, d, leg, up), 0.05 * x])
-
-        sol = least_squares(residual, x0, bounds=(lo - 1e-9, hi + 1e-9))
-        for j, angle in zip(joints, sol.x):
-            if abs(angle - model.qpos0[model.jnt_qposadr[j]]) > 1e-3:
-                out[model.joint(j).name] = round(float(angle), 4)
-    return out
+    mujoco.mj_comPos(model, d)
+    return d.xpos
 
 
-def _leg_joints(model, hip: int, ankle: int) -> list[int]:
-    chain, b = [], ankle
+def _unit_vec(v) -> np.ndarray:
+    return v / max(np.linalg.norm(v), 1e-9)
+
+
+def horizontal_extent(pts: np.ndarray, up: np.ndarray) -> float:
+    """Horizontal extent (m) of points (k, 3)."""
+    flat = pts - np.outer(pts @ up, up)
+    return float(np.linalg.norm(flat.max(axis=0) - flat.min(axis=0)))
+
+
+def _signed_bend(hip, knee, ankle, left) -> float:
+    """Angle (rad) between thigh and shin seen from the side, positive with the knee ahead of
+    the hip-ankle line (atan2 of the turn about ``left``: smooth through a straight leg, where
+    arccos is not)."""
+    thigh, shin = _unit_vec(knee - hip), _unit_vec(ankle - knee)
+    return float(np.arctan2(left @ np.cross(thigh, shin), thigh @ shin))
+
+
+def knee_bend_of(model: mujoco.MjModel, d: mujoco.MjData, leg: Leg, up: np.ndarray, forward: np.ndarray) -> float:
+    """The knee bend (rad, as in :func:`standing_pose`) of ``leg`` in ``d`` (kinematics done)."""
+    left = np.cross(up, forward)
+    return _signed_bend(*pivot_points(model, d, leg), left)
+
+
+def pivot_points(model: mujoco.MjModel, d: mujoco.MjData, leg: Leg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(3,) x 3: the points the bend is measured between: the anchors of the knee's first hinge
+    and of the hip's and the ankle's hinges that turn about the same axis as it (the pitch of a
+    3-axis servo hip, whatever its order: the links sit off each other); a body's origin where it
+    has no hinge (a foot welded to the shin)."""
+    def hinges(b):
+        return [j for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+                if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)]
+
+    above, b = [], int(model.body_parentid[leg.knee])
     while b > 0:
-        chain.append(b)
-        if b == hip:
+        above = hinges(b) + above
+        if b == leg.hip:
             break
         b = int(model.body_parentid[b])
-    return [j for b in reversed(chain) for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
+    knee = hinges(leg.knee)
+    axis = d.xaxis[knee[0]] if knee else None
+
+    def pitch(js, body):
+        if not js:
+            return d.xpos[body]
+        best = max(js, key=lambda j: abs(d.xaxis[j] @ axis)) if axis is not None else js[-1]
+        return d.xanchor[best]
+    return pitch(above, leg.hip), pitch(knee[:1], leg.knee), pitch(hinges(leg.ankle), leg.ankle)
+
+
+def _leg_joints(model, leg: Leg) -> list[int]:
+    """Hinge joints from the hip down to the ankle, and those of the foot below it (toes)."""
+    chain, b = [], leg.ankle
+    while b > 0:
+        chain.append(b)
+        if b == leg.hip:
+            break
+        b = int(model.body_parentid[b])
+    below = [c for c in range(model.nbody) if c not in chain and _is_below(model, c, leg.ankle)]
+    bodies = list(reversed(chain)) + below
+    return [j for b in bodies for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b])
             if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE)]
 
 
-def _sideways(d, a: int, b: int, up) -> np.ndarray:
-    """(3,) horizontal part of the unit direction from body ``a`` to body ``b``."""
-    drop = d.xpos[b] - d.xpos[a]
-    return (drop - np.dot(drop, up) * up) / max(np.linalg.norm(drop), 1e-9)
-
-
-def _sole_tilt(d, ankle: int, normal, up) -> np.ndarray:
-    """(3,) sole normal x up (zero when level; none for a foot without a flat sole)."""
-    if normal is None:
-        return np.zeros(3)
-    return np.cross(d.xmat[ankle].reshape(3, 3) @ normal, up)
-
-
-def _leg_residual(model, d, leg, up) -> np.ndarray:
-    hip, knee, ankle, normal = leg
-    return np.concatenate([_sideways(d, hip, ankle, up), _sideways(d, knee, ankle, up),
-                           _sole_tilt(d, ankle, normal, up)])
-
-
-def _leg_tilt(model, d, leg, up) -> float:
-    _, knee, ankle, normal = leg
-    shin = np.linalg.norm(_sideways(d, knee, ankle, up))
-    sole = np.linalg.norm(_sole_tilt(d, ankle, normal, up))
-    return float(np.arcsin(np.clip(max(shin, sole), 0.0, 1.0)))
+def _is_below(model, b: int, top: int) -> bool:
+    while b > 0:
+        if b == top:
+            return True
+        b = int(model.body_parentid[b])
+    return False

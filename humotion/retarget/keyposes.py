@@ -41,6 +41,12 @@ CONVERGED = 1e-4  # relative residual improvement per solve below which a seed h
 # Solutions whose residual is this close to the best reach the key equally well (a hand 1 cm
 # off at the wrist weight 3 adds 9e-4): the one nearest the previous key's wins.
 TIE_RELATIVE, TIE_ABSOLUTE = 0.1, 1e-3
+# A key that gives a wrist alone says where the hand goes, not the elbow: the elbow (from the
+# synthesized or interpolated human: for a raised hand, often still hanging by the side) then
+# weighs this much, so the arm reaches the hand's way instead of bending toward that elbow.
+UNGIVEN_WEIGHT = 0.1
+KEY_LIMBS = (("l_elbow", "l_wrist", "l_hand"), ("r_elbow", "r_wrist", "r_hand"),
+             ("l_knee", "l_ankle", "l_toe"), ("r_knee", "r_ankle", "r_toe"))
 
 
 @dataclass
@@ -178,6 +184,7 @@ class KeyPoseSolver:
         self.mirror = mirror_map(self.model)
         self.arms = arm_qadr(ik.robot)
         self._library: dict[str, np.ndarray] = {}
+        self.given: np.ndarray | None = None  # (T, 21) the joints each key gives, during solve()
 
     # -- seeds ---------------------------------------------------------------------------------
 
@@ -238,7 +245,7 @@ class KeyPoseSolver:
         return float(err[:rows] @ err[:rows])
 
     def solve(self, targets, frames: np.ndarray, human: np.ndarray | None = None,
-              hint: KeyPoses | None = None) -> KeyPoses:
+              hint: KeyPoses | None = None, given: np.ndarray | None = None) -> KeyPoses:
         """Solve every key frame of ``targets``.
 
         Args:
@@ -248,12 +255,16 @@ class KeyPoseSolver:
                 library pose); None skips the library seed.
             hint: these keys solved for another motion through the same keyframes: each key's
                 solution there is its only seed (the other motion met the same keys).
+            given: (T, 21) the joints each key gives (the keyframe file's); a limb a key gives
+                in part weighs the joints it leaves out less (:data:`UNGIVEN_WEIGHT`). None:
+                every joint as the targets have it.
         Returns:
             KeyPoses.
         """
         frames = np.asarray(frames, int)
+        self.given = None if given is None else np.asarray(given, bool)
         stand = self.ik.posture_q
-        qs, seeds, residuals = [], [], []
+        qs, seeds, residuals, alternatives = [], [], [], []
         prev = None
         use_hint = hint is not None and np.array_equal(hint.frames, frames)
         for k, t in enumerate(frames):
@@ -272,28 +283,52 @@ class KeyPoseSolver:
                 name, q_lib = self._nearest_library(human[t])
                 cands.append((f"library pose {name}", q_lib))
             solved = [(name, *self.solve_from(targets, int(t), seed)) for name, seed in cands]
-            name, q, r = self._choose(solved, stand if prev is None else prev, from_key=prev is not None)
+            ranked = self._ranked(solved, stand if prev is None else prev, from_key=prev is not None)
+            name, q, r = ranked[0]
+            alternatives.append(ranked)
             residuals.append(r)
             qs.append(q)
             seeds.append(name)
             prev = q
+        if alternatives:
+            self._clear_ways(qs, seeds, residuals, alternatives)
+        self.given = None
         return KeyPoses(frames, np.array(qs).reshape(len(frames), self.model.nq), seeds, np.array(residuals))
 
-    def _choose(self, solved: list, previous: np.ndarray, from_key: bool = False) -> tuple[str, np.ndarray, float]:
-        """The solution that reaches the key (task residual within ``TIE`` of the best) with the
-        least joint motion from ``previous``: of two shoulder branches that put the hand on the
-        key, the one the arm is already on. A solution in self-collision is taken only when
-        every seed ends in one. ``from_key``: ``previous`` is the last key's solution, and of
-        those that reach the key, one whose straight joint-space way from it is free of
-        self-collision is preferred (the tracking eases along that way; a hand cannot come
-        through the hip to a solution on its far side)."""
+    def _clear_ways(self, qs: list, seeds: list, residuals: list, alternatives: list) -> None:
+        """Where the straight joint-space way from one key's solution to the next passes through
+        the body, take another solution of one of the two keys (of those that reach it as well)
+        whose ways to both neighbours are clear. Keys are chosen one after the other, so a stand
+        reached from a T-pose keeps the T-pose's wrist, with the hand tucked against the hip,
+        and the next key's reach forward then takes the hand through the hip (in place)."""
+        K = len(qs)
+        for k in range(K - 1):
+            if self.way_clear(qs[k], qs[k + 1]):
+                continue
+            for i in (k, k + 1):
+                clear = [(name, q, r) for name, q, r in alternatives[i]
+                         if (i == 0 or self.way_clear(qs[i - 1], q)) and (i == K - 1 or self.way_clear(q, qs[i + 1]))]
+                if clear:
+                    seeds[i], qs[i], residuals[i] = clear[0]
+                    break
+
+    def _ranked(self, solved: list, previous: np.ndarray, from_key: bool = False) -> list:
+        """The solutions that reach the key (task residual within ``TIE`` of the best), best
+        first: the least joint motion from ``previous`` (of two shoulder branches that put the
+        hand on the key, the one the arm is already on). A solution in self-collision is taken
+        only when every seed ends in one. ``from_key``: ``previous`` is the last key's solution,
+        and those whose straight joint-space way from it is free of self-collision come first
+        (the tracking eases along that way; a hand cannot come through the hip to a solution on
+        its far side)."""
         ok = [s for s in solved if np.isfinite(s[2])] or [(n, q, r) for n, q, r in solved]
         best = min(r for _, _, r in ok)
         near = [s for s in ok if s[2] <= best * (1.0 + TIE_RELATIVE) + TIE_ABSOLUTE]
-        if from_key:
-            near = [s for s in near if self.way_clear(previous, s[1])] or near
         qadr = self.ik.hinge_qadr
-        return min(near, key=lambda s: float(np.sum((s[1][qadr] - previous[qadr]) ** 2)))
+        near.sort(key=lambda s: float(np.sum((s[1][qadr] - previous[qadr]) ** 2)))
+        if from_key:
+            clear = [s for s in near if self.way_clear(previous, s[1])]
+            near = clear + [s for s in near if not any(s is c for c in clear)]
+        return near
 
     def way_clear(self, q0: np.ndarray, q1: np.ndarray, steps: int = 16) -> bool:
         """True when no configured self-collision pair overlaps along the straight joint-space
@@ -325,12 +360,16 @@ class KeyPoseSolver:
         return name, self.library_solution(name)
 
     def _task(self, targets, t: int):
-        """The IK's stacked task set to frame ``t``: planted feet weigh as much as pins."""
+        """The IK's stacked task set to frame ``t``: planted feet weigh as much as pins; in a
+        limb the key gives only in part (a wrist), the joints it leaves out weigh
+        :data:`UNGIVEN_WEIGHT` (:attr:`given`)."""
         ik = self.ik
         task = ik.stacked_task(targets)
         for k, fr in enumerate(targets.frames):
             task.pos_target[k] = fr.pose[t, 4:]
             task.rot_target[k] = _rot(fr.pose[t, :4])
+            if self.given is not None and _left_out(fr.joint, self.given[t]):
+                task.cost[k] *= UNGIVEN_WEIGHT
         K = len(targets.frames)
         for s, k in enumerate((K - 2, K - 1)):
             if targets.contacts[t, s]:
@@ -343,6 +382,14 @@ class KeyPoseSolver:
         if self.ik.robot.has_free_joint:
             q[:7] = self.ik.initial_q(_one_frame(targets, t))[:7]
         return q
+
+
+def _left_out(joint: str, given: np.ndarray) -> bool:
+    """Whether a key that gives ``given`` (21,) leaves ``joint`` out of a limb it gives in part."""
+    for limb in KEY_LIMBS:
+        if joint in limb:
+            return not given[CANONICAL_INDEX[joint]] and any(given[CANONICAL_INDEX[j]] for j in limb)
+    return False
 
 
 def _rot(quat: np.ndarray) -> np.ndarray:

@@ -50,7 +50,7 @@ def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
         for g in geoms:
             by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
         for bid, gs in by_body.items():
-            lo, hi = _body_frame_aabb(model, gs)
+            lo, hi = body_frame_aabb(model, gs)
             body = bodies[model.body(bid).name]
             for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
                 body.add_geom(name=f"{SOLE_CORNER}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -79,7 +79,7 @@ def _bearing_box(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, n
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def _body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
+def body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned box (in the geoms' body frame) around the given geoms."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for g in geoms:

@@ -7,11 +7,15 @@ the rest, the spine the path from the root to the arms' branch. Along a limb onl
 bending joint count (a hinge across the limb, not a twist along it): the two longest adjacent
 segments give shoulder-elbow-wrist / hip-knee-ankle, the chain's far end the hand.
 :mod:`humotion.retarget.frames` then gives up and forward (a y-up, -y-facing model gets a
-``frame:`` rotation), left/right comes from that geometry, and a zero pose that does not stand
-gets a ``reference_pose``. Soles are the lowest faces of each foot's geoms in that pose;
-collision pairs are the geom-touching, non-adjacent bodies of different limbs, minus those in
-contact at rest. Every target is a site the config adds, at the joint centre, level and facing
-forward in the standing pose, so the body frames' own orientations never matter.
+``frame:`` rotation), left/right comes from that geometry, and the standing ``reference_pose``
+is solved (:func:`humotion.retarget.frames.standing_pose`: feet flat, knees bent, the CoM over
+the soles; :func:`_fit_stance` bends the knees less where the stand would overload them). Soles
+are the lowest faces of each foot's sole geoms in that pose; collision pairs are the
+geom-touching, non-adjacent bodies of different limbs, minus those in contact at rest. Every
+target is a site the config adds, at the joint centre (on the limb's line, not on a servo horn),
+level and facing forward in the standing pose, so the body frames' own orientations never
+matter. Joints without a position servo get gains from what they carry standing
+(:func:`humotion.sim.actuators.stance_servos`).
 
 The proposal is YAML text that :func:`humotion.retarget.robot_config.parse_robot_config` accepts
 as is; what was decided from names rather than geometry is said in comments.
@@ -27,7 +31,14 @@ import mujoco
 import numpy as np
 
 from humotion.errors import ConfigError
-from humotion.retarget.frames import Frame, detect_frame, standing_pose
+from humotion.retarget.frames import (
+    Frame,
+    Leg,
+    bottom_points,
+    detect_frame,
+    horizontal_extent,
+    standing_pose,
+)
 
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 _BALL = int(mujoco.mjtJoint.mjJNT_BALL)
@@ -92,21 +103,6 @@ def _geom_points(m, d, g) -> np.ndarray:
     half = m.geom_aabb[g, 3:]
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     return c + (signs * half) @ R.T
-
-
-def _lowest_points(m, d, g, up) -> np.ndarray:
-    """(k, 3) lowest points of a geom along ``up``: a box's or mesh's bottom face corners, a
-    capsule's / sphere's lowest surface points (its end centres minus the radius)."""
-    t = int(m.geom_type[g])
-    R = d.geom_xmat[g].reshape(3, 3)
-    if t in (int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)):
-        r = m.geom_size[g, 0]
-        ends = [d.geom_xpos[g]] if t == int(mujoco.mjtGeom.mjGEOM_SPHERE) else \
-            [d.geom_xpos[g] + s * m.geom_size[g, 1] * R[:, 2] for s in (-1, 1)]
-        return np.array([e - r * up for e in ends])
-    pts = _geom_points(m, d, g)
-    h = pts @ up
-    return pts[h <= h.min() + 1e-4]
 
 
 def _signature(m, d, kids, parent, child) -> np.ndarray:
@@ -223,8 +219,9 @@ def _name_side(name: str) -> str | None:
 
 # -- the anatomy ---------------------------------------------------------------------------------
 
-def find_anatomy(m: mujoco.MjModel) -> Anatomy:
-    """Limbs, head, torso, frame and standing pose of the humanoid ``m`` (see the module docstring).
+def find_anatomy(m: mujoco.MjModel, knee_bend: float = 0.0) -> Anatomy:
+    """Limbs, head, torso, frame and standing pose of the humanoid ``m`` (see the module docstring),
+    the standing pose with the knees bent ``knee_bend`` (rad; :func:`humotion.retarget.frames.standing_pose`).
 
     Raises:
         ConfigError: the tree has not two pairs of mirror-image limbs.
@@ -285,8 +282,7 @@ def find_anatomy(m: mujoco.MjModel) -> Anatomy:
     if None not in hints.values() and hints != {"l": "l", "r": "r"}:
         notes.append("left/right from geometry disagrees with the body names; geometry kept")
     spine_top = ap
-    reference = standing_pose(m, [(leg.top[0], leg.middle[0], leg.end[0], _sole_normal(m, d, leg, frame.up))
-                                  for leg in legs_s.values()], frame.up)
+    reference = standing_pose(m, stance_legs(m, d, legs_s, frame.up, frame.forward), frame.up, frame.forward, knee_bend)
     return Anatomy(root=root, pelvis=lp, torso=spine_top, head=head_body, head_point=head_point,
                    arms=arms_s, legs=legs_s, frame=frame, reference_pose=reference, notes=notes)
 
@@ -295,6 +291,37 @@ def _foot_geoms(m, leg: Limb) -> list[int]:
     """Colliding geoms of the foot: the ankle body's and every body below it."""
     below = set(_subtree(_children(m), leg.end[0]))
     return [g for g in range(m.ngeom) if m.geom_bodyid[g] in below and _colliding(m, g)]
+
+
+SOLE_HULL = 0.1  # a geom is part of the sole where it reaches this share of the foot's length from its outline
+
+
+def stance_legs(m, d, legs: dict[str, Limb], up, forward) -> list[Leg]:
+    """The legs as :func:`humotion.retarget.frames.standing_pose` takes them (zero pose in ``d``):
+    the sole geoms are the foot's geoms reaching down to its underside (heel and toes, however
+    the zero pose tilts the foot; not an ankle servo hanging above the sole)."""
+    out = []
+    for leg in legs.values():
+        low = {g: bottom_points(m, d, g, up) for g in _foot_geoms(m, leg)}
+        sole: tuple[int, ...] = ()
+        if low:
+            pts = np.concatenate(list(low.values()))
+            above = dict(zip(low, np.split(_above_outline(pts, up, forward), np.cumsum([len(p) for p in low.values()])[:-1])))
+            tol = SOLE_HULL * horizontal_extent(pts, up)
+            sole = tuple(g for g in low if above[g].min() <= tol)
+        out.append(Leg(hip=leg.top[0], knee=leg.middle[0], ankle=leg.end[0], sole_geoms=sole))
+    return out
+
+
+def _above_outline(pts, up, forward) -> np.ndarray:
+    """(k,) height of each point (k, 3) above the foot's underside seen from the side: the lower
+    convex hull of the points in the forward-up plane."""
+    from humotion.geometry import convex_hull
+
+    x, h = pts @ forward, pts @ up
+    hull = convex_hull(np.stack([x, h], axis=1))  # CCW from the leftmost: the lower chain first
+    lower = hull[:int(np.argmax(hull[:, 0])) + 1]
+    return h - np.interp(x, lower[:, 0], lower[:, 1])
 
 
 def _toe_direction(m, d, legs, up) -> np.ndarray | None:
@@ -317,48 +344,56 @@ def _toe_direction(m, d, legs, up) -> np.ndarray | None:
     return v if np.linalg.norm(v) > 0.5 else None
 
 
-def _sole_normal(m, d, leg: Limb, up) -> np.ndarray | None:
-    """(3,) the sole's normal in the ankle body's frame: the foot geoms' thinnest principal
-    axis; None where the foot is not flat (a ball)."""
-    geoms = _foot_geoms(m, leg)
-    if not geoms:
-        return None
-    pts = np.concatenate([_geom_points(m, d, g) for g in geoms])
-    _, s, vt = np.linalg.svd(pts - pts.mean(axis=0))
-    if s[-1] > 0.6 * s[-2]:
-        return None
-    n = vt[-1] if np.dot(vt[-1], up) >= 0 else -vt[-1]
-    return d.xmat[leg.end[0]].reshape(3, 3).T @ n
-
-
 # -- the proposal ----------------------------------------------------------------------------------
 
-def _standing_data(m, anatomy: Anatomy):
+def _standing_data(m, anatomy: Anatomy, zero: bool = False):
+    """MjData in the reference pose (``zero``: the zero pose), kinematics done."""
     d = mujoco.MjData(m)
     d.qpos[:] = m.qpos0
-    for j, a in anatomy.reference_pose.items():
+    for j, a in ({} if zero else anatomy.reference_pose).items():
         d.qpos[m.joint(j).qposadr[0]] = a
     mujoco.mj_kinematics(m, d)
     return d
 
 
-def _site(m, d, frame: Frame, body: int, point) -> dict:
-    """A site on ``body`` at world ``point`` (model frame), level and facing forward when standing."""
+def _site(m, d, frame: Frame, body: int, point, up=None) -> dict:
+    """A site on ``body`` at world ``point`` (model frame), facing forward when standing, its z
+    along ``up`` (3,), model frame (default the frame's up: level)."""
     R = d.xmat[body].reshape(3, 3)
     pos = R.T @ (np.asarray(point) - d.xpos[body])
-    local = R.T @ frame.rotation.T  # site axes = world axes after the frame rotation
+    if up is None:
+        axes = frame.rotation.T  # site axes = world axes after the frame rotation
+    else:
+        x = frame.forward - (frame.forward @ up) * up
+        x = x / np.linalg.norm(x)
+        axes = np.stack([x, np.cross(up, x), up], axis=1)
     q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, local.reshape(-1))
+    mujoco.mju_mat2Quat(q, (R.T @ axes).reshape(-1))
     return {"body": m.body(body).name, "pos": [round(float(x), 5) for x in pos],
             "quat": [round(float(x), 6) for x in q]}
 
 
-SOLE_FACE_M = 0.005  # points this close above a foot's lowest point are its sole face
+def _sole_up(m, d, geoms: list[int], body: int, up) -> np.ndarray | None:
+    """(3,) the sole frame's z for a sole of ``geoms`` on ``body``: None (level) where the IK's
+    sole corners lie level (:func:`_corner_span` within LEVEL_M), else the body's z axis turned
+    up. The IK boxes the corners in the body's frame, bottom face across z
+    (:func:`humotion.retarget.limits._add_sole_corners`), and takes a foot as down when they are
+    level: on a body whose frame tilts from the sole a level sole frame holds them tilted, and
+    the foot never reads as down. A body whose z is not its axis nearest up has no bottom face
+    there: left level (the IK's corners are then not the sole's)."""
+    R = d.xmat[body].reshape(3, 3)
+    if _corner_span(m, d, geoms, body, up) <= LEVEL_M or int(np.argmax(np.abs(R.T @ up))) != 2:
+        return None
+    return R[:, 2] * np.sign(R[:, 2] @ up)
 
 
-def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
-    """side -> (sole centre (3,), foot geoms, sole body): the centre of the lowest points in the
-    standing pose, and the foot's geoms that reach down to that sole face."""
+SOLE_FACE_M = 0.01  # points this close above a foot's lowest point are its sole face
+
+
+def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int], int]]:
+    """side -> (sole centre (3,), sole geoms, sole body): the foot's geoms that reach down to
+    the sole face in the standing pose, all on one body (:func:`_sole_body`), and the centre of
+    their lowest points."""
     out = {}
     up = anatomy.frame.up
     for side, leg in anatomy.legs.items():
@@ -366,19 +401,55 @@ def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int]]]:
         if not geoms:
             raise ConfigError(f"the {side} foot (body `{m.body(leg.end[0]).name}`) has no colliding geom",
                               field=f"feet.{'left' if side == 'l' else 'right'}.geoms")
-        points = {g: _lowest_points(m, d, g, up) for g in geoms}
+        points = {g: bottom_points(m, d, g, up) for g in geoms}
         bottoms = {g: float((pts @ up).min()) for g, pts in points.items()}
-        low = np.concatenate(list(points.values()))
-        h = low @ up
-        face = low[h <= h.min() + SOLE_FACE_M]
-        centre = (face.min(axis=0) + face.max(axis=0)) / 2
-        # The sole frame rides on the body of the lowest geom (past every ankle joint).
-        lowest = min(geoms, key=bottoms.get)
+        floor = min(bottoms.values())
         # The foot is what stands on the floor: an ankle geom above the sole would make its
         # corners (the soles' bounding box) tilt and never settle flat, so no foot is ever held.
-        standing = [g for g in geoms if bottoms[g] <= h.min() + SOLE_FACE_M]
-        out[side] = (centre - (centre @ up - h.min()) * up, standing, int(m.geom_bodyid[lowest]))
+        standing = [g for g in geoms if bottoms[g] <= floor + SOLE_FACE_M]
+        body = _sole_body(m, d, standing, up)
+        standing = [g for g in standing if int(m.geom_bodyid[g]) == body]
+        low = np.concatenate([points[g] for g in standing])
+        face = low[low @ up <= floor + SOLE_FACE_M]
+        centre = (face.min(axis=0) + face.max(axis=0)) / 2
+        out[side] = (centre - (centre @ up - floor) * up, standing, body)
     return out
+
+
+def _sole_body(m, d, standing: list[int], up) -> int:
+    """The body whose geoms make the sole: of the bodies of the ``standing`` geoms, the one whose
+    IK sole corners lie most level in the standing pose of ``d`` (:func:`_corner_span`); of
+    equals, the one nearest the ankle.
+
+    The IK pins the sole frame's body and takes a foot as down when all its corners are
+    within millimetres of the floor: a second body behind a toe joint brings corners the pin
+    does not hold, and a body whose frame tilts from the sole (a CMU foot, 8-11 deg once the
+    stand lays its capsules flat) has corners that never read as down, so no foot is held."""
+    return min({int(m.geom_bodyid[g]) for g in standing},
+               key=lambda b: (round(_corner_span(m, d, standing, b, up) / LEVEL_M), _depth(m, b)))
+
+
+def _corner_span(m, d, geoms: list[int], body: int, up) -> float:
+    """Height span (m) along ``up`` (3,), in the pose of ``d``, of the IK's sole corners of
+    ``body``'s geoms among ``geoms``: the bottom corners of their box in the body's own frame
+    (:func:`humotion.retarget.limits.body_frame_aabb`), 0 where that frame is level."""
+    from humotion.retarget.limits import body_frame_aabb
+
+    lo, hi = body_frame_aabb(m, [g for g in geoms if int(m.geom_bodyid[g]) == body])
+    R = d.xmat[body].reshape(3, 3)
+    h = [(d.xpos[body] + R @ [x, y, lo[2]]) @ up for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+    return float(max(h) - min(h))
+
+
+LEVEL_M = 0.002  # sole-corner heights this close count as equally level (the IK's touchdown tilt is 4 mm)
+
+
+def _depth(m, b: int) -> int:
+    """Number of bodies between ``b`` and the world."""
+    n = 0
+    while b > 0:
+        b, n = int(m.body_parentid[b]), n + 1
+    return n
 
 
 def _geom_name(m, g) -> str:
@@ -442,9 +513,10 @@ def propose_config(mjcf) -> str:
     except Exception as e:
         raise ConfigError(f"cannot load MJCF: {e}", path=path) from None
     try:
-        a = find_anatomy(m)
+        a = find_anatomy(m, KNEE_BENDS[0])
     except ConfigError as e:
         raise ConfigError(e.reason, path=path, field=e.field) from None
+    servos, loads = _fit_stance(m, a, path)
     d = _standing_data(m, a)
     fr = a.frame
     sites: dict[str, dict] = {}
@@ -465,14 +537,14 @@ def propose_config(mjcf) -> str:
         for side, lim in limbs.items():
             for part, name in zip(("top", "middle", "end"), canon[kind]):
                 body, _ = getattr(lim, part)
-                point = lim.tip if (kind == "arms" and part == "end") else d.xpos[body]
+                point = lim.tip if (kind == "arms" and part == "end") else _joint_centre(m, d, body, _toward(m, d, lim, body))
                 add(f"{side}_{name}", body, point, _weights(part) if kind == "arms" or part != "end"
                     else "position_weight: 0.0")
     soles = _soles(m, d, a)
     feet = []
     for side, word in (("l", "left"), ("r", "right")):
         centre, geoms, body = soles[side]
-        sites[f"hm_{side}_sole"] = _site(m, d, fr, body, centre)
+        sites[f"hm_{side}_sole"] = _site(m, d, fr, body, centre, _sole_up(m, d, geoms, body, fr.up))
         names = [_geom_name(m, g) or m.body(int(m.geom_bodyid[g])).name for g in geoms]
         feet.append(f"  {word}: {{frame: hm_{side}_sole, type: site, ankle: {side}_ankle, toe: {side}_toe, "
                     f"geoms: [{', '.join(dict.fromkeys(names))}]}}")
@@ -484,44 +556,128 @@ def propose_config(mjcf) -> str:
         lines.append(f"# The model is {_axis_word(fr.up)}-up and faces {_axis_word(fr.forward)}: turned z-up, +x forward on load.")
         lines.append(f"frame: [{', '.join(f'{x:.6g}' for x in fr.quat)}]")
     if a.reference_pose:
-        lines.append("# Its zero pose does not stand (legs splayed or soles tilted): the standing reference pose.")
+        lines.append("# The standing reference pose: legs under the hips, soles flat, knees bent, CoM over the soles.")
         lines.append("reference_pose: {" + ", ".join(f"{j}: {v}" for j, v in a.reference_pose.items()) + "}")
     lines += [f"# {n}" for n in a.notes]
     lines += ["posture_weight: 0.02", "targets:", *targets, "feet:", *feet, "sites:"]
     lines += [f"  {k}: {{body: {v['body']}, pos: {v['pos']}, quat: {v['quat']}}}" for k, v in sites.items()]
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",
-              "velocity_limits: {default: 10.0}   # rad/s: put your motors' no-load speed here"]
-    lines += _actuator_lines(path)
+              (f"leg_reach: {_leg_reach(m, d, a):.3f}   # the reference stand's hip-ankle span / leg length: "
+               "a straight human leg keeps the knees bent as there"),
+              _velocity_line(m)]
+    lines += _actuator_lines(servos, loads)
     pairs = _collision_pairs(m, d, a)
     lines.append("collision_pairs:" if pairs else "collision_pairs: []")
     lines += [f"  - [[{', '.join(x)}], [{', '.join(y)}]]" for x, y in pairs]
     return "\n".join(lines) + "\n"
 
 
-def _actuator_lines(path: Path) -> list[str]:
-    """The ``actuators:`` section for the joints the MJCF drives by torque motors or not at all
-    (the physics check gives them position servos): the defaults of
-    :func:`humotion.sim.actuators.default_servos`, one entry per joint whose motor sets its force."""
-    from humotion.sim.actuators import default_servos
+KNEE_BENDS = (0.4, 0.25, 0.1)  # rad, tried in turn (see _fit_stance)
+LOAD_MAX = 0.5  # a stand may load a knee joint with at most this share of its force limit
+
+
+def _fit_stance(m, a: Anatomy, path: Path):
+    """Bend the knees of ``a``'s reference pose as far as :data:`KNEE_BENDS` allow while no knee
+    joint carries more than :data:`LOAD_MAX` of its force limit standing (the least bent where
+    none does: the table of ``--verify`` then says which torque is over); returns the servos the
+    proposal gives the joints without one (:func:`humotion.sim.actuators.stance_servos`) and the
+    joints' :class:`~humotion.sim.actuators.Load` in that pose."""
+    from humotion.sim.actuators import default_servos, joint_force_limits
     from humotion.sim.settings import default_settings
 
     spec = mujoco.MjSpec.from_file(str(path))
     st = default_settings()
     servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
+    limits = {**joint_force_limits(spec), **{j: sv.force for j, sv in servos.items()}}
+    knees = {m.joint(j).name for lim in a.legs.values() for j in range(m.body_jntadr[lim.middle[0]],
+                                                                      m.body_jntadr[lim.middle[0]] + m.body_jntnum[lim.middle[0]])}
+    legs = None
+    for bend in KNEE_BENDS:
+        if bend != KNEE_BENDS[0]:
+            legs = legs or stance_legs(m, _standing_data(m, a, zero=True), a.legs, a.frame.up, a.frame.forward)
+            a.reference_pose = standing_pose(m, legs, a.frame.up, a.frame.forward, bend)
+        loads = _loads(m, a)
+        held = all(abs(loads[j].torque) <= LOAD_MAX * limits[j] for j in knees if j in limits and j in loads)
+        if held:
+            break
+    a.notes.append(f"knees bent {bend:g} rad standing: the most of {', '.join(map(str, KNEE_BENDS))} rad that "
+                   f"loads no knee past {LOAD_MAX:g} of its force limit" if held else
+                   f"knees bent {bend:g} rad standing, the least tried: a knee carries over {LOAD_MAX:g} of its "
+                   "force limit even so")
+    return servos, loads
+
+
+def _loads(m, a: Anatomy) -> dict:
+    """Per joint :class:`~humotion.sim.actuators.Load` in ``a``'s reference pose, on both soles
+    (keyed by the sole's body: an ankle roll below the anatomy's ankle body holds the weight too)."""
+    from humotion.sim.actuators import gravity_loads
+
+    d = _standing_data(m, a)
+    soles = _soles(m, d, a)
+    return gravity_loads(m, d, a.frame.up, {soles[s][2]: soles[s][0] for s in ("l", "r")})
+
+
+def _leg_reach(m, d, a: Anatomy) -> float:
+    """Mean over the legs of hip-ankle distance / (thigh + shin) between their targets' joint
+    centres in the pose of ``d``: what the retarget's leg scaling (``leg_reach``) multiplies."""
+    def reach(leg):
+        hip, knee, ankle = (_joint_centre(m, d, b, _toward(m, d, leg, b)) for b in (leg.top[0], leg.middle[0], leg.end[0]))
+        return np.linalg.norm(ankle - hip) / (np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
+    return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
+
+
+def _actuator_lines(servos: dict, loads: dict) -> list[str]:
+    """The ``actuators:`` section for the joints the MJCF drives by torque motors or not at all
+    (the physics check gives them position servos): force from each motor's torque range, else
+    from the mass (:func:`humotion.sim.actuators.default_servos`); kp and damping from what the
+    joint carries standing (:func:`humotion.sim.actuators.stance_servos`)."""
+    from humotion.sim.actuators import stance_servos
+    from humotion.sim.settings import default_settings
+
     if not servos:
         return []
+    servos = stance_servos(servos, loads, armature=default_settings().armature)
     entry = lambda sv: f"{{kp: {sv.kp:.4g}, damping: {sv.kv:.4g}, force: {sv.force:.4g}}}"
-    by_mass = [sv for sv in servos.values() if sv.source.startswith("default")]
-    motors = {j: sv for j, sv in servos.items() if not sv.source.startswith("default")}
-    lines = [f"# {len(servos)} joints have no position servo (motors or none): the check gives them servos,",
-             "# kp and damping from the mass, force from each motor's ctrlrange x gear (else from the mass).",
-             "actuators:"]
-    if by_mass:
-        lines.append(f"  default: {entry(by_mass[0])}")
-    if motors:
-        lines.append("  joints:")
-        lines += [f"    {j}: {entry(sv)}" for j, sv in motors.items()]
-    return lines
+    return [f"# {len(servos)} joints have no position servo (motors or none): the check gives them servos,",
+            "# force from each motor's ctrlrange x gear (else from the mass); kp 10x the gravity stiffness",
+            "# m g r of what the joint carries standing, damping critical for its inertia m r^2.",
+            "actuators:", "  joints:", *(f"    {j}: {entry(sv)}" for j, sv in servos.items())]
+
+
+DEFAULT_SPEED = 10.0  # rad/s, where the MJCF states none: a human's joints at a brisk walk
+
+
+def _velocity_line(m) -> str:
+    """``velocity_limits:``: the MJCF's own servo speed (custom numeric ``servo_max_velocity``,
+    which the physics check holds the robot to: planning faster fails it), else DEFAULT_SPEED."""
+    i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "servo_max_velocity")
+    if i >= 0:
+        return (f"velocity_limits: {{default: {float(m.numeric_data[m.numeric_adr[i]]):g}}}   "
+                "# rad/s: the MJCF's servo_max_velocity")
+    return f"velocity_limits: {{default: {DEFAULT_SPEED:g}}}   # rad/s: put your motors' no-load speed here"
+
+
+def _toward(m, d, lim: Limb, body: int) -> np.ndarray:
+    """(3,) where the limb goes on from ``body``: its next body toward the limb's end, else the tip."""
+    path = _path(m, lim.end[0], body)
+    return d.xpos[path[-2]].copy() if len(path) > 1 and path[-1] == body else lim.tip
+
+
+def _joint_centre(m, d, body: int, toward) -> np.ndarray:
+    """(3,) the joint centre of a limb body: where its one hinge's axis, across the limb (the
+    way to ``toward`` (3,)), passes the middle of the link it moves (a servo link's origin sits on its
+    horn, off the limb's line: an elbow target there makes the arm twist to put the horn on the
+    human's line); else (several hinges meeting, a ball, a twist along the limb, no joint) the
+    body origin."""
+    hinges = [j for j in range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
+              if int(m.jnt_type[j]) == _HINGE]
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body]
+    along = np.asarray(toward) - d.xpos[body]
+    if len(hinges) != 1 or not geoms or abs(d.xaxis[hinges[0]] @ along) > 0.5 * np.linalg.norm(along):
+        return d.xpos[body].copy()
+    p, axis = d.xanchor[hinges[0]], d.xaxis[hinges[0]]
+    middle = np.mean([d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3) @ m.geom_aabb[g, :3] for g in geoms], axis=0)
+    return p + ((middle - p) @ axis) * axis
 
 
 def _head_centre(m, d, a: Anatomy) -> np.ndarray:

@@ -51,23 +51,27 @@ class Retargeter:
 
     def __call__(self, motion: Motion, key_frames: np.ndarray | None = None,
                  key_hint: KeyPoses | None = None, hand_contact: bool = False,
-                 given: np.ndarray | None = None) -> RetargetResult:
+                 given: np.ndarray | None = None, key_joints: np.ndarray | None = None) -> RetargetResult:
         """Retarget ``motion``; with ``key_frames`` (K,) frame indices, each key is solved on
         its own first (:mod:`humotion.retarget.keyposes`) and the motion tracked through them.
         ``key_hint``: the same keys solved for another candidate through the same keyframes:
         its solutions are the seeds (much faster than the full set of seeds). ``hand_contact``:
-        and ``given`` (T, 21): see :func:`humotion.retarget.targets.build_targets`."""
+        and ``given`` (T, 21): see :func:`humotion.retarget.targets.build_targets`. ``key_joints``
+        (T, 21): the joints each key gives (see :meth:`KeyPoseSolver.solve`)."""
         start = time.perf_counter()
         canon = to_canonical(motion)
         if canon.num_frames < 1:
             raise InputError("motion has no frames", path=motion.source or None)
         if given is not None and np.shape(given) != canon.mask.shape:
             given = None  # not on this motion's frames and joints: measure the motion itself
+        if key_joints is not None and np.shape(key_joints) != canon.mask.shape:
+            key_joints = None
         targets = build_targets(canon.positions, canon.mask, canon.fps, self.robot, hand_contact=hand_contact,
-                                given=given)
+                                given=given, key_joints=key_joints)
         keys = reference = com_path = None
         if key_frames is not None and len(key_frames):
-            keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint)
+            keys = self.key_solver.solve(targets, np.asarray(key_frames, int), human=targets.human, hint=key_hint,
+                                         given=key_joints)
             reference = reference_posture(keys, canon.num_frames, self.solver.hinge_qadr)
             com_path = reference_com(keys, canon.num_frames, self.solver.model, self.solver.centre_task.limit.root)
         qpos, pinned = self.solver.solve(targets, canon.fps, reference=reference, com_path=com_path)

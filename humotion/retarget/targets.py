@@ -295,6 +295,37 @@ def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, trunk: np.ndarray, 
 CONTACT_FAR, CONTACT_NEAR = 0.15, 0.06
 
 
+ARMS = (("l_shoulder", "l_elbow", "l_wrist"), ("r_shoulder", "r_elbow", "r_wrist"))
+
+
+def reach_from_shoulder(pos: dict, p: np.ndarray, arm: tuple, robot_segments: list, scale_info: dict,
+                        key_joints: np.ndarray) -> None:
+    """At the frames where a key gives ``arm``'s wrist but not its elbow, place the wrist
+    target (and the elbow on the way to it) from the shoulder, scaled by the whole arm's length.
+
+    Such a key says where the hand goes; the elbow between (interpolated, or synthesized) may
+    still hang by the side, and the chain shoulder -> elbow -> wrist scaled segment by segment
+    (a robot's forearm and upper arm scale differently) then puts a raised hand 12 cm above the
+    shoulder of a G1 instead of at arm's length: the arm bends 60 deg off the key's direction.
+
+    Args:
+        pos: joint -> (T, 3) targets, changed in place. p: (T, 21, 3) human positions.
+        arm: (shoulder, elbow, wrist) canonical names. robot_segments: the robot's upper arm and
+            forearm lengths (m). scale_info: per-joint segment scales (robot / human).
+        key_joints: (T, 21) the joints each key gives.
+    """
+    s, e, w = arm
+    frames = key_joints[:, J[w]] & ~key_joints[:, J[e]]
+    if not frames.any():
+        return
+    upper, fore = robot_segments
+    human = upper / max(scale_info[e], 1e-9) + fore / max(scale_info[w], 1e-9)
+    k = (upper + fore) / max(human, 1e-9)
+    reach = k * (p[frames, J[w]] - p[frames, J[s]])
+    pos[w][frames] = pos[s][frames] + reach
+    pos[e][frames] = pos[s][frames] + upper / (upper + fore) * reach
+
+
 def keep_hand_contact(pos: dict[str, np.ndarray], p: np.ndarray, scale: float) -> None:
     """Move the robot's wrist targets ``pos`` (joint -> (T, 3)) of frames where the human's
     wrists (``p`` (T, 21, 3)) are close together so that they keep the human's separation, times
@@ -332,7 +363,8 @@ def _pose_array(pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
 
 
 def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Robot,
-                  hand_contact: bool = False, given: np.ndarray | None = None) -> Targets:
+                  hand_contact: bool = False, given: np.ndarray | None = None,
+                  key_joints: np.ndarray | None = None) -> Targets:
     """Scaled, ground-aligned IK targets for ``robot``.
 
     Args:
@@ -344,6 +376,9 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             whose clasped hands would press into each other on a robot with thicker limbs.
         given: (T, 21) bool, the entries a person gave (the keys of a synthesized motion): the
             segment lengths the limbs are scaled by come from those (default: ``mask``).
+        key_joints: (T, 21) bool, the joints each key gives: where a key gives a wrist without
+            its elbow, the hand's target is scaled straight from the shoulder
+            (:func:`reach_from_shoulder`).
     Returns:
         Targets (poses (T, 7) per driven frame, human contacts (T, 2)).
     """
@@ -418,6 +453,11 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         scale_info[j] = float(k)
         pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
 
+    if key_joints is not None:
+        for arm in ARMS:
+            if all(j in mapped for j in arm):
+                reach_from_shoulder(pos, p, arm, [np.linalg.norm(zero[mapped[b].frame][0] - zero[mapped[a].frame][0])
+                                                  for a, b in zip(arm, arm[1:])], scale_info, key_joints)
     if hand_contact:
         keep_hand_contact(pos, p, 0.5 * (scale_info.get("l_wrist", 1.0) + scale_info.get("r_wrist", 1.0)))
     trunk = rule("trunk")

@@ -14,6 +14,8 @@ judges each clip on:
 * physics: the check's verdict (balance, torques, speeds, no fall) on the still poses (stand,
   T-pose, arms up, bow); on the walk it is shown, not judged: a raw retarget of a human walk is
   not a plan (``humotion plan`` repairs and retimes it), and its failing says little about the config.
+  Where the feet touch the floor at points only (balls: no sole area, :func:`sole_areas`), a
+  failing still pose says so in one line: no config makes such a model stand still on servos.
 
 A figure that could not be measured fails its row with the reason (never a pass). Each failing
 row says what to change in the config.
@@ -145,11 +147,38 @@ def _fmt(x, spec: str) -> str:
     return "n/a" if x is None else format(x, spec)
 
 
-def verify_clip(robot: Robot, retargeter, motion, sim, settings=None) -> Row:
+SOLE_AREA_MIN_M2 = 1e-4  # 1 cm^2: a foot with less stands on a point or a line
+
+
+def sole_areas(robot: Robot) -> dict[str, float]:
+    """side -> area (m^2) of each foot's sole in the standing reference pose: the convex hull,
+    seen from above, of its geoms' lowest points (box faces, capsule ends, sphere bottoms)
+    within 10 mm of the foot's lowest."""
+    from humotion.geometry import convex_hull
+    from humotion.retarget.frames import bottom_points
+    from humotion.retarget.robots import collision_geoms
+
+    m = robot.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = robot.reference_qpos
+    mujoco.mj_kinematics(m, d)
+    up = np.array([0.0, 0.0, 1.0])
+    out = {}
+    for foot in robot.config.feet:
+        pts = np.concatenate([bottom_points(m, d, g, up) for n in foot.geoms for g in collision_geoms(m, n) or []])
+        pts = pts[pts[:, 2] <= pts[:, 2].min() + 0.01]
+        hull = convex_hull(pts[:, :2])
+        x, y = hull[:, 0], hull[:, 1]
+        out[foot.side] = 0.5 * abs(float(x @ np.roll(y, 1) - y @ np.roll(x, 1))) if len(hull) >= 3 else 0.0
+    return out
+
+
+def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dict | None = None) -> Row:
     """Retarget ``motion`` with ``retargeter``, check it in physics on ``sim`` (a SimRobot) and
-    judge it (see the module docstring)."""
+    judge it (see the module docstring); ``soles``: :func:`sole_areas` (computed when None)."""
     from humotion.sim.check import check
 
+    soles = sole_areas(robot) if soles is None else soles
     res = retargeter(motion)
     row = Row(motion.action or Path(motion.source).stem)
     metrics = res.metrics.to_dict()
@@ -158,7 +187,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None) -> Row:
     _judge_arms(row, robot, res)
     _judge_self_collision(row, metrics)
     _judge_torque(row, sim)
-    _judge_physics(row, check(res.motion, sim, settings))
+    _judge_physics(row, check(res.motion, sim, settings), soles)
     return row
 
 
@@ -221,15 +250,23 @@ def _judge_torque(row: Row, sim) -> None:
             "serve only joints without a position servo)")))
 
 
-def _judge_physics(row: Row, val) -> None:
+def _judge_physics(row: Row, val, soles: dict[str, float]) -> None:
     compared = row.figures.pop("all_torques_compared")
     row.figures.update(torque_ratio=val.max_torque_ratio if compared else None,
                        physics="passed" if val.passed else "failed")
     if val.passed:
         return
     what = "physics check failed: " + "; ".join(val.reasons[:2])
+    points = [s for s, area in soles.items() if area < SOLE_AREA_MIN_M2]
     if row.clip in LOCOMOTION:
         row.notes.append(what + " (a raw retarget of a walk; `humotion plan` repairs and retimes it: not judged)")
+    elif points:
+        row.failures.append((
+            (f"cannot stand: {'both feet touch' if len(points) > 1 else f'the {points[0]} foot touches'} the floor "
+             "at a point or a line (sole "
+             f"{', '.join(f'{soles[s] * 1e4:.1f}' for s in points)} cm^2), so no still pose balances on servos "
+             f"({val.reasons[0]})"),
+            "give the feet flat soles in the MJCF (box or mesh geoms); no config change makes this model stand"))
     else:
         row.failures.append((what, ("a robot that cannot hold a still pose: raise actuators kp / force (over "
                              "its torque limit or falling), or fix the feet (feet.*.frame, geoms) and the "
@@ -250,7 +287,8 @@ def verify_robot(robot: Robot, clips=CLIPS, settings=None) -> list[Row]:
 
     rt = Retargeter(robot)
     sim = build_sim_robot(robot, settings)
-    return [verify_clip(robot, rt, motion, sim, settings) for motion in load_verify_clips(clips)]
+    soles = sole_areas(robot)
+    return [verify_clip(robot, rt, motion, sim, settings, soles) for motion in load_verify_clips(clips)]
 
 
 def format_table(rows: list[Row]) -> str:

@@ -8,12 +8,18 @@ limits come from the robot config's ``actuators:`` section, else from defaults
 force limit from the motor's own torque range (ctrlrange x gear, or its forcerange) where
 there is a motor, else scaled with the mass. Every servo says where its force limit came from
 (:attr:`Servo.source`), so the torque check can say per joint what it compared against.
+
+:func:`stance_servos` derives the gains from what each joint carries when the robot stands
+(:func:`gravity_loads`): kp a multiple of the gravity's toppling stiffness m g r of the load (a
+leg joint carries its share of the whole body over the sole, any other joint its subtree), kv
+near-critical for the load's inertia m r^2 about the joint. A mass-proportional kp is too soft
+for the legs of a heavy robot and needlessly stiff for its fingers.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -168,3 +174,103 @@ def add_position_actuators(
         act.forcerange = np.array([-force_j[j], force_j[j]])
         names.append(act.name)
     return names
+
+
+STIFFNESS_RATIO = 10.0  # kp / (m g r): a pose sags at most ~1/10 rad under its full gravity lever
+DAMPING_RATIO = 1.0     # kv = 2 zeta sqrt(kp I): critical damping of the load's inertia
+
+
+@dataclass(frozen=True)
+class Load:
+    """What a joint carries in a standing pose: the static gravity torque about its axis
+    ``torque`` (N m), the toppling stiffness m g r of its load ``stiffness`` (N m/rad) and the
+    load's inertia m r^2 about the joint ``inertia`` (kg m^2)."""
+
+    torque: float
+    stiffness: float
+    inertia: float
+
+
+def gravity_loads(model: mujoco.MjModel, data: mujoco.MjData, up, stance: Mapping[int, np.ndarray]) -> dict[str, Load]:
+    """Per hinge joint, its :class:`Load` with the robot in the pose of ``data`` (kinematics done).
+
+    Args:
+        up: (3,) up in the model frame (gravity is -9.81 m/s^2 along it, whatever the model's).
+        stance: sole body id -> (3,) sole centre of each foot the robot stands on; each carries
+            an equal share of the weight. A joint on the path from the root to a sole body carries
+            that share of the body above it (the floor pushes up at the sole); any other joint
+            its own subtree.
+    """
+    up = np.asarray(up, float)
+    g = 9.81
+    parents = model.body_parentid
+    root = int(model.body_rootid[next(iter(stance))])
+    total = float(model.body_subtreemass[root])
+    mujoco.mj_comPos(model, data)
+    com = data.subtree_com[root]
+    share = total / len(stance)  # of the weight, on each sole
+
+    def below(b: int, top: int) -> bool:
+        while b > 0 and b != top:
+            b = int(parents[b])
+        return b == top
+
+    out = {}
+    for j in range(model.njnt):
+        if int(model.jnt_type[j]) not in (int(t) for t in _DRIVEN):
+            continue
+        b = int(model.jnt_bodyid[j])
+        p, axis = data.xanchor[j], data.xaxis[j]
+        sub = [c for c in range(model.nbody) if below(c, b)]
+        weight = sum(np.cross(data.xipos[c] - p, -g * model.body_mass[c] * up) for c in sub)
+        feet = [a for a in stance if below(a, b)]
+        if feet:
+            torque = axis @ (np.cross(stance[feet[0]] - p, g * share * up) + weight)
+            # It holds its share of the body above it up against gravity, an inverted pendulum.
+            below_mass = float(model.body_subtreemass[b])
+            mass = (total - below_mass) / len(stance)
+            above = (total * com - below_mass * data.subtree_com[b]) / max(total - below_mass, 1e-9)
+            r = float(np.linalg.norm(above - p))
+        else:
+            mass = float(model.body_subtreemass[b])
+            torque, r = axis @ weight, float(np.linalg.norm(data.subtree_com[b] - p))
+        out[model.joint(j).name] = Load(torque=float(torque), stiffness=mass * g * r,
+                                        inertia=mass * r * r + float(model.dof_armature[model.jnt_dofadr[j]]))
+    return out
+
+
+def stance_servos(servos: Mapping[str, Servo], loads: Mapping[str, Load], stiffness_ratio: float = STIFFNESS_RATIO,
+                  damping_ratio: float = DAMPING_RATIO, armature: float = 0.0) -> dict[str, Servo]:
+    """``servos`` (their force limits) with kp and kv from the joints' ``loads``.
+
+    kp = stiffness_ratio x the load's toppling stiffness (at least 1e-3 of the stiffest joint's,
+    for a joint that carries nothing), kv = 2 damping_ratio sqrt(kp (I + armature)), where
+    ``armature`` is the rotor inertia the sim gives joints that have none.
+    """
+    floor = 1e-3 * max((ld.stiffness for ld in loads.values()), default=1.0)
+    out = {}
+    for j, sv in servos.items():
+        ld = loads[j]
+        kp = stiffness_ratio * max(ld.stiffness, floor)
+        out[j] = replace(sv, kp=kp, kv=2.0 * damping_ratio * float(np.sqrt(kp * (ld.inertia + armature))))
+    return out
+
+
+def joint_force_limits(spec: mujoco.MjSpec) -> dict[str, float]:
+    """joint -> the torque limit (N m) of its actuators in the MJCF: a position servo's
+    forcerange, a motor's :func:`motor_torque`; joints without a bounded one are left out."""
+    out = {}
+    for j, acts in joint_actuators(spec).items():
+        limits = [x for x in (_actuator_torque(a) for a in acts) if x is not None]
+        if limits:
+            out[j] = sum(limits)
+    return out
+
+
+def _actuator_torque(act) -> float | None:
+    """A servo's force limit (its ctrlrange is a position, not a torque), else :func:`motor_torque`."""
+    if not is_position_servo(act):
+        return motor_torque(act)
+    if _is_limited(act.forcelimited, act.forcerange):
+        return float(np.max(np.abs(act.forcerange))) * (abs(float(act.gear[0])) or 1.0)
+    return None

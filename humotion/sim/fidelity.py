@@ -14,7 +14,8 @@ the time stretch (robot duration / asked duration).
 
 A key the robot cannot meet (out of reach or limits: its best IK solution, found from several
 seeds by :mod:`humotion.retarget.keyposes`, misses by more than the ``reachable_*`` settings) is
-judged against that nearest reachable pose instead, and says so. A plan is **faithful** when
+judged against that nearest reachable pose instead, and says so; one whose nearest reachable pose
+is farther than ``reachable_max_*`` from it is missed (that pose is not the key any more). A plan is **faithful** when
 every key is met within the settings' thresholds, the tracking, the final pose and the stretch
 too; :func:`verdict` combines that with the physics check into passed / unsafe / unfaithful.
 """
@@ -236,6 +237,8 @@ def measure_fidelity(robot, robot_motion, human, key_mask: np.ndarray, key_qpos:
             else:
                 err = _angle_deg(robot_pts[b] - robot_pts[a], best_pts[b] - best_pts[a])
                 notes.append(f"key {k} ({t_s:.2f} s) {limb} {gap:.0f} deg")
+                if gap > s.reachable_max_direction_deg:
+                    c.failures.append(_beyond(k, t_s, limb, f"{gap:.0f} deg", f"{s.reachable_max_direction_deg:g} deg"))
             c.direction_deg[limb] = err
             if err > s.limb_direction_deg:
                 c.failures.append(f"key {k} ({t_s:.2f} s) {limb}: direction {err:.0f} deg off "
@@ -252,6 +255,9 @@ def measure_fidelity(robot, robot_motion, human, key_mask: np.ndarray, key_qpos:
                 if not c.reachable[j]:
                     err = float(np.linalg.norm(robot_pts[j] - best_pts[j]))
                     notes.append(f"key {k} ({t_s:.2f} s) {j} {gap * 1000:.0f} mm")
+                    if gap > s.reachable_max_error_m:
+                        c.failures.append(_beyond(k, t_s, j, f"{gap * 1000:.0f} mm",
+                                                  f"{s.reachable_max_error_m * 1000:g} mm"))
                 if err > s.hand_error_m:
                     c.failures.append(f"key {k} ({t_s:.2f} s) {j}: {err * 1000:.0f} mm from its target "
                                       f"(limit {s.hand_error_m * 1000:g} mm)")
@@ -280,6 +286,12 @@ def measure_fidelity(robot, robot_motion, human, key_mask: np.ndarray, key_qpos:
     hands = [v for c in checks for j, v in c.position_m.items() if j in HANDS]
     return Fidelity(not reasons, reasons, notes, checks, max(dirs) if dirs else None, max(hands) if hands else None,
                     tracking, final_err, final_joint, stretch, thresholds)
+
+
+def _beyond(k: int, t_s: float, what: str, gap: str, limit: str) -> str:
+    """The failure of a key whose nearest reachable pose is too far from it to stand for it."""
+    return (f"key {k} ({t_s:.2f} s) {what}: the nearest pose the robot reaches is {gap} from the key's "
+            f"(more than {limit}: the robot cannot make this key)")
 
 
 def plan_keys(path):

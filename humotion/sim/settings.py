@@ -43,6 +43,8 @@ class FidelitySettings:
     tracking_direction_deg_mean: float
     reachable_error_m: float
     reachable_direction_deg: float
+    reachable_max_error_m: float
+    reachable_max_direction_deg: float
 
 
 @dataclass(frozen=True)

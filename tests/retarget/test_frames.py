@@ -20,30 +20,60 @@ AXES = {"zup": _axes((1, 0, 0), (0, 1, 0), (0, 0, 1)),
         "xup": _axes((0, 1, 0), (0, 0, 1), (1, 0, 0))}
 
 
-def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True) -> str:
+TILT_DEG = 8.0
+
+
+def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, scale=1.0, feet="box",
+                 horn=0.0, servo_speed=None, roll_link=False) -> str:
     """A small humanoid MJCF: capsule limbs, box feet (toes ahead of the ankle), a sphere head.
 
     ``axes`` picks the model frame (AXES), ``splay`` (rad) spreads the legs sideways in the zero
-    pose, ``motors`` adds motor actuators, ``names`` "bones" (femur, tibia, ...) or "plain" (b0..).
+    pose, ``motors`` adds motor actuators, ``names`` "bones" (femur, tibia, ...) or "plain" (b0..),
+    ``scale`` multiplies every length, ``feet`` "box", "ball" (a sphere: no sole) or "toes" (a heel
+    box and a toe body on a hinge, pitched 0.3 rad toes-down in the zero pose) or "tilted" (as a
+    dm_control CMU foot: a heel capsule pitched TILT_DEG toes-down in its body's frame, sphere toes
+    on a hinge: flat on the floor, the foot body's frame tilts from the sole), ``horn`` (m) puts
+    the elbow body's origin that far along its hinge axis off the forearm's line (a servo horn),
+    ``servo_speed`` (rad/s) adds the custom numeric ``servo_max_velocity``, ``roll_link`` puts the
+    ankle's roll hinge and the foot on a link of their own below the pitch (as on the G1).
     """
     M = AXES[axes]
     count = iter(range(1000))
 
     def v(*p):
-        return " ".join(f"{x:.4f}" for x in M @ np.array(p, float))
+        return " ".join(f"{x:.4f}" for x in M @ (scale * np.array(p, float)))
 
     def nm(bone):
         return bone if names == "bones" else f"b{next(count)}"
 
     def capsule(a, b, r):
-        return f'<geom type="capsule" fromto="{v(*a)} {v(*b)}" size="{r}"/>'
+        return f'<geom type="capsule" fromto="{v(*a)} {v(*b)}" size="{scale * r:.4f}"/>'
 
     def box(c, half):
-        h = np.abs(M @ np.array(half, float))
+        h = scale * np.abs(M @ np.array(half, float))
         return f'<geom type="box" pos="{v(*c)}" size="{h[0]:.4f} {h[1]:.4f} {h[2]:.4f}"/>'
+
+    def sphere(c, r):
+        return f'<geom type="sphere" pos="{v(*c)}" size="{scale * r:.4f}"/>'
 
     def hinge(name, axis):
         return f'<joint name="{name}" axis="{v(*axis)}" range="-2 2"/>'
+
+    def foot(s):
+        if feet == "ball":
+            return sphere((0, 0, -0.04), 0.04)
+        if feet == "tilted":  # the heel pitched TILT_DEG toes-down in its body's frame, sphere toes on a hinge
+            drop = 0.12 * np.tan(np.radians(TILT_DEG))
+            return (f'{capsule((-0.03, 0, -0.04), (0.09, 0, -0.04 - drop), 0.02)}'
+                    f'<body name="{nm(s + "toes")}" pos="{v(0.12, 0, -0.04 - drop)}">{hinge(s + "toe_y", (0, 1, 0))}'
+                    f'{sphere((0, 0.025, 0), 0.02)}{sphere((0, -0.025, 0), 0.02)}</body>')
+        if feet == "toes":
+            toe = (0.07, 0, -0.05)  # the hinge at the heel's front edge: heel and toes can lie flat
+            return (f'{box((0.0, 0, -0.05), (0.07, 0.04, 0.015))}'
+                    f'<body name="{nm(s + "toes")}" pos="{v(*toe)}" quat="{_quat(M, (0, 0.3, 0))}">'
+                    f'{hinge(s + "toe_y", (0, 1, 0))}<geom type="box" pos="{0.05 * scale:.4f} 0 0" '
+                    f'size="{0.05 * scale:.4f} {0.04 * scale:.4f} {0.015 * scale:.4f}"/></body>')
+        return box((0.05, 0, -0.05), (0.1, 0.04, 0.015))
 
     def leg(s, side):
         dy = 0.6 * np.sin(splay) * side
@@ -54,16 +84,18 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True) 
                 f'<body name="{nm(s + "tibia")}" pos="{v(0, dy * 0.5, -0.3 - dz * 0.5)}">{hinge(s + "knee", (0, 1, 0))}'
                 f'{capsule((0, 0, 0), (0, dy * 0.5, -0.3 - dz * 0.5), 0.04)}'
                 f'<body name="{nm(s + "foot")}" pos="{v(0, dy * 0.5, -0.3 - dz * 0.5)}">'
-                f'{hinge(s + "ankle_y", (0, 1, 0))}{hinge(s + "ankle_x", (1, 0, 0))}'
-                f'{box((0.05, 0, -0.05), (0.1, 0.04, 0.015))}</body></body></body>')
+                + (f'<inertial pos="0 0 0" mass="0.1" diaginertia="1e-4 1e-4 1e-4"/>{hinge(s + "ankle_y", (0, 1, 0))}'
+                   f'<body name="{nm(s + "roll")}">{hinge(s + "ankle_x", (1, 0, 0))}{foot(s)}</body>' if roll_link else
+                   f'{hinge(s + "ankle_y", (0, 1, 0))}{hinge(s + "ankle_x", (1, 0, 0))}{foot(s)}')
+                + '</body></body></body>')
 
     def arm(s, side):
         return (f'<body name="{nm(s + "humerus")}" pos="{v(0, 0.2 * side, 0.45)}">'
                 f'{hinge(s + "sho_x", (1, 0, 0))}{hinge(s + "sho_y", (0, 1, 0))}'
                 f'{capsule((0, 0, 0), (0, 0.25 * side, 0), 0.035)}'
-                f'<body name="{nm(s + "radius")}" pos="{v(0, 0.25 * side, 0)}">{hinge(s + "elbow", (0, 0, 1))}'
-                f'{capsule((0, 0, 0), (0, 0.22 * side, 0), 0.03)}'
-                f'<geom type="sphere" pos="{v(0, 0.25 * side, 0)}" size="0.04"/></body></body>')
+                f'<body name="{nm(s + "radius")}" pos="{v(0, 0.25 * side, horn)}">{hinge(s + "elbow", (0, 0, 1))}'
+                f'{capsule((0, 0, -horn), (0, 0.22 * side, -horn), 0.03)}'
+                f'{sphere((0, 0.25 * side, -horn), 0.04)}</body></body>')
 
     root_joint = '<freejoint name="root"/>' if free else ""
     acts = ""
@@ -71,12 +103,23 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True) 
         joints = [f"{s}{j}" for s in ("l", "r") for j in ("hip_x", "hip_y", "knee", "ankle_y", "ankle_x",
                                                             "sho_x", "sho_y", "elbow")]
         acts = "<actuator>" + "".join(f'<motor joint="{j}" gear="50" ctrlrange="-1 1"/>' for j in joints) + "</actuator>"
-    return (f'<mujoco model="bot"><compiler angle="radian"/><worldbody><body name="{nm("hips")}" pos="{v(0, 0, 0.98)}">{root_joint}'
+    custom = "" if servo_speed is None else f'<custom><numeric name="servo_max_velocity" data="{servo_speed}"/></custom>'
+    return (f'<mujoco model="bot"><compiler angle="radian"/>{custom}<worldbody><body name="{nm("hips")}" pos="{v(0, 0, 0.98)}">{root_joint}'
             f'{capsule((0, -0.1, 0), (0, 0.1, 0), 0.06)}{leg("l", 1)}{leg("r", -1)}'
             f'<body name="{nm("spine")}" pos="{v(0, 0, 0.1)}">{hinge("spine_y", (0, 1, 0))}'
             f'{capsule((0, 0, 0.05), (0, 0, 0.4), 0.1)}{arm("l", 1)}{arm("r", -1)}'
             f'<body name="{nm("skull")}" pos="{v(0, 0, 0.5)}">{hinge("neck", (0, 0, 1))}'
-            f'<geom type="sphere" pos="{v(0, 0, 0.1)}" size="0.09"/></body></body></body></worldbody>{acts}</mujoco>')
+            f'{sphere((0, 0, 0.1), 0.09)}</body></body></body></worldbody>{acts}</mujoco>')
+
+
+def _quat(M, euler) -> str:
+    """wxyz text of the rotation ``euler`` (xyz, rad, in humotion's axes) seen in the model frame ``M``."""
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.asarray(euler, float), "xyz")
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, q)
+    mujoco.mju_mat2Quat(q, (M @ R.reshape(3, 3) @ M.T).reshape(-1))
+    return " ".join(f"{x:.6f}" for x in q)
 
 
 @pytest.mark.parametrize("axes", ["yup", "xup"])
@@ -150,20 +193,81 @@ def test_apply_frame_adds_a_free_joint_where_the_root_has_none():
     assert int(m.jnt_type[0]) == int(mujoco.mjtJoint.mjJNT_FREE) and m.jnt_bodyid[0] == m.body("hips").id
 
 
-def test_standing_pose_brings_splayed_legs_under_the_hips():
-    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup", splay=0.3))
-    ids = lambda *n: [m.body(x).id for x in n]
-    legs = [(*ids(f"{s}femur", f"{s}tibia", f"{s}foot"), np.array([0, 0, 1.0])) for s in "lr"]
-    pose = standing_pose(m, legs, np.array([0, 0, 1.0]))
-    assert pose, "a splayed zero pose must get a reference pose"
+def _legs(m, names=("femur", "tibia", "foot")):
+    """Both :class:`Leg` of a :func:`humanoid_xml` model, every foot geom in the sole."""
+    from humotion.retarget.frames import Leg
+
+    def below(b, top):
+        while b > 0 and b != top:
+            b = int(m.body_parentid[b])
+        return b == top
+
+    out = []
+    for s in "lr":
+        hip, knee, ankle = (m.body(s + n).id for n in names)
+        out.append(Leg(hip, knee, ankle, tuple(g for g in range(m.ngeom) if below(int(m.geom_bodyid[g]), ankle))))
+    return out
+
+
+def _posed(m, pose):
     d = mujoco.MjData(m)
     for j, a in pose.items():
         d.qpos[m.joint(j).qposadr[0]] = a
     mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    return d
+
+
+def _sole_heights(m, d, leg):
+    from humotion.retarget.frames import bottom_points
+
+    return np.concatenate([bottom_points(m, d, g, np.array([0, 0, 1.0])) for g in leg.sole_geoms])
+
+
+UP, FORWARD = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+
+
+def test_standing_pose_brings_splayed_legs_under_the_hips():
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup", splay=0.3))
+    pose = standing_pose(m, _legs(m), UP, FORWARD)
+    assert pose, "a splayed zero pose must get a reference pose"
+    d = _posed(m, pose)
     for s in "lr":
         hip, foot = d.xpos[m.body(f"{s}femur").id], d.xpos[m.body(f"{s}foot").id]
         assert abs(hip[1] - foot[1]) < 0.01
-    straight = mujoco.MjModel.from_xml_string(humanoid_xml("zup"))
-    legs = [(*[straight.body(x).id for x in (f"{s}femur", f"{s}tibia", f"{s}foot")], np.array([0, 0, 1.0]))
-            for s in "lr"]
-    assert standing_pose(straight, legs, np.array([0, 0, 1.0])) == {}
+
+
+def test_standing_pose_bends_the_knees_forward_and_keeps_the_com_over_the_soles():
+    """A straight knee is singular (the OP3 proposal's stand flipped its knees by 0.33 rad per
+    frame and drew 1.9x the knee servo's torque): the reference stand bends them, soles level,
+    the CoM over the middle of the soles."""
+    from humotion.retarget.frames import knee_bend_of
+
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup"))
+    legs = _legs(m)
+    d = _posed(m, standing_pose(m, legs, UP, FORWARD, knee_bend=0.4))
+    soles = []
+    for leg in legs:
+        assert abs(knee_bend_of(m, d, leg, UP, FORWARD) - 0.4) < 0.01
+        assert d.xpos[leg.knee][0] > (d.xpos[leg.hip][0] + d.xpos[leg.ankle][0]) / 2  # the knee ahead
+        pts = _sole_heights(m, d, leg)
+        assert np.ptp(pts[:, 2]) < 1e-3  # flat on the floor
+        soles.append(pts)
+    centre = np.concatenate(soles).mean(axis=0)
+    com = d.subtree_com[m.body("hips").id]
+    assert np.linalg.norm((com - centre)[:2]) < 0.005
+
+
+def test_standing_pose_lays_a_toes_down_foot_flat_heel_and_toes():
+    """dm_control's CMU humanoid stands on its toes in the zero pose (the heel 33 mm up): a sole
+    of the lowest geoms only put the CoM 14 cm behind the support. Heel and toes are laid level,
+    the toe joint included."""
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup", feet="toes"))
+    legs = _legs(m)
+    zero = _posed(m, {})
+    assert np.ptp(_sole_heights(m, zero, legs[0])[:, 2]) > 0.02  # toes below the heel
+    pose = standing_pose(m, legs, UP, FORWARD, knee_bend=0.3)
+    assert "ltoe_y" in pose and "rtoe_y" in pose
+    d = _posed(m, pose)
+    for leg in legs:
+        assert np.ptp(_sole_heights(m, d, leg)[:, 2]) < 2e-3

@@ -96,10 +96,9 @@ def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
     assert np.abs(r.motion.qpos[-1, 7:] - r.keys.qpos[-1, 7:]).max() <= 0.1
 
 
-def test_a_key_solution_the_arm_cannot_reach_from_the_last_key_is_passed_over():
-    """Of two equally good solutions, the nearest is taken, unless the straight joint-space way
-    from the previous key to it runs through the body (the forearm through the hip): then the
-    one whose way is clear."""
+def _arm_through_the_hip():
+    """humo20's key solver, its stand, and two left-arm poses: one whose straight way from the
+    stand takes the forearm through the hip (``blocked``), one whose way is clear."""
     robot = load_robot("humo20")
     rt = Retargeter(robot, IkOptions(playback=True))
     ks, m = rt.key_solver, rt.solver.model
@@ -110,8 +109,44 @@ def test_a_key_solution_the_arm_cannot_reach_from_the_last_key_is_passed_over():
         q[m.joint("l_sho_pitch").qposadr[0]], q[m.joint("l_el").qposadr[0]] = pitch, elbow
         return q
 
-    blocked, clear = arm(0.5, -1.32), arm(-1.2, -1.2)
+    return ks, stand, arm(0.5, -1.32), arm(-1.2, -1.2)
+
+
+def test_a_key_solution_the_arm_cannot_reach_from_the_last_key_is_passed_over():
+    """Of two equally good solutions, the nearest is taken, unless the straight joint-space way
+    from the previous key to it runs through the body (the forearm through the hip): then the
+    one whose way is clear."""
+    ks, stand, blocked, clear = _arm_through_the_hip()
     assert not ks.way_clear(stand, blocked) and ks.way_clear(stand, clear)
     solved = [("blocked", blocked, 0.01), ("clear", clear, 0.01)]
-    assert ks._choose(solved, stand)[0] == "blocked"  # the nearer of two equals
-    assert ks._choose(solved, stand, from_key=True)[0] == "clear"
+    assert ks._ranked(solved, stand)[0][0] == "blocked"  # the nearer of two equals
+    assert ks._ranked(solved, stand, from_key=True)[0][0] == "clear"
+
+
+def test_a_key_is_chosen_again_when_the_way_to_the_next_key_runs_through_the_body():
+    """Keys are chosen one after the other: a key's nearest solution can leave the next key's
+    only through the body (a G1 stand reached from a T-pose kept a wrist tucked against the hip,
+    then a reach forward took the hand through the hip and the tracking wedged it there). Another
+    solution of either key, with clear ways on both sides, is taken instead."""
+    ks, stand, blocked, clear = _arm_through_the_hip()
+    assert not ks.way_clear(blocked, stand) and ks.way_clear(clear, stand)
+    # The earlier key has another solution.
+    qs, seeds, res = [blocked, stand], ["blocked", "stand"], [0.01, 0.01]
+    ks._clear_ways(qs, seeds, res, [[("blocked", blocked, 0.01), ("clear", clear, 0.01)], [("stand", stand, 0.01)]])
+    assert seeds == ["clear", "stand"] and qs[0] is clear
+    # The later key has.
+    qs, seeds = [stand, blocked], ["stand", "blocked"]
+    ks._clear_ways(qs, seeds, res, [[("stand", stand, 0.01)], [("blocked", blocked, 0.01), ("clear", clear, 0.01)]])
+    assert seeds == ["stand", "clear"]
+
+
+def test_a_key_that_gives_a_wrist_alone_leaves_its_elbow_out():
+    from humotion.motion.canonical import CANONICAL_INDEX as J
+    from humotion.retarget.keyposes import _left_out
+
+    given = np.zeros(21, bool)
+    given[J["l_wrist"]] = True
+    assert _left_out("l_elbow", given)  # that arm is given in part: its elbow weighs less
+    assert not _left_out("l_wrist", given)
+    assert not _left_out("r_elbow", given)  # the other arm is not given at all: tracked as is
+    assert not _left_out("pelvis", given)

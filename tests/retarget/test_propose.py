@@ -106,9 +106,88 @@ def test_motor_driven_model_gets_an_actuators_section_and_servo_model_none(tmp_p
     _, _, text = _propose(tmp_path, motors=True)
     raw = yaml.safe_load(text)
     joints = raw["actuators"]["joints"]
-    assert len(joints) == 16 and all(j["force"] == 50 for j in joints.values())  # ctrlrange 1 x gear 50
-    assert raw["actuators"]["default"]["force"] > 0  # spine_y and neck have no motor: from the mass
+    assert len(joints) == 18  # 16 motors, and spine_y and neck with none
+    assert all(joints[j]["force"] == 50 for j in joints if j not in ("spine_y", "neck"))  # ctrlrange 1 x gear 50
+    assert joints["spine_y"]["force"] > 0  # no motor: from the mass
     assert "actuators" not in yaml.safe_load(propose_config(robot_config_path("humo20").parent / "humo20.xml"))
+
+
+def test_servo_gains_follow_what_each_joint_carries(tmp_path):
+    """A knee holds half the body up, an elbow only the forearm: kp 10x the gravity stiffness of
+    the load, damping critical for its inertia (one mass-proportional kp gave both the same)."""
+    _, _, text = _propose(tmp_path)
+    joints = yaml.safe_load(text)["actuators"]["joints"]
+    assert joints["lknee"]["kp"] > 20 * joints["lelbow"]["kp"]
+    assert joints["lknee"]["kp"] == joints["rknee"]["kp"]
+    # critical damping: kv / (2 sqrt(kp)) is the root of the load's inertia, far more at the knee
+    root_inertia = {j: joints[j]["damping"] / (2 * joints[j]["kp"] ** 0.5) for j in ("lknee", "lelbow")}
+    assert root_inertia["lknee"] > 5 * root_inertia["lelbow"]
+
+
+def test_an_ankle_roll_on_its_own_link_carries_the_body_too(tmp_path):
+    """The G1's ankle roll sits on the sole's link, below the pitch: counted as carrying only the
+    foot, it got kp 1.9 N m/rad against the pitch's 1066."""
+    _, _, text = _propose(tmp_path, roll_link=True)
+    joints = yaml.safe_load(text)["actuators"]["joints"]
+    assert joints["lankle_x"]["kp"] > 0.3 * joints["lankle_y"]["kp"]
+
+
+def test_a_tall_robot_without_servos_stands_on_the_proposed_gains(tmp_path):
+    """kp = 7 N m/rad per kg of mass ignores the lever: a figure twice the size (3 m, 290 kg) sags
+    and falls 2.6 s into a still stand on such servos; gains from what each joint carries hold it."""
+    from humotion.retarget.verify import verify_robot
+
+    xml, cfg, text = _propose(tmp_path, scale=2.0)
+    (row,) = verify_robot(load_robot(xml, cfg), clips=("stand",))
+    assert row.figures["physics"] == "passed", row.failures
+    raw = yaml.safe_load(text)
+    mass = float(mujoco.MjModel.from_xml_path(str(xml)).body_subtreemass[0])
+    raw["actuators"] = {"default": {"kp": 7.0 * mass, "damping": 0.35 * mass, "force": 1.7 * mass}}
+    weak = tmp_path / "weak.yaml"
+    weak.write_text(yaml.safe_dump(raw))
+    (row,) = verify_robot(load_robot(xml, weak), clips=("stand",))
+    assert row.figures["physics"] == "failed" and any("fell" in what for what, _ in row.failures)
+
+
+def test_a_straight_zero_pose_gets_a_bent_knee_stand_with_the_com_over_the_soles(tmp_path):
+    xml, cfg, text = _propose(tmp_path)
+    raw = yaml.safe_load(text)
+    assert raw["reference_pose"]["lknee"] != 0 and 0.95 < raw["leg_reach"] < 0.99
+    robot = load_robot(xml, cfg)
+    d = _world(robot)
+    mujoco.mj_comPos(robot.model, d)
+    soles = np.mean([d.site(f"hm_{s}_sole").xpos for s in "lr"], axis=0)
+    com = d.subtree_com[robot.model.body(robot.config.root_body).id]
+    assert np.linalg.norm((com - soles)[:2]) < 0.01
+    for s in "lr":  # the knee ahead of the hip-ankle line, the soles level
+        hip, knee, ankle = (d.site(f"hm_{s}_{j}").xpos for j in ("hip", "knee", "ankle"))
+        assert knee[0] > (hip[0] + ankle[0]) / 2 + 0.02
+        assert np.allclose(d.site(f"hm_{s}_sole").xmat.reshape(3, 3), np.eye(3), atol=1e-3)
+
+
+def test_an_elbow_target_sits_on_the_forearm_line_not_on_the_servo_horn(tmp_path):
+    """The OP3's elbow link origin sits on its servo horn 19 mm off the forearm's line: a target
+    there made the arm twist to put the horn on the human's line (arms up 21 deg off, torque
+    2.4x). The target is where the elbow's axis passes the middle of the forearm."""
+    xml, cfg, _ = _propose(tmp_path, horn=0.02)
+    robot = load_robot(xml, cfg)
+    d = _world(robot)
+    m = robot.model
+    for s in "lr":
+        origin = d.xpos[m.body(f"{s}radius").id]
+        elbow, wrist = d.site(f"hm_{s}_elbow").xpos, d.site(f"hm_{s}_wrist").xpos
+        assert abs(origin[2] - elbow[2]) > 0.015  # off the horn ...
+        assert abs(elbow[2] - wrist[2]) < 1e-3  # ... onto the forearm's line
+        assert abs(elbow[2] - d.site(f"hm_{s}_shoulder").xpos[2]) < 1e-3
+
+
+def test_the_mjcfs_servo_speed_is_the_proposed_speed_limit(tmp_path):
+    """humo20.xml states its servos' 4.8 rad/s; a proposal planning at 10 failed the physics
+    check (2.1x the servo's speed) on arms up."""
+    _, _, text = _propose(tmp_path, servo_speed=4.8)
+    assert yaml.safe_load(text)["velocity_limits"] == {"default": 4.8}
+    _, _, text = _propose(tmp_path)
+    assert yaml.safe_load(text)["velocity_limits"] == {"default": 10.0}
 
 
 def test_the_proposed_feet_are_the_geoms_that_stand_on_the_floor(tmp_path):
@@ -124,3 +203,19 @@ def test_the_proposed_feet_are_the_geoms_that_stand_on_the_floor(tmp_path):
     assert {f.geoms for f in robot.config.feet} == {("l_foot_long", "l_foot_wide"), ("r_foot_long", "r_foot_wide")}
     metrics = Retargeter(robot)(stand_motion(30, 30.0)).metrics
     assert metrics.contact_coverage > 0.9
+
+
+def test_a_foot_whose_frame_tilts_from_its_flat_sole_is_held_on_a_walk(tmp_path):
+    """A dm_control CMU foot: its heel capsule pitched 8 deg in the foot body's frame, sphere toes
+    on a hinge. Laid flat, the foot body's frame tilts from the sole, and the IK's sole corners (a
+    box in the sole body's frame) never read as down on a level sole frame: with the sole on that
+    body, the CMU walks held their feet in 0.07 / 0.00 of the human's contact frames. The sole is
+    the body whose corners lie level, its frame on that body's axes; the walk's feet are held."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import load_verify_clips
+
+    xml, cfg, _ = _propose(tmp_path, feet="tilted")
+    robot = load_robot(xml, cfg)
+    (walk,) = load_verify_clips(("walk",))
+    metrics = Retargeter(robot)(walk).metrics
+    assert metrics.contact_coverage >= 0.8

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from humotion.retarget.targets import build_targets, frame_from_axes, orientation_rule, zero_pose_frames
+from humotion.retarget.targets import (build_targets, frame_from_axes, orientation_rule, reach_from_shoulder,
+                                      zero_pose_frames)
 
 from rt_helpers import standing
 
@@ -68,3 +69,26 @@ def test_limbs_are_scaled_by_the_bones_the_keys_give(humo20):
     from_frames = build_targets(p, mask, fps, humo20).scale_info["r_elbow"]
     assert from_keys == pytest.approx(stand, rel=1e-6)
     assert from_frames > 1.3 * stand
+
+
+def test_a_wrist_given_without_its_elbow_is_reached_from_the_shoulder():
+    """A key gives a raised wrist; the elbow (interpolated) still hangs by the side. Scaled
+    segment by segment (upper arm x1.0, forearm x0.5) the hand's target would sit 0.11 m above
+    the shoulder; from the shoulder, by the arm's length ratio, it is at arm's length, straight up,
+    and the elbow on the way to it."""
+    from humotion.motion.canonical import CANONICAL_INDEX as J
+
+    p = np.zeros((2, 21, 3))
+    p[:, J["l_shoulder"]] = [0, 0.2, 1.4]
+    p[:, J["l_elbow"]] = [0, 0.2, 1.1]   # hanging: 0.3 below the shoulder
+    p[:, J["l_wrist"]] = [0, 0.2, 1.9]   # given: 0.5 above the shoulder
+    pos = {"l_shoulder": np.tile([0, 0.1, 1.0], (2, 1)), "l_elbow": np.zeros((2, 3)), "l_wrist": np.zeros((2, 3))}
+    key_joints = np.zeros((2, 21), bool)
+    key_joints[1, J["l_wrist"]] = True
+    # robot upper arm 0.3 (scale 1.0 of a 0.3 human upper arm), forearm 0.125 (0.5 of 0.25)
+    reach_from_shoulder(pos, p, ("l_shoulder", "l_elbow", "l_wrist"), [0.3, 0.125],
+                        {"l_elbow": 1.0, "l_wrist": 0.5}, key_joints)
+    k = 0.425 / 0.55
+    np.testing.assert_allclose(pos["l_wrist"][1], [0, 0.1, 1.0 + k * 0.5])
+    np.testing.assert_allclose(pos["l_elbow"][1], [0, 0.1, 1.0 + 0.3 / 0.425 * k * 0.5])
+    np.testing.assert_allclose(pos["l_wrist"][0], 0.0)  # not a key that leaves the elbow out: untouched

@@ -10,8 +10,10 @@ from humotion.retarget.propose import propose_config
 from humotion.retarget.robots import load_robot, robot_config_path
 from humotion.retarget.verify import (
     CLIPS,
+    SOLE_AREA_MIN_M2,
     VERIFY_DIR,
     load_verify_clips,
+    sole_areas,
     standing_up,
     verify_robot,
 )
@@ -69,3 +71,27 @@ def test_a_robot_turned_on_its_side_fails_upright_and_names_frame(tmp_path):
     (row,) = verify_robot(robot, clips=("stand",))
     assert not row.passed and row.figures["tilt_deg"] > 80
     assert any("trunk" in what and "`frame:`" in change for what, change in row.failures)
+
+
+def test_ball_feet_fail_standing_in_one_line_that_says_why(tmp_path):
+    """Gymnasium's humanoid stands on two spheres: its CoM is outside the (zero-area) support
+    from t=0, whatever the config. The row says so, and that no config change helps."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup", feet="ball"))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    assert max(sole_areas(robot).values()) < SOLE_AREA_MIN_M2
+    (row,) = verify_robot(robot, clips=("stand",))
+    assert not row.passed
+    (what, change), = [f for f in row.failures if f[0].startswith("cannot stand")]
+    assert "both feet touch the floor at a point" in what and "no config change" in change
+
+
+def test_flat_feet_have_their_sole_area(tmp_path):
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup"))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    areas = sole_areas(load_robot(xml, cfg))
+    assert all(abs(a - 0.2 * 0.08) < 1e-3 for a in areas.values())  # the 200 x 80 mm foot boxes

@@ -86,3 +86,42 @@ def test_sim_robot_says_what_each_joint_torque_is_compared_against(tmp_path):
     assert limits["b"]["limit_nm"] == pytest.approx(30.0) and "motor" in limits["b"]["source"]
     assert limits["c"]["limit_nm"] == pytest.approx(1.7 * sim.total_mass)
     assert (sim.joint_actuator >= 0).all()
+
+
+def test_gravity_loads_are_mujocos_gravity_torques_plus_the_floor_under_the_soles():
+    """An arm joint carries its subtree: the torque is MuJoCo's gravity force on it (qfrc_bias at
+    rest, fixed base); a leg joint also the floor's push, half the weight up at its sole."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "retarget"))
+    from test_frames import humanoid_xml
+
+    from humotion.sim.actuators import gravity_loads
+
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup", free=False))
+    d = mujoco.MjData(m)
+    d.qpos[m.joint("lsho_x").qposadr[0]] = 0.4  # arm raised: a lever
+    d.qpos[m.joint("lknee").qposadr[0]] = 0.5
+    mujoco.mj_forward(m, d)
+    up = np.array([0.0, 0.0, 1.0])
+    soles = {m.body(f"{s}foot").id: d.xpos[m.body(f"{s}foot").id] + [0.05, 0.0, -0.065] for s in "lr"}
+    loads = gravity_loads(m, d, up, soles)
+    weight = 9.81 * m.body_subtreemass[m.body("hips").id] / 2
+    for name in ("lsho_x", "lelbow", "neck", "lknee", "lankle_y"):
+        j = m.joint(name).id
+        torque = -d.qfrc_bias[m.jnt_dofadr[j]]
+        if name in ("lknee", "lankle_y"):
+            foot = soles[m.body("lfoot").id]
+            torque += d.xaxis[j] @ np.cross(foot - d.xanchor[j], weight * up)
+        assert loads[name].torque == pytest.approx(torque, abs=1e-6), name
+    assert loads["lsho_x"].stiffness > 0 and loads["lknee"].stiffness > 10 * loads["lelbow"].stiffness
+
+
+def test_joint_force_limits_read_motors_and_servos_not_a_servos_position_range():
+    from humotion.sim.actuators import joint_force_limits
+
+    spec = mujoco.MjSpec.from_string(MOTORS.replace('name="already"', 'name="already" forcerange="-5 5" ctrlrange="-1 1"'))
+    # a: its motor's 1 x gear 80, and the servo's forcerange 5 x the default class's gear 30 (not
+    # its ctrlrange, a position); b: 1 x gear 30; c has no actuator
+    assert joint_force_limits(spec) == {"a": 80.0 + 5.0 * 30.0, "b": 30.0}

@@ -87,6 +87,21 @@ def test_a_robot_that_never_waves_is_unfaithful_and_the_plan_never_passed(wave):
     assert plan.safe and not plan.passed and plan.verdict == UNFAITHFUL
 
 
+def test_a_nearest_reachable_pose_far_from_its_key_does_not_stand_for_it(wave):
+    """A key solution that is nowhere near its key (the stand, for the wave's raised arm) must
+    not make a plan that holds it faithful: "nearest reachable" has a bound."""
+    robot, kf, partial, human, targets, frames, keys = wave
+    poor = keys.qpos.copy()
+    poor[1] = keys.qpos[0]
+    T = human.num_frames
+    idx = np.clip(np.searchsorted(frames, np.arange(T), side="right") - 1, 0, len(frames) - 1)
+    f = measure_fidelity(robot, _motion(robot, poor[idx], human.fps), human, partial.mask, poor, kf.duration,
+                         targets=targets)
+    assert f.faithful is False
+    beyond = [r for r in f.reasons if r.startswith("key 1 (1.00 s) right arm") and "cannot make this key" in r]
+    assert beyond, f.reasons
+
+
 def test_a_slowed_plan_past_the_allowed_stretch_is_unfaithful(wave):
     robot, kf, partial, human, targets, frames, keys = wave
     T = human.num_frames
