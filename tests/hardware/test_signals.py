@@ -50,7 +50,9 @@ def test_a_signal_from_outside_stops_the_stream_safely(servo_map, tmp_path, sig)
         torque = {i: v.torque_on for i, v in bus.servos.items()}
         last = bus.instructions()[-1]
     assert proc.returncode == 128 + sig, err
-    assert not any(torque.values()), torque
+    # Once in CI (SIGTERM, a loaded machine) the servos kept their torque; not reproduced since:
+    # the report's end action and the child's stderr say what the stop did.
+    assert not any(torque.values()), (torque, report.read_text() if report.exists() else "no report", err)
     assert last.servo_id == P.BROADCAST_ID and last.params == bytes([64, 0, 0])  # the broadcast torque off
     data = json.loads(report.read_text())
     assert data["stopped_reason"] == "interrupted" and data["stop_signal"] == sig.name and data["cycles"] >= 30
