@@ -177,7 +177,7 @@ class IkSolver:
                     if (self.model.geom(g).name or "").startswith(f"{SUPPORT_POINT}{f.side}_")]
                    for f in robot.config.feet]
         self._support = SupportLimit(self.model, robot.config.root_body, bearing, margin=o.support_margin)
-        self.centre_task = SupportCentreTask(self._support, o.balance_weight if o.playback else 0.0)
+        self.centre_task = SupportCentreTask(self._support, self._centre_cost(None))
         foot_geoms = [[g for n in f.geoms for g in collision_geoms(self.model, n)] for f in robot.config.feet]
         lim = self._collision_limit
         if lim is not None:
@@ -294,7 +294,7 @@ class IkSolver:
             weights = np.broadcast_to(self.options.reference_weight if reference_weight is None else reference_weight, T)
         centre = self.centre_task
         centre.target = None
-        centre.cost[:] = (o.com_path_weight if com_path is not None else o.balance_weight) if o.playback else 0.0
+        centre.cost[:] = self._centre_cost(com_path)
         conf.update(start)
         limits = self.limits(targets, fps)
 
@@ -386,8 +386,14 @@ class IkSolver:
                     pin[s] = hold[s] = None
             qpos[t] = conf.q
         centre.target = None
-        centre.cost[:] = o.balance_weight if o.playback else 0.0
+        centre.cost[:] = self._centre_cost(None)
         return qpos, pinned
+
+    def _centre_cost(self, com_path) -> float:
+        """The CoM centring cost: toward ``com_path`` when given, else the centre of the feet;
+        0 unless the motion is for playback."""
+        o = self.options
+        return (o.com_path_weight if com_path is not None else o.balance_weight) if o.playback else 0.0
 
     def tasks(self, task: StackedFrameTask) -> list:
         """The tasks of one solve: the stacked frame task and, in playback, the CoM centring."""

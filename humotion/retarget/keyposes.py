@@ -184,7 +184,6 @@ class KeyPoseSolver:
         self.mirror = mirror_map(self.model)
         self.arms = arm_qadr(ik.robot)
         self._library: dict[str, np.ndarray] = {}
-        self.given: np.ndarray | None = None  # (T, 21) the joints each key gives, during solve()
 
     # -- seeds ---------------------------------------------------------------------------------
 
@@ -210,11 +209,12 @@ class KeyPoseSolver:
 
     # -- solving -------------------------------------------------------------------------------
 
-    def solve_from(self, targets, t: int, seed: np.ndarray) -> tuple[np.ndarray, float]:
+    def solve_from(self, targets, t: int, seed: np.ndarray,
+                   given: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         """The static IK solution of frame ``t`` of ``targets`` from ``seed`` (nq,) and its
         task residual without the posture term (inf when it ends in self-collision)."""
         ik = self.ik
-        task = self._task(targets, t)
+        task = self._task(targets, t, given)
         conf = ik.configuration
         conf.update(self._placed(seed, targets, t))
         # In playback the weight stays over the feet the key stands on: the IK's CoM centring
@@ -262,14 +262,14 @@ class KeyPoseSolver:
             KeyPoses.
         """
         frames = np.asarray(frames, int)
-        self.given = None if given is None else np.asarray(given, bool)
+        given = None if given is None else np.asarray(given, bool)
         stand = self.ik.posture_q
         qs, seeds, residuals, alternatives = [], [], [], []
         prev = None
         use_hint = hint is not None and np.array_equal(hint.frames, frames)
         for k, t in enumerate(frames):
             if use_hint:
-                q, r = self.solve_from(targets, int(t), hint.qpos[k])
+                q, r = self.solve_from(targets, int(t), hint.qpos[k], None if given is None else given[t])
                 qs.append(q)
                 residuals.append(r)
                 seeds.append(f"hint ({hint.seeds[k]})")
@@ -282,7 +282,8 @@ class KeyPoseSolver:
             if human is not None:
                 name, q_lib = self._nearest_library(human[t])
                 cands.append((f"library pose {name}", q_lib))
-            solved = [(name, *self.solve_from(targets, int(t), seed)) for name, seed in cands]
+            key_given = None if given is None else given[t]
+            solved = [(name, *self.solve_from(targets, int(t), seed, key_given)) for name, seed in cands]
             ranked = self._ranked(solved, stand if prev is None else prev, from_key=prev is not None)
             name, q, r = ranked[0]
             alternatives.append(ranked)
@@ -292,7 +293,6 @@ class KeyPoseSolver:
             prev = q
         if alternatives:
             self._clear_ways(qs, seeds, residuals, alternatives)
-        self.given = None
         return KeyPoses(frames, np.array(qs).reshape(len(frames), self.model.nq), seeds, np.array(residuals))
 
     def _clear_ways(self, qs: list, seeds: list, residuals: list, alternatives: list) -> None:
@@ -326,8 +326,7 @@ class KeyPoseSolver:
         qadr = self.ik.hinge_qadr
         near.sort(key=lambda s: float(np.sum((s[1][qadr] - previous[qadr]) ** 2)))
         if from_key:
-            clear = [s for s in near if self.way_clear(previous, s[1])]
-            near = clear + [s for s in near if not any(s is c for c in clear)]
+            near.sort(key=lambda s: not self.way_clear(previous, s[1]))  # stable: nearest first within each
         return near
 
     def way_clear(self, q0: np.ndarray, q1: np.ndarray, steps: int = 16) -> bool:
@@ -359,16 +358,16 @@ class KeyPoseSolver:
         name = names[int(np.argmin([float(np.sum((dirs(pose(n)) - d) ** 2)) for n in names]))]
         return name, self.library_solution(name)
 
-    def _task(self, targets, t: int):
+    def _task(self, targets, t: int, given: np.ndarray | None = None):
         """The IK's stacked task set to frame ``t``: planted feet weigh as much as pins; in a
         limb the key gives only in part (a wrist), the joints it leaves out weigh
-        :data:`UNGIVEN_WEIGHT` (:attr:`given`)."""
+        :data:`UNGIVEN_WEIGHT` (``given``: (21,) the joints the key gives; None: all weigh as set)."""
         ik = self.ik
         task = ik.stacked_task(targets)
         for k, fr in enumerate(targets.frames):
             task.pos_target[k] = fr.pose[t, 4:]
             task.rot_target[k] = _rot(fr.pose[t, :4])
-            if self.given is not None and _left_out(fr.joint, self.given[t]):
+            if given is not None and _left_out(fr.joint, given):
                 task.cost[k] *= UNGIVEN_WEIGHT
         K = len(targets.frames)
         for s, k in enumerate((K - 2, K - 1)):

@@ -50,15 +50,18 @@ def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
         for g in geoms:
             by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
         for bid, gs in by_body.items():
-            lo, hi = body_frame_aabb(model, gs)
             body = bodies[model.body(bid).name]
-            for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
-                body.add_geom(name=f"{SOLE_CORNER}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                              size=[1e-4, 0, 0], pos=[x, y, lo[2]], contype=2, conaffinity=2, mass=0, group=5)
-            lo, hi = _bearing_box(model, gs)
-            for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
-                body.add_geom(name=f"{SUPPORT_POINT}{foot.side}_{bid}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                              size=[1e-4, 0, 0], pos=[x, y, lo[2]], contype=0, conaffinity=0, mass=0, group=5)
+            _add_corner_spheres(body, f"{SOLE_CORNER}{foot.side}_{bid}", *body_frame_aabb(model, gs), collides=True)
+            _add_corner_spheres(body, f"{SUPPORT_POINT}{foot.side}_{bid}", *_bearing_box(model, gs), collides=False)
+
+
+def _add_corner_spheres(body, name: str, lo: np.ndarray, hi: np.ndarray, collides: bool) -> None:
+    """Four tiny massless spheres ``name_0..3`` at the lower corners of the box ``lo``..``hi``
+    (body frame); ``collides``: seen by the floor limit (contype 2), else by nothing."""
+    kind = 2 if collides else 0
+    for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
+        body.add_geom(name=f"{name}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-4, 0, 0],
+                      pos=[x, y, lo[2]], contype=kind, conaffinity=kind, mass=0, group=5)
 
 
 def _bearing_box(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
