@@ -13,6 +13,7 @@ same process, and the `robot-config --verify` outcome on the proposal (:mod:`hum
 
     pip download --no-deps dm-control gymnasium -d /work/tmp/pkgs   # then unzip the wheels there
     python benchmarks/robot_onboarding.py [--pkgs /work/tmp/pkgs] [--frames 300] [--repeat 3] [--no-verify]
+    python benchmarks/robot_onboarding.py --robots dmc_humanoid   # one row (and its bundled baseline)
 
 Targets (issue #14): zero edits, trunk within 10 deg of the human's, wave hand error <= 60 mm,
 throughput within 2x of the bundled robot of similar DoF, `--verify` passing.
@@ -91,7 +92,12 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="frames/s: the fastest of this many passes over the clips")
     ap.add_argument("--no-verify", dest="verify", action="store_false",
                     help="skip `robot-config --verify` on each proposal (its column then says `not run`)")
+    ap.add_argument("--robots", default=None,
+                    help=("comma-separated robots to run (default all): " + ", ".join(PYPI_MODELS)
+                          + ", humo20, op3, g1 (a bundled name is its proposal); only the bundled baselines "
+                          "these rows compare with are run"))
     args = ap.parse_args(argv)
+    chosen = None if args.robots is None else set(args.robots.split(","))
     root = shared_root()
     if root is None:
         print("../shared absent: no clips to retarget")
@@ -106,10 +112,13 @@ def main(argv=None) -> int:
         print(f"skipped {k}: {models[k]} absent (pip download --no-deps dm-control gymnasium; unzip)")
     models = {k: p for k, p in models.items() if p.exists()}
     bundled = bundled_mjcfs()
-    baselines = {name: run_robot(load_robot(name), motions, args.repeat) for name in bundled}
+    dofs = {name: len(load_robot(name).joint_names) for name in bundled}
+    baselines: dict[str, dict] = {}
     rows = []
     tmp = Path(tempfile.mkdtemp(prefix="onboarding-"))
     for name, mjcf in [*models.items(), *((f"{k} (proposed)", v) for k, v in bundled.items())]:
+        if chosen is not None and name.split()[0] not in chosen:
+            continue
         row = {"robot": name}
         try:
             text = propose_config(mjcf)
@@ -120,7 +129,9 @@ def main(argv=None) -> int:
             bend = re.search(r"^# knees bent ([0-9.]+) rad", text, re.MULTILINE)
             row["reference"] = (f"knees {bend.group(1)}" if bend else "yes") if "\nreference_pose:" in text else "no"
             res = run_robot(robot, motions, args.repeat)
-            base = min(baselines, key=lambda b: abs(baselines[b]["dof"] - res["dof"]))
+            base = min(dofs, key=lambda b: abs(dofs[b] - res["dof"]))
+            if base not in baselines:  # run in the same process as the rows it is compared with
+                baselines[base] = run_robot(load_robot(base), motions, args.repeat)
             row.update(res, base=base, ratio=res["fps"] / baselines[base]["fps"])
             if args.verify:
                 checked = verify_robot(robot)

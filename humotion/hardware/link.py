@@ -13,6 +13,7 @@ does the radians, the limits and the timing. Both links share one small interfac
                                 read of Hardware Error Status, so a servo fault surfaces in
                                 the cycle it happens.
     set_rate(hz)                the control rate, which sets the status timeout
+    safe_stop(on_end) -> StopOutcome  hold, or torque off confirmed servo by servo
 
 Every communication fault raises :class:`~humotion.errors.HardwareError` with a message naming
 the servo, its joint and what went wrong. The replies to a SYNC_READ / BULK_READ are taken in
@@ -20,6 +21,13 @@ whatever order they arrive and matched by ID (the SDK's ``readRx`` waits for one
 any other, so one late reply used to be blamed on the next servo). The status timeout is
 :func:`status_timeout_ms`: two control periods, or what the replies' wire time and the
 adapter latency need if that is more, so a missing reply is found within two cycles.
+
+The safe stop (:meth:`ServoLink.safe_stop`) first waits out an exchange it cut short (a stop
+signal or a fault in the middle of a read): the bus is half duplex, and a torque off sent
+while servos are still answering collides with their replies and is lost. It then sends one
+broadcast torque off and reads every servo's Torque Enable back, one by one, sending the
+torque off again (broadcast and addressed) to any servo that did not confirm, up to
+``STOP_ROUNDS`` rounds; the outcome names each servo whose torque state it could not confirm.
 """
 
 from __future__ import annotations
@@ -31,7 +39,8 @@ import struct
 import sys
 import termios
 import time
-from dataclasses import replace
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 
 import dynamixel_sdk as sdk
 from dynamixel_sdk.protocol2_packet_handler import PKT_ERROR, PKT_ID, PKT_PARAMETER0
@@ -42,6 +51,31 @@ from humotion.hardware.control_table import OPERATING_MODES, XM430_W350
 from humotion.hardware.servo_map import ServoMap
 
 T = XM430_W350  # every supported model shares these addresses
+# Rounds of (torque off, read Torque Enable back) the safe stop tries per servo before it
+# reports that servo's torque state as unconfirmed.
+STOP_ROUNDS = 3
+STILL_ON = "still on"  # a servo's torque state read back as 1
+
+
+@dataclass
+class StopOutcome:
+    """What a safe stop did.
+
+    Attributes:
+        action: one line for the report's ``end_action``: "holding the last goal", "torque
+            off (read back from all N servos)", "torque off sent; torque state unconfirmed
+            for ..." and the like.
+        torque: {servo id: "off" or why it is not known to be off}, read back after a torque
+            off; None where nothing was read back (hold, a dry run, no port).
+    """
+
+    action: str
+    torque: dict[int, str] | None = None
+
+    @property
+    def unconfirmed(self) -> list[int]:
+        """IDs whose torque was to go off and was not read back off."""
+        return [i for i, state in (self.torque or {}).items() if state != "off"]
 
 
 class Link:
@@ -85,19 +119,35 @@ class Link:
     def set_rate(self, rate_hz: float) -> None:
         """The control rate the link is driven at (a real link derives its timeout from it)."""
 
-    def safe_stop(self, on_end: str) -> str:
-        """End the stream: ``"torque_off"`` (broadcast, needs no reply) or ``"hold"``.
+    def settle(self) -> None:
+        """Before a stop: wait out an exchange that was cut short (nothing to wait for here)."""
 
-        Returns a note of what was done; never raises (it runs on the error path)."""
+    def confirm_torque_off(self) -> dict[int, str] | None:
+        """After the broadcast torque off: {id: "off" or why not}, or None where there are no
+        servos to read back (a dry run)."""
+        return None
+
+    def safe_stop(self, on_end: str, on_sent=None) -> StopOutcome:
+        """End the stream: ``"hold"`` (nothing sent: every servo keeps its last goal) or
+        ``"torque_off"``: :meth:`settle`, one broadcast torque off, :meth:`confirm_torque_off`.
+        ``on_sent()`` is called the moment the stop is on the wire (for hold: decided).
+
+        Returns a :class:`StopOutcome`; never raises (it runs on the error path)."""
         if not self.is_open:
-            return "nothing sent (the port never opened)"
+            _call(on_sent)
+            return StopOutcome("nothing sent (the port never opened)")
+        self.settle()
         if on_end == "hold":
-            return "holding the last goal"
+            _call(on_sent)
+            return StopOutcome("holding the last goal")
         try:
             self.torque_off(broadcast=True)
-            return "torque off"
+            failed = None
         except Exception as e:  # the bus itself may be what failed
-            return f"torque off failed: {e}"
+            failed = str(e)
+        _call(on_sent)
+        torque = self.confirm_torque_off()
+        return StopOutcome(_stop_note(torque, self.servo_map, failed), torque)
 
     @property
     def is_open(self) -> bool:
@@ -125,6 +175,23 @@ class Link:
     def physical_cycle_time(self) -> float:
         """Seconds the cycle's bytes take at the baud rate: bytes x 10 bits / baud."""
         return self.cycle_bytes() * 10.0 / self.servo_map.baudrate
+
+
+def _call(fn) -> None:
+    if fn is not None:
+        fn()
+
+
+def _stop_note(torque: dict[int, str] | None, servo_map: ServoMap, failed: str | None) -> str:
+    """The end action of a torque-off stop, from what was read back (None: nothing was)."""
+    sent = f"torque off failed: {failed}" if failed else "torque off"
+    if torque is None:
+        return sent
+    bad = [i for i, state in torque.items() if state != "off"]
+    if not bad:
+        return f"{sent} (read back from all {len(torque)} servos)"
+    which = "; ".join(f"{servo_map.label(i)}: {torque[i]}" for i in bad)
+    return f"{sent}; torque state unconfirmed for {len(bad)} of {len(torque)} servos: {which}"
 
 
 def status_timeout_ms(reply_bytes: int, baudrate: int, latency_ms: float, period_ms: float,
@@ -166,6 +233,7 @@ class _PortHandler(sdk.PortHandler):
         self.period_ms = period_ms
         self.cycles = cycles
         self.poll_s = poll_s
+        self.replies_until_ms: float | None = None  # ms: an exchange in progress may get replies until then
 
     def setupPort(self, cflag_baud):  # noqa: N802 (SDK name)
         """A device path as the SDK opens it; a socket URL of the virtual bus
@@ -197,6 +265,17 @@ class _PortHandler(sdk.PortHandler):
                                                 self.cycles)
         self.last_timeout_ms = self.packet_timeout  # the SDK zeroes packet_timeout when it expires
         self._last_look = self.packet_start_time
+        self.replies_until_ms = self.packet_start_time + self.packet_timeout  # cleared when the exchange is done
+
+    def settle(self) -> None:
+        """Before a stop: wait out an exchange that was cut short (its replies may still be on
+        the half-duplex bus, where a new instruction would collide with them), discarding
+        what arrives, then empty the input and free the port."""
+        while self.replies_until_ms is not None and self.getCurrentTime() < self.replies_until_ms:
+            self.readPort(4096)  # waits up to poll_s when nothing comes
+        self.replies_until_ms = None
+        self.clearPort()
+        self.is_using = False  # the cut-short SDK call never released it
 
     def isPacketTimeout(self):  # noqa: N802 (SDK name)
         now = self.getCurrentTime()
@@ -380,6 +459,18 @@ class ServoLink(Link):
             raise HardwareError("the link is not open")
         return self.port
 
+    @contextmanager
+    def _exchange(self, reply_bytes: int):
+        """One request and up to ``reply_bytes`` of replies. If the body does not finish (a
+        stop signal, a fault in mid-read), the port keeps the time its replies may still come
+        until, for the safe stop to wait out (:meth:`_PortHandler.settle`)."""
+        port = self._require_open()
+        # Noted before the request goes out: Python runs a signal's handler as the write
+        # returns, so the stop can begin before the SDK has set the reply timeout.
+        port.replies_until_ms = port.getCurrentTime() + self.status_timeout_ms(reply_bytes)
+        yield port
+        port.replies_until_ms = None
+
     # -- faults ------------------------------------------------------------------------
     def _comm_fault(self, servo_id: int, result: int, what: str, missing=()) -> HardwareError:
         label = self.servo_map.label(servo_id)
@@ -401,14 +492,16 @@ class ServoLink(Link):
 
     def _hardware_fault(self, servo_id: int) -> HardwareError:
         """Read Hardware Error Status of a servo whose status had the alert bit."""
-        value, result, _ = self.ph.read1ByteTxRx(self.port, servo_id, T["hardware_error_status"].address)
+        with self._exchange(12) as port:
+            value, result, _ = self.ph.read1ByteTxRx(port, servo_id, T["hardware_error_status"].address)
         detail = P.describe_hardware_error(value) if result == sdk.COMM_SUCCESS else "status unreadable"
         return HardwareError(f"{self.servo_map.label(servo_id)} reports a hardware error: {detail}")
 
     def _write(self, servo_id: int, name: str, value: int) -> None:
         reg = T[name]
         fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[reg.size]
-        result, error = fn(self._require_open(), servo_id, reg.address, int(value) & ((1 << 8 * reg.size) - 1))
+        with self._exchange(11) as port:
+            result, error = fn(port, servo_id, reg.address, int(value) & ((1 << 8 * reg.size) - 1))
         self.bytes_sent += 12 + reg.size
         self.bytes_received += 11
         if result != sdk.COMM_SUCCESS:
@@ -418,7 +511,8 @@ class ServoLink(Link):
     def _read(self, servo_id: int, name: str) -> int:
         reg = T[name]
         fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}[reg.size]
-        value, result, error = fn(self._require_open(), servo_id, reg.address)
+        with self._exchange(11 + reg.size) as port:
+            value, result, error = fn(port, servo_id, reg.address)
         self.bytes_sent += 14
         self.bytes_received += 11 + reg.size
         if result != sdk.COMM_SUCCESS:
@@ -431,10 +525,10 @@ class ServoLink(Link):
     # -- interface -----------------------------------------------------------------------
     def identify(self) -> dict[int, int]:
         """Ping every mapped servo and check its model number. Returns {id: model_number}."""
-        port = self._require_open()
         found = {}
         for s in self.servo_map.servos:
-            model_number, result, error = self.ph.ping(port, s.id)
+            with self._exchange(14) as port:
+                model_number, result, error = self.ph.ping(port, s.id)
             self.bytes_sent += 10
             self.bytes_received += 14
             if result != sdk.COMM_SUCCESS:
@@ -454,8 +548,9 @@ class ServoLink(Link):
         addr = T["hardware_error_status"].address
         for i in self.servo_map.ids:
             bulk.addParam(i, addr, 1)
-        bulk.txPacket()
-        statuses = self._receive_statuses(self.servo_map.ids, 1, "to the hardware-error bulk read")
+        with self._exchange(12 * len(self.servo_map.ids)):
+            bulk.txPacket()
+            statuses = self._receive_statuses(self.servo_map.ids, 1, "to the hardware-error bulk read")
         for i in self.servo_map.ids:
             data, _ = statuses[i]
             if data and data[0]:
@@ -494,12 +589,9 @@ class ServoLink(Link):
 
     def torque_off(self, broadcast: bool = False) -> None:
         """Torque off every servo: one by one with confirmation, or one broadcast WRITE that
-        needs no reply (used on the error path, where a servo may be gone)."""
+        needs no reply (the safe stop's first step, where a servo may be gone)."""
         port = self._require_open()
         if broadcast:
-            # An interrupted SDK transaction (Ctrl-C, a fault mid-read) leaves the port marked
-            # busy; it is abandoned, so free the port for the stop.
-            port.is_using = False
             result = self.ph.write1ByteTxOnly(port, P.BROADCAST_ID, T["torque_enable"].address, 0)
             self.bytes_sent += 13
             if result != sdk.COMM_SUCCESS:
@@ -508,6 +600,57 @@ class ServoLink(Link):
             return
         for s in self.servo_map.servos:
             self._write(s.id, "torque_enable", 0)
+
+    def settle(self) -> None:
+        """Wait out an exchange the stop cut short (:meth:`_PortHandler.settle`)."""
+        if self.port is not None:
+            try:
+                self.port.settle()
+            except OSError:  # a port that fails here fails the broadcast too, which says so
+                pass
+
+    def confirm_torque_off(self) -> dict[int, str]:
+        """Read every servo's Torque Enable back, one by one; a servo that is not read back
+        off gets the torque off again (broadcast, then addressed) and is read again, up to
+        ``STOP_ROUNDS`` rounds. Returns {id: "off" or why not}."""
+        state = {i: "not read" for i in self.servo_map.ids}
+        for attempt in range(STOP_ROUNDS):
+            pending = [i for i, s in state.items() if s != "off"]
+            if not pending:
+                break
+            if attempt:
+                self._resend_torque_off([i for i in pending if state[i] == STILL_ON])
+            for i in pending:
+                state[i] = self._torque_state(i)
+        return state
+
+    def _torque_state(self, servo_id: int) -> str:
+        """"off", or why this servo's torque is not known to be off. The status error byte is
+        not held against it: a servo with a hardware error has switched its own torque off."""
+        try:
+            with self._exchange(12) as port:
+                value, result, _ = self.ph.read1ByteTxRx(port, servo_id, T["torque_enable"].address)
+        except (OSError, HardwareError) as e:
+            return f"not read back ({e})"
+        self.bytes_sent += 14
+        self.bytes_received += 12
+        if result == sdk.COMM_RX_TIMEOUT:
+            return f"no status packet (timeout after {self.port.last_timeout_ms:.1f} ms)"
+        if result != sdk.COMM_SUCCESS:
+            return f"not read back ({self.ph.getTxRxResult(result)})"
+        return "off" if value == 0 else STILL_ON
+
+    def _resend_torque_off(self, ids) -> None:
+        """The torque off again: one broadcast, then to each of ``ids`` (servos that answered
+        "still on") on its own; its status packet is not needed: the read back decides."""
+        try:
+            self.torque_off(broadcast=True)
+            for i in ids:
+                with self._exchange(11) as port:
+                    self.ph.write1ByteTxRx(port, i, T["torque_enable"].address, 0)
+                self.bytes_sent += 13
+        except (OSError, HardwareError):  # the read back that follows says what is known
+            pass
 
     def write_goals(self, goals: dict[int, int]) -> None:
         for i, ticks in goals.items():
@@ -519,13 +662,13 @@ class ServoLink(Link):
             raise HardwareError(f"SYNC_WRITE of goal positions failed: {self.ph.getTxRxResult(result)}")
 
     def read_present(self) -> dict[int, int]:
-        self._require_open()
-        result = self._sync_read.txPacket()
         ids = self.servo_map.ids
-        self.bytes_sent += 14 + len(ids)
-        if result != sdk.COMM_SUCCESS:
-            raise HardwareError(f"SYNC_READ of present positions failed: {self.ph.getTxRxResult(result)}")
-        statuses = self._receive_statuses(ids, 4, "to the present-position sync read")
+        with self._exchange(15 * len(ids)):
+            result = self._sync_read.txPacket()
+            self.bytes_sent += 14 + len(ids)
+            if result != sdk.COMM_SUCCESS:
+                raise HardwareError(f"SYNC_READ of present positions failed: {self.ph.getTxRxResult(result)}")
+            statuses = self._receive_statuses(ids, 4, "to the present-position sync read")
         self.bytes_received += 15 * len(ids)
         out, alerted = {}, []
         for i in ids:

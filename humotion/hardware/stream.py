@@ -20,10 +20,13 @@ schedule instead, so the approach is never cut short.
 Safety: every goal passes :class:`~humotion.hardware.safety.GoalLimiter` (limits, per-cycle
 speed cap). On a communication fault (timeout, CRC error, missing servo, hardware error) the
 loop sends no further goal: the very next bus action is the safe stop (hold: nothing more is
-sent, each servo keeps the last goal it got; torque_off: one broadcast torque off), and
+sent, each servo keeps the last goal it got; torque_off: one broadcast torque off, then every
+servo's Torque Enable read back, :meth:`~humotion.hardware.link.Link.safe_stop`), and
 :class:`~humotion.errors.HardwareError` is raised with the report attached as ``err.report``.
 SIGINT, SIGTERM and SIGHUP (:mod:`humotion.hardware.signals`) do the same and re-raise
-KeyboardInterrupt (with ``.report``, whose ``stop_signal`` names the signal).
+KeyboardInterrupt (with ``.report``, whose ``stop_signal`` names the signal). A torque off
+that cannot be confirmed on every servo is said so in ``end_action`` and ``torque_state``, and
+a run that had otherwise ended well is then a fault (``fault_phase`` "after streaming").
 
 A run that completes but falls below ``min_rate_fraction`` of the asked rate, or skips more
 than ``max_skipped_fraction`` of its motion cycles, is ``"degraded"``, not ``"completed"``.
@@ -90,7 +93,13 @@ class StreamReport:
     the start checks; else ``"approach"``, ``"settle"`` or ``"motion"``) and ``fault_cycle``
     the 0-based number, in executed order, of the cycle it happened in (None before
     streaming; it equals ``cycles``, the cycles that completed); ``fault_to_stop_ms`` runs from
-    that cycle's start to the stop, so it holds the status timeout.
+    that cycle's start to the stop going out, so it holds the status timeout. ``fault_phase``
+    is ``"after streaming"`` (``fault_cycle`` None) when only the end's torque off failed to
+    be confirmed.
+
+    ``end_action`` says what the stop did; ``torque_state`` ({joint: "off" or why it is not
+    known to be off}) what each servo's Torque Enable read back after a torque off (None
+    where nothing was read back: hold, a dry run).
 
     ``goals_clamped`` counts goal values the limits changed (``targets_outside_limits``: the
     motion's samples outside them, known before the first cycle, worst in
@@ -136,6 +145,7 @@ class StreamReport:
     targets_outside_worst: str | None = None
     status_timeout_ms: float | None = None
     end_action: str = ""
+    torque_state: dict | None = None
     realtime: bool = False
     unmapped_joints: list = field(default_factory=list)
 
@@ -380,12 +390,14 @@ def stream_motion(
             error = e
         finally:
             stops.disarm()  # a second signal must not cut the stop short
-            report.end_action = link.safe_stop(on_end)
+            sent_at = []
+            outcome = link.safe_stop(on_end, on_sent=lambda: sent_at.append(clock.now()))
             if report.stopped_reason == "fault":
                 report.fault_cycle = cycle.index
                 report.fault_phase = "before streaming" if cycle.index is None else PHASE_NAMES[cycle.phase]
                 if cycle.start is not None:
-                    report.fault_to_stop_ms = (clock.now() - cycle.start) * 1e3
+                    report.fault_to_stop_ms = (sent_at[0] - cycle.start) * 1e3
+            error = _record_stop(report, outcome, link.servo_map, error)
             cleanup()
             if report.realtime:
                 restore_normal_priority()
@@ -399,6 +411,19 @@ def stream_motion(
         error.report = report
         raise error
     return report
+
+
+def _record_stop(report: StreamReport, outcome, servo_map: ServoMap, error):
+    """Put the stop's outcome in the report. A torque off not confirmed on every servo makes a
+    run that had ended well a fault: returns the error to raise (``error`` if there was one)."""
+    report.end_action = outcome.action
+    if outcome.torque is not None:
+        report.torque_state = {servo_map.by_id(i).joint: state for i, state in outcome.torque.items()}
+    if not outcome.unconfirmed or error is not None:
+        return error
+    report.stopped_reason, report.fault = "fault", f"torque state unconfirmed after the stop: {outcome.action}"
+    report.fault_phase = "after streaming"
+    return HardwareError(report.fault)
 
 
 @dataclass

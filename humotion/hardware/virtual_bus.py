@@ -11,16 +11,21 @@ bits, alert bit when Hardware Error Status is set).
 
 Wire timing: replies are not sent before the bus could have carried them, i.e. after the
 instruction's and the replies' bytes x 10 bits / baud plus each servo's Return Delay Time,
-so the bus time a client measures is at least the physical one. ``latency_ms`` models the USB
-adapter: an FTDI chip holds received bytes until its latency timer runs out, and hands them
-over in USB packets, so the replies to one instruction reach the host together, that much
-after the last one was on the wire (a reply an injected fault delays comes on its own).
+so the bus time a client measures is at least the physical one. The bus is half duplex, as
+a real Dynamixel chain is: an instruction that reaches it while servos are still sending
+status packets collides with them and is lost (not executed; recorded in
+:attr:`VirtualServoBus.collided`), as a torque off sent by a host that gave up on a read would
+be on a real chain. ``latency_ms`` models the USB adapter: an FTDI chip holds received bytes
+until its latency timer runs out, and hands them over in USB packets, so the replies to one
+instruction reach the host together, that much after the last one was on the wire (a reply an
+injected fault delays comes on its own).
 
 Fault injection (each counts the servo's replies: ``after`` replies pass, then ``count`` are
 hit): :meth:`drop_reply`, :meth:`corrupt_reply`, :meth:`delay_reply`, :meth:`remove_servo`
 (the servo stops answering for good) and :meth:`set_hardware_error` (Hardware Error Status
 bits set, torque off, alert bit in every later status). Every instruction packet received is
-recorded in :attr:`VirtualServoBus.packets`.
+recorded in :attr:`VirtualServoBus.packets`; :meth:`VirtualServoBus.on_instruction` runs an
+action the moment a given instruction arrives (a test's stop signal in mid-read).
 
 Use::
 
@@ -80,7 +85,8 @@ class VirtualServoBus:
         ids: servo IDs on the chain.
         baudrate: bit/s used for the wire timing.
         wire_timing: delay replies by their physical bus time (see module docstring).
-        record: keep every received instruction packet in :attr:`packets`.
+        record: keep every received instruction packet in :attr:`packets` (and those lost
+            in a collision in :attr:`collided`).
         positions: optional {id: ticks} start positions (default 2048).
         latency_ms: the USB adapter's latency timer: every reply reaches the host this much
             after its last byte was on the wire (a U2D2 set to 1 ms, as the OP3 runs it: 1.0).
@@ -128,6 +134,11 @@ class VirtualServoBus:
         self._out: list[tuple[float, int, bytes]] = []  # heap of (due, seq, bytes)
         self._seq = 0
         self._bus_free_at = 0.0
+        self._replies_until = 0.0  # when the last status packet now on the wire ends (half duplex)
+        self.collided: list[P.Packet] = []
+        self._hooks: list[list] = []  # [instruction name, servo id or None, arrivals to let pass, action]
+        self._peer_gone = False  # the client closed while we were writing to it
+        self._client_gone = threading.Event()
         self._master = self._slave = None  # pty fds; with a socket, _master is the client's
         self._listen: socket.socket | None = None
         self._socket_dir: str | None = None  # the unix socket's private folder
@@ -210,6 +221,8 @@ class VirtualServoBus:
         if self._conn is not None:
             self._conn.close()
         self._conn, self._master = conn, conn.fileno()
+        self._peer_gone = False
+        self._client_gone.clear()
 
     def serve_forever(self, watch_fd: int | None = None) -> None:
         """Serve in the calling thread until :meth:`stop`, a signal, or end of file on
@@ -246,24 +259,29 @@ class VirtualServoBus:
             self.error = e
 
     def _read_client(self) -> None:
-        try:
-            data = os.read(self._master, 65536)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError:
-            if self._conn is not None:  # a reset socket: the client is gone
+        # Read and handle under the lock, so wait_idle never sees bytes that have left the
+        # socket but are not yet counted.
+        with self._lock:
+            try:
+                data = os.read(self._master, 65536)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                data = None
+                if self._conn is not None:  # a reset socket: the client is gone
+                    self._drop_client()
+            if data:
+                self._receive(data)
+            elif data is not None and self._conn is not None:  # the socket client closed
                 self._drop_client()
-            else:  # pty EIO: no client has the slave open right now
-                time.sleep(0.001)
-            return
-        if data:
-            self._receive(data)
-        elif self._conn is not None:  # the socket client closed
-            self._drop_client()
+        if data is None and self._conn is None:  # pty EIO: no client has the slave open right now
+            time.sleep(0.001)
 
     def _drop_client(self) -> None:
         self._conn.close()
         self._conn = self._master = None
+        self._peer_gone = False
+        self._client_gone.set()
 
     def _flush_due(self) -> float:
         """Write every reply whose time has come; returns the wait in seconds until the next
@@ -289,7 +307,7 @@ class VirtualServoBus:
             self.late_log.flush()
 
     def _write(self, data: bytes) -> None:
-        if self._master is None:  # no client connected: the bytes go nowhere, as on a cut bus
+        if self._master is None or self._peer_gone:  # no client: the bytes go nowhere, as on a cut bus
             return
         view = memoryview(data)
         while view:
@@ -299,6 +317,13 @@ class VirtualServoBus:
                 self.bytes_out += n
             except BlockingIOError:
                 select.select([], [self._master], [], 0.01)
+            except OSError:
+                # The client closed while its replies were due (EPIPE, ECONNRESET): what it
+                # sent last (a stop's torque off) may still be queued for us, so stop writing
+                # but keep reading to its end of file. Letting this error end the thread left
+                # those bytes unread: the servos kept their torque.
+                self._peer_gone = True
+                return
 
     # -- instruction handling ----------------------------------------------------------
     def _receive(self, data: bytes) -> None:
@@ -307,9 +332,25 @@ class VirtualServoBus:
         with self._lock:
             for packet in self.reader.feed(data):
                 packet.time = now
+                if now < self._replies_until:  # servos are still answering: both garble
+                    if self.record:
+                        self.collided.append(packet)
+                    continue
                 if self.record:
                     self.packets.append(packet)
                 self._execute(packet, now)
+                self._run_hooks(packet)
+
+    def _run_hooks(self, packet: P.Packet) -> None:
+        for hook in list(self._hooks):
+            name, servo_id, _, action = hook
+            if name != packet.name or servo_id not in (None, packet.servo_id):
+                continue
+            if hook[2] > 0:
+                hook[2] -= 1
+                continue
+            self._hooks.remove(hook)
+            action()
 
     def _byte_time(self) -> float:
         return 10.0 / self.baudrate if self.wire_timing else 0.0
@@ -337,6 +378,8 @@ class VirtualServoBus:
                 self._push(*sent)
         if on_time:
             self._push(b"".join(on_time), t + self.latency_s)
+        if t > start:  # status packets are on the wire until t
+            self._replies_until = t
         self._bus_free_at = t
 
     def _push(self, data: bytes, due: float) -> None:
@@ -487,6 +530,14 @@ class VirtualServoBus:
         with self._lock:
             self.servos[servo_id].set_present_position(ticks)
 
+    def on_instruction(self, name: str, action, *, after: int = 0, servo_id: int | None = None) -> None:
+        """Call ``action()`` (from the bus thread) as soon as the bus has received and executed
+        the (``after`` + 1)-th instruction called ``name`` (e.g. ``"SYNC_READ"``; addressed to
+        ``servo_id`` if given) from now on, before any of its replies is written: the host is
+        then waiting for them. Once."""
+        with self._lock:
+            self._hooks.append([name, servo_id, after, action])
+
     def clear_faults(self) -> None:
         with self._lock:
             self.faults.clear()
@@ -495,7 +546,8 @@ class VirtualServoBus:
     def wait_idle(self, timeout: float = 2.0, quiet: float = 0.03) -> None:
         """Wait until every byte a client wrote has been handled and no reply is pending
         (nothing new for ``quiet`` seconds); instructions that expect no reply (SYNC_WRITE,
-        broadcasts) are otherwise still in flight when the client returns."""
+        broadcasts) are otherwise still in flight when the client returns. Raises
+        RuntimeError if the bus thread has failed (its servos' state would be stale)."""
         import fcntl
         import struct
         import termios
@@ -503,18 +555,35 @@ class VirtualServoBus:
         end = time.monotonic() + timeout
         last, since = -1, time.monotonic()
         while time.monotonic() < end:
-            try:
-                pending = 0 if self._master is None else struct.unpack(
-                    "i", fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0"))[0]
-            except (OSError, TypeError):
-                pending = 0
+            self._raise_if_dead()
             with self._lock:
+                try:
+                    pending = 0 if self._master is None else struct.unpack(
+                        "i", fcntl.ioctl(self._master, termios.FIONREAD, b"\0\0\0\0"))[0]
+                except (OSError, TypeError):
+                    pending = 0
                 count = self.bytes_in + len(self._out)
             if pending or count != last:
                 last, since = count, time.monotonic()
             elif time.monotonic() - since >= quiet:
                 return
             time.sleep(0.005)
+
+    def wait_client_gone(self, timeout: float = 5.0) -> None:
+        """Wait until the socket client has closed and the bus has handled every byte it sent
+        before (the end of file comes after them). Only for the socket transports. Raises
+        TimeoutError if it has not closed within ``timeout`` s, RuntimeError if the bus
+        thread has failed."""
+        if self.transport == "pty":
+            raise ValueError("a pty shows no end of file when its client closes: use wait_idle")
+        if not self._client_gone.wait(timeout):
+            self._raise_if_dead()
+            raise TimeoutError(f"the virtual bus client did not close within {timeout:g} s")
+        self._raise_if_dead()
+
+    def _raise_if_dead(self) -> None:
+        if self.error is not None:
+            raise RuntimeError(f"the virtual bus thread failed: {self.error!r}") from self.error
 
     def instructions(self, name: str | None = None) -> list[P.Packet]:
         """Recorded instruction packets, optionally only those named ``name`` (e.g. 'SYNC_WRITE')."""

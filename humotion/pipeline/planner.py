@@ -226,6 +226,9 @@ def plan(
         # Last resort: the keyframe interpolation, the smoothest motion through the keys.
         # Scaled by the bones the keys give: between a hand-written key's elbow and the stand's,
         # the interpolation shortens the arm in most frames.
+        # Its keys are solved afresh, from every seed: the model candidates' solutions (the hint)
+        # may be what failed them (a key the robot reached only on another candidate's path).
+        hint[0] = None
         alt = evaluate(len(candidates), interpolate_missing(partial), given=key_mask)
         candidates.append(alt)
         alt, alt_repair = _choose([alt], rob, 1 if repair else 0, key_mask, asked_s, fid_settings)

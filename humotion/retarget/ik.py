@@ -157,7 +157,7 @@ class IkSolver:
             # tilting held sole never has to climb against its own height constraint.
             groups.append(([(floor_pair_geoms(robot, self.model), [FLOOR_GEOM])], 0.0,
                            o.floor_detection_distance, 0.85))
-        self._collision_limit = CollisionLimit(self.model, groups) if groups else None
+        self._collision_limit = CollisionLimit(self.model, groups, rest=robot.reference_qpos) if groups else None
         if groups:
             self.base_limits.append(self._collision_limit)
         self._floor = self.model.geom(FLOOR_GEOM).id

@@ -41,8 +41,13 @@ def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
 
     The floor limit then sees every corner of a tilting sole, not only the currently lowest
     point; the sole face is the convex hull of its corners, so corners above the floor keep the
-    whole sole above it."""
+    whole sole above it. "Lower" is the floor's side of each foot body in the standing
+    reference pose (:func:`sole_up`), not the body's own -z: a y-up model with identity body
+    frames has its body z forward, and corners across it lay on the foot's back face."""
     model = robot.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = robot.reference_qpos
+    mujoco.mj_kinematics(model, data)
     bodies = {b.name: b for b in spec.bodies}
     for foot in robot.config.feet:
         geoms = [g for n in foot.geoms for g in collision_geoms(model, n)]
@@ -51,35 +56,84 @@ def _add_sole_corners(spec: mujoco.MjSpec, robot: Robot) -> None:
             by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
         for bid, gs in by_body.items():
             body = bodies[model.body(bid).name]
-            _add_corner_spheres(body, f"{SOLE_CORNER}{foot.side}_{bid}", *body_frame_aabb(model, gs), collides=True)
-            _add_corner_spheres(body, f"{SUPPORT_POINT}{foot.side}_{bid}", *_bearing_box(model, gs), collides=False)
+            up = sole_up(data, bid, np.array([0.0, 0.0, 1.0]))
+            _add_corner_spheres(body, f"{SOLE_CORNER}{foot.side}_{bid}", body_sole_corners(model, gs, up), collides=True)
+            _add_corner_spheres(body, f"{SUPPORT_POINT}{foot.side}_{bid}", _bearing_corners(model, gs, up),
+                                collides=False)
 
 
-def _add_corner_spheres(body, name: str, lo: np.ndarray, hi: np.ndarray, collides: bool) -> None:
-    """Four tiny massless spheres ``name_0..3`` at the lower corners of the box ``lo``..``hi``
-    (body frame); ``collides``: seen by the floor limit (contype 2), else by nothing."""
-    kind = 2 if collides else 0
-    for k, (x, y) in enumerate(((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))):
-        body.add_geom(name=f"{name}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-4, 0, 0],
-                      pos=[x, y, lo[2]], contype=kind, conaffinity=kind, mass=0, group=5)
+def sole_up(data: mujoco.MjData, body: int, up) -> np.ndarray:
+    """(3,) world ``up`` (3,) in ``body``'s frame, pose of ``data`` (kinematics done): the normal
+    of the sole face when that pose stands the foot flat."""
+    return data.xmat[body].reshape(3, 3).T @ np.asarray(up, float)
 
 
-def _bearing_box(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Box (body frame) around the points of ``geoms`` that bear weight on a floor below them:
-    those within :data:`SOLE_FACE_M` of the lowest, as the check finds its support polygon
-    (:func:`humotion.geometry.geom_points`: a sphere-footed sole stands on the spheres' lowest
-    points, not on their bounding box)."""
+def _sole_axes(up: np.ndarray) -> np.ndarray:
+    """(3, 3) columns u, v, n: ``up`` (3,, body frame) as n and two axes across it, the body
+    axes nearest the sole plane (so a level body frame gives its own x, y, z)."""
+    n = up / np.linalg.norm(up)
+    k = int(np.argmax(np.abs(n)))
+    u = np.eye(3)[(k + 1) % 3]
+    u = u - (u @ n) * n
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(n, u), n], axis=1)
+
+
+def _box_corners(points: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """(4, 3) body-frame corners of the bottom face of the box around ``points`` (P, 3) whose
+    faces lie across and along ``up`` (3,)."""
+    axes = _sole_axes(up)
+    c = points @ axes
+    lo, hi = c.min(axis=0), c.max(axis=0)
+    return np.array([[x, y, lo[2]] for x, y in ((lo[0], lo[1]), (lo[0], hi[1]), (hi[0], lo[1]), (hi[0], hi[1]))]) @ axes.T
+
+
+def body_sole_corners(model: mujoco.MjModel, geoms: list[int], up) -> np.ndarray:
+    """(4, 3) the IK's sole corners of ``geoms`` (one body's) in that body's frame: the bottom
+    corners of the box around the geoms, its bottom face across ``up`` (3,, body frame:
+    :func:`sole_up`). The box holds the geoms' own surface (a capsule's or sphere's by its
+    radius, :func:`geom_body_points`), not their bounding boxes: a capsule pitched in its body
+    reached 0.4 r lower in its turned bounding box than it does, and its foot never read as down."""
+    n = np.asarray(up, float) / np.linalg.norm(up)
+    axes = _sole_axes(n)
     pts = []
     for g in geoms:
-        local, r = geom_points(model, g)
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, model.geom_quat[g])
-        p = model.geom_pos[g] + local @ R.reshape(3, 3).T
-        p[:, 2] -= r
-        pts.append(p)
+        p, r = geom_body_points(model, g)
+        pts += [p + s * r * axes[:, k] for k in range(3) for s in (-1, 1)]
+    return _box_corners(np.concatenate(pts), n)
+
+
+def geom_body_points(model: mujoco.MjModel, g: int) -> tuple[np.ndarray, float]:
+    """(P, 3) :func:`humotion.geometry.geom_points` of geom ``g`` in its body's frame, and the
+    radius around them."""
+    local, r = geom_points(model, g)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, model.geom_quat[g])
+    return model.geom_pos[g] + local @ R.reshape(3, 3).T, r
+
+
+def _add_corner_spheres(body, name: str, corners: np.ndarray, collides: bool) -> None:
+    """Four tiny massless spheres ``name_0..3`` at ``corners`` (4, 3) (body frame); ``collides``:
+    seen by the floor limit (contype 2), else by nothing."""
+    kind = 2 if collides else 0
+    for k, pos in enumerate(corners):
+        body.add_geom(name=f"{name}_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-4, 0, 0],
+                      pos=pos, contype=kind, conaffinity=kind, mass=0, group=5)
+
+
+def _bearing_corners(model: mujoco.MjModel, geoms: list[int], up: np.ndarray) -> np.ndarray:
+    """(4, 3) corners (body frame) of the box around the points of ``geoms`` that bear weight on
+    a floor across ``up`` (3,, body frame) below them: those within :data:`SOLE_FACE_M` of the
+    lowest, as the check finds its support polygon (:func:`humotion.geometry.geom_points`: a
+    sphere-footed sole stands on the spheres' lowest points, not on their bounding box)."""
+    n = up / np.linalg.norm(up)
+    pts = []
+    for g in geoms:
+        p, r = geom_body_points(model, g)
+        pts.append(p - r * n)
     pts = np.concatenate(pts)
-    pts = pts[pts[:, 2] <= pts[:, 2].min() + SOLE_FACE_M]
-    return pts.min(axis=0), pts.max(axis=0)
+    h = pts @ n
+    return _box_corners(pts[h <= h.min() + SOLE_FACE_M], n)
 
 
 def body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -113,9 +167,12 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         groups: ``(geom_pairs, minimum_distance, detection_distance, gain)`` per group, e.g. the
             self-collision pairs and the robot-vs-floor pairs, so one limit serves both; gain is
             the fraction of the gap (beyond the margin) one solve may close.
+        rest: (nq,) the robot's rest pose: a pair closer than twice its margin there keeps half
+            its rest clearance instead (an upper arm 22 mm from the torso at rest, under a 20 mm
+            margin, could not swing in for a clap).
     """
 
-    def __init__(self, model: mujoco.MjModel, groups):
+    def __init__(self, model: mujoco.MjModel, groups, rest: np.ndarray | None = None):
         pairs, min_dist, detect, gains = [], [], [], []
         for geom_pairs, minimum, detection, gain in groups:
             ids = self._pairs_of(model, geom_pairs)
@@ -131,7 +188,9 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self._pair_array = np.array(pairs, int).reshape(-1, 2)
         self.geom_id_pairs = pairs
         self.max_num_contacts = len(pairs)
-        self.pair_min_distance = np.array(min_dist)
+        self.pair_min_distance = np.array(min_dist, float)
+        if rest is not None:
+            self.pair_min_distance = np.minimum(self.pair_min_distance, 0.5 * _clearances(model, rest, pairs))
         self.pair_detection = np.array(detect)
         self._bp = bp = mink_compat.broadphase(self, model)
         self._ss_bound2 = (bp.ss_rsum + self.pair_detection[bp.ss_idx]) ** 2
@@ -328,6 +387,14 @@ class JointBoxLimit(mink.ConfigurationLimit):
             ball = super().compute_qp_inequalities(configuration, dt)
             return Constraint(G=np.vstack([self._G, ball.G[-rows:]]), h=np.concatenate([h, ball.h[-rows:]]))
         return Constraint(G=self._G, h=h)
+
+
+def _clearances(model: mujoco.MjModel, qpos: np.ndarray, pairs, far: float = 1.0) -> np.ndarray:
+    """(P,) distance (m) between the geoms of each pair at ``qpos``, capped at ``far``; 0 where they touch."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(model, d)
+    return np.array([max(mujoco.mj_geomDistance(model, d, a, b, far, None), 0.0) for a, b in pairs])
 
 
 def self_collision_pairs(robot: Robot, model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]:

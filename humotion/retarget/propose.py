@@ -12,7 +12,8 @@ is solved (:func:`humotion.retarget.frames.standing_pose`: feet flat, knees bent
 the soles; :func:`_fit_stance` bends the knees less where the stand would overload them). Soles
 are the lowest faces of each foot's sole geoms in that pose; collision pairs are the
 geom-touching, non-adjacent bodies of different limbs, minus those in contact at rest. Every
-target is a site the config adds, at the joint centre (on the limb's line, not on a servo horn),
+target is a site the config adds, at the joint centre (on the limb's line, not on a servo horn
+or a bracket: a shoulder or hip where its axis passes the elbow's / knee's line),
 level and facing forward in the standing pose, so the body frames' own orientations never
 matter. Joints without a position servo get gains from what they carry standing
 (:func:`humotion.sim.actuators.stance_servos`).
@@ -356,35 +357,15 @@ def _standing_data(m, anatomy: Anatomy, zero: bool = False):
     return d
 
 
-def _site(m, d, frame: Frame, body: int, point, up=None) -> dict:
-    """A site on ``body`` at world ``point`` (model frame), facing forward when standing, its z
-    along ``up`` (3,), model frame (default the frame's up: level)."""
+def _site(m, d, frame: Frame, body: int, point) -> dict:
+    """A site on ``body`` at world ``point`` (model frame), level and facing forward when standing."""
     R = d.xmat[body].reshape(3, 3)
     pos = R.T @ (np.asarray(point) - d.xpos[body])
-    if up is None:
-        axes = frame.rotation.T  # site axes = world axes after the frame rotation
-    else:
-        x = frame.forward - (frame.forward @ up) * up
-        x = x / np.linalg.norm(x)
-        axes = np.stack([x, np.cross(up, x), up], axis=1)
+    axes = frame.rotation.T  # site axes = world axes after the frame rotation
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, (R.T @ axes).reshape(-1))
     return {"body": m.body(body).name, "pos": [round(float(x), 5) for x in pos],
             "quat": [round(float(x), 6) for x in q]}
-
-
-def _sole_up(m, d, geoms: list[int], body: int, up) -> np.ndarray | None:
-    """(3,) the sole frame's z for a sole of ``geoms`` on ``body``: None (level) where the IK's
-    sole corners lie level (:func:`_corner_span` within LEVEL_M), else the body's z axis turned
-    up. The IK boxes the corners in the body's frame, bottom face across z
-    (:func:`humotion.retarget.limits._add_sole_corners`), and takes a foot as down when they are
-    level: on a body whose frame tilts from the sole a level sole frame holds them tilted, and
-    the foot never reads as down. A body whose z is not its axis nearest up has no bottom face
-    there: left level (the IK's corners are then not the sole's)."""
-    R = d.xmat[body].reshape(3, 3)
-    if _corner_span(m, d, geoms, body, up) <= LEVEL_M or int(np.argmax(np.abs(R.T @ up))) != 2:
-        return None
-    return R[:, 2] * np.sign(R[:, 2] @ up)
 
 
 SOLE_FACE_M = 0.01  # points this close above a foot's lowest point are its sole face
@@ -407,7 +388,7 @@ def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int], int
         # The foot is what stands on the floor: an ankle geom above the sole would make its
         # corners (the soles' bounding box) tilt and never settle flat, so no foot is ever held.
         standing = [g for g in geoms if bottoms[g] <= floor + SOLE_FACE_M]
-        body = _sole_body(m, d, standing, up)
+        body = _sole_body(m, standing)
         standing = [g for g in standing if int(m.geom_bodyid[g]) == body]
         low = np.concatenate([points[g] for g in standing])
         face = low[low @ up <= floor + SOLE_FACE_M]
@@ -416,32 +397,14 @@ def _soles(m, d, anatomy: Anatomy) -> dict[str, tuple[np.ndarray, list[int], int
     return out
 
 
-def _sole_body(m, d, standing: list[int], up) -> int:
-    """The body whose geoms make the sole: of the bodies of the ``standing`` geoms, the one whose
-    IK sole corners lie most level in the standing pose of ``d`` (:func:`_corner_span`); of
-    equals, the one nearest the ankle.
-
-    The IK pins the sole frame's body and takes a foot as down when all its corners are
-    within millimetres of the floor: a second body behind a toe joint brings corners the pin
-    does not hold, and a body whose frame tilts from the sole (a CMU foot, 8-11 deg once the
-    stand lays its capsules flat) has corners that never read as down, so no foot is held."""
-    return min({int(m.geom_bodyid[g]) for g in standing},
-               key=lambda b: (round(_corner_span(m, d, standing, b, up) / LEVEL_M), _depth(m, b)))
-
-
-def _corner_span(m, d, geoms: list[int], body: int, up) -> float:
-    """Height span (m) along ``up`` (3,), in the pose of ``d``, of the IK's sole corners of
-    ``body``'s geoms among ``geoms``: the bottom corners of their box in the body's own frame
-    (:func:`humotion.retarget.limits.body_frame_aabb`), 0 where that frame is level."""
-    from humotion.retarget.limits import body_frame_aabb
-
-    lo, hi = body_frame_aabb(m, [g for g in geoms if int(m.geom_bodyid[g]) == body])
-    R = d.xmat[body].reshape(3, 3)
-    h = [(d.xpos[body] + R @ [x, y, lo[2]]) @ up for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
-    return float(max(h) - min(h))
-
-
-LEVEL_M = 0.002  # sole-corner heights this close count as equally level (the IK's touchdown tilt is 4 mm)
+def _sole_body(m, standing: list[int]) -> int:
+    """The body whose geoms make the sole: of the bodies of the ``standing`` geoms, the one
+    nearest the ankle. The IK pins the sole frame's body and takes a foot as down when all its
+    corners are within millimetres of the floor: a second body behind a toe joint brings
+    corners the pin does not hold. However the body's frame tilts from the sole, its corners
+    lie on the sole (:func:`humotion.retarget.limits.body_sole_corners`: across the floor's
+    side of the body in the standing pose)."""
+    return min({int(m.geom_bodyid[g]) for g in standing}, key=lambda b: _depth(m, b))
 
 
 def _depth(m, b: int) -> int:
@@ -517,7 +480,7 @@ def propose_config(mjcf) -> str:
     except ConfigError as e:
         raise ConfigError(e.reason, path=path, field=e.field) from None
     servos, loads = _fit_stance(m, a, path)
-    d = _standing_data(m, a)
+    d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
     sites: dict[str, dict] = {}
     targets: list[str] = []
@@ -535,16 +498,15 @@ def propose_config(mjcf) -> str:
     canon = {"arms": ("shoulder", "elbow", "wrist"), "legs": ("hip", "knee", "ankle")}
     for kind, limbs in (("arms", a.arms), ("legs", a.legs)):
         for side, lim in limbs.items():
+            centres = _limb_centres(m, d, zero, lim, hand=kind == "arms")
             for part, name in zip(("top", "middle", "end"), canon[kind]):
-                body, _ = getattr(lim, part)
-                point = lim.tip if (kind == "arms" and part == "end") else _joint_centre(m, d, body, _toward(m, d, lim, body))
-                add(f"{side}_{name}", body, point, _weights(part) if kind == "arms" or part != "end"
+                add(f"{side}_{name}", getattr(lim, part)[0], centres[part], _weights(part) if kind == "arms" or part != "end"
                     else "position_weight: 0.0")
     soles = _soles(m, d, a)
     feet = []
     for side, word in (("l", "left"), ("r", "right")):
         centre, geoms, body = soles[side]
-        sites[f"hm_{side}_sole"] = _site(m, d, fr, body, centre, _sole_up(m, d, geoms, body, fr.up))
+        sites[f"hm_{side}_sole"] = _site(m, d, fr, body, centre)
         names = [_geom_name(m, g) or m.body(int(m.geom_bodyid[g])).name for g in geoms]
         feet.append(f"  {word}: {{frame: hm_{side}_sole, type: site, ankle: {side}_ankle, toe: {side}_toe, "
                     f"geoms: [{', '.join(dict.fromkeys(names))}]}}")
@@ -620,8 +582,10 @@ def _loads(m, a: Anatomy) -> dict:
 def _leg_reach(m, d, a: Anatomy) -> float:
     """Mean over the legs of hip-ankle distance / (thigh + shin) between their targets' joint
     centres in the pose of ``d``: what the retarget's leg scaling (``leg_reach``) multiplies."""
+    zero = _standing_data(m, a, zero=True)
+
     def reach(leg):
-        hip, knee, ankle = (_joint_centre(m, d, b, _toward(m, d, leg, b)) for b in (leg.top[0], leg.middle[0], leg.end[0]))
+        hip, knee, ankle = (_limb_centres(m, d, zero, leg, hand=False)[k] for k in ("top", "middle", "end"))
         return np.linalg.norm(ankle - hip) / (np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
@@ -663,14 +627,50 @@ def _toward(m, d, lim: Limb, body: int) -> np.ndarray:
     return d.xpos[path[-2]].copy() if len(path) > 1 and path[-1] == body else lim.tip
 
 
+def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
+    """part ("top", "middle", "end") -> (3,) the limb's target point in the pose of ``d``: joint
+    centres (:func:`_joint_centre`), the hand's tip for an arm's end (``hand``), and the top
+    (shoulder, hip) on its hinge's axis where that axis passes nearest the middle joint's centre
+    in the zero pose ``zero`` (limbs straight): the middle or origin of a bracket link sits off
+    the limb's line. A shoulder target a few mm in front of the elbow and wrist (the OP3's) asks a
+    straight arm for an offset it makes only by bending the elbow and swinging the shoulder
+    pitch, which at the T-pose (arm along the pitch axis) swings freely and flips; hip targets
+    inside the thighs' line (the G1's hip pitch origins, 53 mm) put the knee targets inside the
+    knees, and at a straight knee the IK alternated between two solutions frame by frame."""
+    out = {part: _joint_centre(m, d, getattr(lim, part)[0], _toward(m, d, lim, getattr(lim, part)[0]))
+           for part in ("top", "middle", "end")}
+    if hand:
+        out["end"] = lim.tip
+    top, mid = lim.top[0], lim.middle[0]
+    hinges = _hinges(m, top)
+    if top == mid or len(hinges) != 1:
+        return out
+    mid0 = zero.xpos[mid] + zero.xmat[mid].reshape(3, 3) @ _local(d, mid, out["middle"])
+    p, axis = zero.xanchor[hinges[0]], zero.xaxis[hinges[0]]
+    if abs((mid0 - p) @ axis) > 0.5 * np.linalg.norm(mid0 - p):
+        return out  # a twist along the limb (a shoulder yaw): its axis is the limb's line
+    top0 = p + ((mid0 - p) @ axis) * axis
+    out["top"] = d.xpos[top] + d.xmat[top].reshape(3, 3) @ _local(zero, top, top0)
+    return out
+
+
+def _local(d, body: int, point) -> np.ndarray:
+    """(3,) world ``point`` in ``body``'s frame, pose of ``d``."""
+    return d.xmat[body].reshape(3, 3).T @ (np.asarray(point) - d.xpos[body])
+
+
+def _hinges(m, body: int) -> list[int]:
+    return [j for j in range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
+            if int(m.jnt_type[j]) == _HINGE]
+
+
 def _joint_centre(m, d, body: int, toward) -> np.ndarray:
     """(3,) the joint centre of a limb body: where its one hinge's axis, across the limb (the
     way to ``toward`` (3,)), passes the middle of the link it moves (a servo link's origin sits on its
     horn, off the limb's line: an elbow target there makes the arm twist to put the horn on the
     human's line); else (several hinges meeting, a ball, a twist along the limb, no joint) the
     body origin."""
-    hinges = [j for j in range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
-              if int(m.jnt_type[j]) == _HINGE]
+    hinges = _hinges(m, body)
     geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body]
     along = np.asarray(toward) - d.xpos[body]
     if len(hinges) != 1 or not geoms or abs(d.xaxis[hinges[0]] @ along) > 0.5 * np.linalg.norm(along):

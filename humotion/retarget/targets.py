@@ -31,6 +31,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from humotion.errors import InputError
+from humotion.geometry import geom_points
 from humotion.motion.canonical import CANONICAL, CANONICAL_INDEX, CANONICAL_JOINTS
 from humotion.motion.rotations import matrix_from_quat, quat_from_matrix
 from humotion.retarget.contacts import (
@@ -38,6 +39,7 @@ from humotion.retarget.contacts import (
     floor_levels,
     reconstruct_root_travel,
 )
+from humotion.retarget.hands import hand_shapes, keep_hand_contact
 from humotion.retarget.robots import Robot, frame_type_of
 
 J = CANONICAL_INDEX
@@ -145,7 +147,7 @@ def _zero_pose_frames(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def sole_corners(robot: Robot, foot) -> np.ndarray:
-    """(4, 3) lower corners of a foot's geoms' bounding box, in the sole frame (standing reference pose)."""
+    """(4, 3) lower corners of the box around a foot's geoms' surfaces, in the sole frame (standing reference pose)."""
     cache = robot.__dict__.setdefault("_sole_corners", {})
     if foot.side not in cache:
         cache[foot.side] = _sole_corners(robot, foot)
@@ -164,14 +166,13 @@ def _sole_corners(robot: Robot, foot) -> np.ndarray:
     pts = []
     for name in foot.geoms:
         for g in collision_geoms(m, name):
-            R = d.geom_xmat[g].reshape(3, 3)
-            c = d.geom_xpos[g] + R @ m.geom_aabb[g, :3]
-            half = m.geom_aabb[g, 3:]
-            for sx in (-1, 1):
-                for sy in (-1, 1):
-                    for sz in (-1, 1):
-                        pts.append(rot.T @ (c + R @ (half * [sx, sy, sz]) - pos))
-    pts = np.array(pts)
+            # The geom's own surface (a capsule or sphere by its radius), not its turned bounding
+            # box: a pitched heel capsule's box reaches 10 mm below it, and held the sole up.
+            local, r = geom_points(m, g)
+            world = d.geom_xpos[g] + local @ d.geom_xmat[g].reshape(3, 3).T
+            for axis in rot.T:
+                pts += [world + r * axis, world - r * axis]
+    pts = (np.concatenate(pts) - pos) @ rot
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     return np.array([[x, y, lo[2]] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
 
@@ -290,11 +291,6 @@ def foot_rotation(ankle: np.ndarray, toe: np.ndarray | None, trunk: np.ndarray, 
     return R @ Rotation.from_euler("y", -ref).as_matrix()
 
 
-# Hands closer than CONTACT_FAR (m) in the human are brought towards the human's own separation,
-# fully at CONTACT_NEAR: per-limb scaling would leave a clap's hands a hand's width apart.
-CONTACT_FAR, CONTACT_NEAR = 0.15, 0.06
-
-
 ARMS = (("l_shoulder", "l_elbow", "l_wrist"), ("r_shoulder", "r_elbow", "r_wrist"))
 
 
@@ -324,22 +320,6 @@ def reach_from_shoulder(pos: dict, p: np.ndarray, arm: tuple, robot_segments: li
     reach = k * (p[frames, J[w]] - p[frames, J[s]])
     pos[w][frames] = pos[s][frames] + reach
     pos[e][frames] = pos[s][frames] + upper / (upper + fore) * reach
-
-
-def keep_hand_contact(pos: dict[str, np.ndarray], p: np.ndarray, scale: float) -> None:
-    """Move the robot's wrist targets ``pos`` (joint -> (T, 3)) of frames where the human's
-    wrists (``p`` (T, 21, 3)) are close together so that they keep the human's separation, times
-    the forearm ``scale`` (robot / human: the robot's hands are that much smaller), about their
-    midpoint: hands that meet in the human meet on the robot (a clap, hands clasped)."""
-    if "l_wrist" not in pos or "r_wrist" not in pos:
-        return
-    rel = p[:, J["l_wrist"]] - p[:, J["r_wrist"]]
-    w = np.clip((CONTACT_FAR - np.linalg.norm(rel, axis=1)) / (CONTACT_FAR - CONTACT_NEAR), 0.0, 1.0)[:, None]
-    if not w.any():
-        return
-    mid = 0.5 * (pos["l_wrist"] + pos["r_wrist"])
-    pos["l_wrist"] = (1 - w) * pos["l_wrist"] + w * (mid + 0.5 * scale * rel)
-    pos["r_wrist"] = (1 - w) * pos["r_wrist"] + w * (mid - 0.5 * scale * rel)
 
 
 def _median_length(p, a, b, mask=None):
@@ -372,7 +352,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         fps: frames per second.
         robot: the robot.
         hand_contact: hands that come together in the human come together on the robot
-            (:func:`keep_hand_contact`): for keys that ask for it, like a clap. Off for mocap,
+            (:func:`humotion.retarget.hands.keep_hand_contact`): for keys that ask for it, like a clap. Off for mocap,
             whose clasped hands would press into each other on a robot with thicker limbs.
         given: (T, 21) bool, the entries a person gave (the keys of a synthesized motion): the
             segment lengths the limbs are scaled by come from those (default: ``mask``).
@@ -458,8 +438,10 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             if all(j in mapped for j in arm):
                 reach_from_shoulder(pos, p, arm, [np.linalg.norm(zero[mapped[b].frame][0] - zero[mapped[a].frame][0])
                                                   for a, b in zip(arm, arm[1:])], scale_info, key_joints)
+    forearms = {j: p[:, J[j]] - p[:, J[mapped_ancestor(j)]] for j in ("l_wrist", "r_wrist") if j in mapped}
     if hand_contact:
-        keep_hand_contact(pos, p, 0.5 * (scale_info.get("l_wrist", 1.0) + scale_info.get("r_wrist", 1.0)))
+        keep_hand_contact(pos, forearms, p, 0.5 * (scale_info.get("l_wrist", 1.0) + scale_info.get("r_wrist", 1.0)),
+                          hand_shapes(robot), cfg.collision_margin)
     trunk = rule("trunk")
     frames: list[Frame] = []
     for j, t in mapped.items():
@@ -470,7 +452,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
         if t.orientation == "hand":
             elbow = mapped_ancestor(j)
             forearm0 = zero[t.frame][0] - zero[mapped[elbow].frame][0]
-            rot = align_rotation(forearm0, p[:, J[j]] - p[:, J[elbow]]) @ r0
+            rot = align_rotation(forearm0, forearms.get(j, p[:, J[j]] - p[:, J[elbow]])) @ r0
         elif t.orientation is not None:
             rot = rule(t.orientation) @ r0
         else:

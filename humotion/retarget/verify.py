@@ -15,7 +15,9 @@ judges each clip on:
   T-pose, arms up, bow); on the walk it is shown, not judged: a raw retarget of a human walk is
   not a plan (``humotion plan`` repairs and retimes it), and its failing says little about the config.
   Where the feet touch the floor at points only (balls: no sole area, :func:`sole_areas`), a
-  failing still pose says so in one line: no config makes such a model stand still on servos.
+  failing still pose says so in one line: no config makes such a model stand still on servos;
+  where a joint needs more torque than the MJCF's own motor gives (:func:`over_motor_limit`),
+  the line gives both figures: no config makes that motor stronger.
 
 A figure that could not be measured fails its row with the reason (never a pass). Each failing
 row says what to change in the config.
@@ -173,12 +175,15 @@ def sole_areas(robot: Robot) -> dict[str, float]:
     return out
 
 
-def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dict | None = None) -> Row:
+def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dict | None = None,
+                motors: dict | None = None) -> Row:
     """Retarget ``motion`` with ``retargeter``, check it in physics on ``sim`` (a SimRobot) and
-    judge it (see the module docstring); ``soles``: :func:`sole_areas` (computed when None)."""
+    judge it (see the module docstring); ``soles``: :func:`sole_areas`, ``motors``:
+    :func:`mjcf_motor_torques` (each computed when None)."""
     from humotion.sim.check import check
 
     soles = sole_areas(robot) if soles is None else soles
+    motors = mjcf_motor_torques(robot) if motors is None else motors
     res = retargeter(motion)
     row = Row(motion.action or Path(motion.source).stem)
     metrics = res.metrics.to_dict()
@@ -187,7 +192,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_arms(row, robot, res)
     _judge_self_collision(row, metrics)
     _judge_torque(row, sim)
-    _judge_physics(row, check(res.motion, sim, settings), soles)
+    _judge_physics(row, check(res.motion, sim, settings), soles, motors)
     return row
 
 
@@ -250,7 +255,31 @@ def _judge_torque(row: Row, sim) -> None:
             "serve only joints without a position servo)")))
 
 
-def _judge_physics(row: Row, val, soles: dict[str, float]) -> None:
+def mjcf_motor_torques(robot: Robot) -> dict[str, float]:
+    """joint -> the largest torque (N m) the MJCF's own actuators give it (a motor's ctrlrange x
+    gear or forcerange, a servo's forcerange; :func:`humotion.sim.actuators.joint_force_limits`);
+    joints the MJCF gives no bounded actuator are left out."""
+    from humotion.sim.actuators import joint_force_limits
+
+    return joint_force_limits(robot.spec())
+
+
+def over_motor_limit(val, motors: dict[str, float]) -> list[tuple[str, float, float]]:
+    """(joint, torque needed N m, MJCF motor torque N m) for each joint whose torque in the check
+    ``val`` went over a limit that is its MJCF motor's own (the config did not lower it), most
+    over first: no config makes that motor stronger. Empty where the plan's CoM leaves the
+    support polygon (then the balance fails, whatever the motors)."""
+    if not (val.min_margin_m is not None and val.min_margin_m >= 0):
+        return []  # the CoM left the feet: the balance, not a motor, is what fails
+    out = []
+    for j, ratio in (val.torque_ratio_per_joint or {}).items():
+        limit = (val.torque_limit_per_joint or {}).get(j)
+        if ratio is not None and ratio > 1.0 and limit is not None and j in motors and limit >= motors[j] * (1 - 1e-6):
+            out.append((j, ratio * limit, motors[j]))
+    return sorted(out, key=lambda x: -x[1] / x[2])
+
+
+def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, float]) -> None:
     compared = row.figures.pop("all_torques_compared")
     row.figures.update(torque_ratio=val.max_torque_ratio if compared else None,
                        physics="passed" if val.passed else "failed")
@@ -267,6 +296,14 @@ def _judge_physics(row: Row, val, soles: dict[str, float]) -> None:
              f"{', '.join(f'{soles[s] * 1e4:.1f}' for s in points)} cm^2), so no still pose balances on servos "
              f"({val.reasons[0]})"),
             "give the feet flat soles in the MJCF (box or mesh geoms); no config change makes this model stand"))
+    elif weak := over_motor_limit(val, motors):
+        j, need, motor = weak[0]
+        row.failures.append((
+            (f"the MJCF's own motors cannot do it: {j} needs {need:.1f} N m, its motor gives {motor:.1f} N m "
+             f"({need / motor:.2f}x" + (f"; {len(weak) - 1} more joint(s) over their motors" if len(weak) > 1 else "")
+             + f") ({'; '.join(val.reasons[:2])})"),
+            ("no config change: the check holds each joint to its MJCF motor; give the MJCF stronger motors, "
+             "or plan the motion (`humotion plan` slows it where a torque binds)")))
     else:
         row.failures.append((what, ("a robot that cannot hold a still pose: raise actuators kp / force (over "
                              "its torque limit or falling), or fix the feet (feet.*.frame, geoms) and the "
@@ -287,8 +324,8 @@ def verify_robot(robot: Robot, clips=CLIPS, settings=None) -> list[Row]:
 
     rt = Retargeter(robot)
     sim = build_sim_robot(robot, settings)
-    soles = sole_areas(robot)
-    return [verify_clip(robot, rt, motion, sim, settings, soles) for motion in load_verify_clips(clips)]
+    soles, motors = sole_areas(robot), mjcf_motor_torques(robot)
+    return [verify_clip(robot, rt, motion, sim, settings, soles, motors) for motion in load_verify_clips(clips)]
 
 
 def format_table(rows: list[Row]) -> str:

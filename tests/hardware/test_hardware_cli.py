@@ -50,6 +50,23 @@ def test_virtual_bus_stream(motion_file, tmp_path, capsys):
     assert "stream virtual:" in captured.out + captured.err and log.exists()
 
 
+def test_a_torque_off_not_read_back_from_every_servo_exits_3(servo_map, motion_file, tmp_path, capsys):
+    # Servo 11 falls silent as the end's torque off reaches it: the run is not done (it was
+    # exit 0, "torque off").
+    from humotion.hardware import protocol as P
+
+    report = tmp_path / "r.json"
+    with VirtualServoBus(servo_map.ids) as bus:
+        bus.on_instruction("WRITE", lambda: bus.remove_servo(11), servo_id=P.BROADCAST_ID)
+        assert main(["stream", motion_file, "--port", bus.port, "--on-end", "torque_off", "--accept-degraded",
+                     "--report", str(report)]) == 3
+    err = capsys.readouterr().err
+    assert "hardware fault: torque state unconfirmed after the stop" in err and "servo 11 (r_hip_pitch)" in err
+    data = json.loads(report.read_text())
+    assert data["stopped_reason"] == "fault" and data["fault_phase"] == "after streaming"
+    assert data["torque_state"]["r_hip_pitch"].startswith("no status packet")
+
+
 def test_a_degraded_run_exits_4_unless_accepted(servo_map, motion_file, tmp_path, capsys):
     # Every reply of servo 20 comes 9 ms late: no cycle fits its 8 ms slot.
     report = tmp_path / "r.json"

@@ -1,4 +1,8 @@
-"""ServoLink on the virtual bus: identify, configure, torque, teach-in reads, fault messages."""
+"""ServoLink on the virtual bus: identify, configure, torque, teach-in reads, fault messages,
+the safe stop."""
+
+import os
+import signal
 
 import pytest
 from hw_helpers import LATENCY_MS
@@ -138,7 +142,7 @@ def test_broadcast_torque_off_needs_no_reply(link, bus):
     assert not any(v.torque_on for i, v in bus.servos.items() if i != 3)
     (off,) = [p for p in bus.instructions("WRITE") if p.servo_id == P.BROADCAST_ID]
     assert off.params == bytes([64, 0, 0])
-    assert link.safe_stop("hold") == "holding the last goal"
+    assert link.safe_stop("hold").action == "holding the last goal"
 
 
 def test_dry_run_link_builds_the_same_bytes_the_sdk_sends(link, bus, servo_map):
@@ -184,3 +188,62 @@ def test_time_the_host_did_not_run_us_is_not_held_against_the_servos(servo_map):
     end = time.monotonic() + 5.0
     while not ours.isPacketTimeout():  # listening again (looking all the time): it does expire
         assert time.monotonic() < end
+
+
+def test_the_safe_stop_waits_out_a_read_it_cut_short_then_reads_every_servo_back(servo_map):
+    # Ctrl-C lands as the sync read goes out; at 57600 bit/s its 20 replies are on the
+    # half-duplex wire for 52 ms. The stop's torque off sent at once collided with them
+    # (lost on a real chain, and on the virtual one) and nothing noticed.
+    with VirtualServoBus(servo_map.ids, baudrate=57600) as bus, \
+            ServoLink(servo_map, bus.port, baudrate=57600, latency_timer_ms=LATENCY_MS) as link:
+        link.identify()
+        link.configure()
+        link.torque_on()
+        bus.on_instruction("SYNC_READ", lambda: os.kill(os.getpid(), signal.SIGINT))
+        with pytest.raises(KeyboardInterrupt):
+            link.read_present()
+        outcome = link.safe_stop("torque_off")
+        bus.wait_idle()
+        assert bus.collided == []
+        assert not any(v.torque_on for v in bus.servos.values())
+    assert outcome.action == "torque off (read back from all 20 servos)"
+    assert outcome.torque == {i: "off" for i in servo_map.ids} and outcome.unconfirmed == []
+
+
+def test_a_torque_off_lost_on_a_misframed_bus_is_sent_again_until_read_back(link, bus, servo_map):
+    # Half a packet on the wire (cut off mid-write) makes the servos take the next bytes,
+    # the broadcast torque off among them, as its rest. Sent once, unconfirmed, it was lost.
+    link.identify()
+    link.configure()
+    link.torque_on()
+    half = P.build_sync_write(116, 4, {i: 2048 for i in servo_map.ids})[:60]
+    assert link.port.writePort(half) == 60
+    outcome = link.safe_stop("torque_off")
+    bus.wait_idle()
+    assert not any(v.torque_on for v in bus.servos.values())
+    assert outcome.unconfirmed == [] and outcome.action == "torque off (read back from all 20 servos)"
+    assert len([p for p in bus.instructions("WRITE") if p.servo_id == P.BROADCAST_ID]) >= 2  # sent again
+
+
+def test_a_servo_that_cannot_be_read_back_is_named_unconfirmed(link, bus, servo_map):
+    link.identify()
+    link.configure()
+    link.torque_on()
+    bus.remove_servo(7)
+    outcome = link.safe_stop("torque_off")
+    assert outcome.unconfirmed == [7] and outcome.torque[7].startswith("no status packet (timeout after")
+    assert outcome.action.startswith("torque off; torque state unconfirmed for 1 of 20 servos: "
+                                     "servo 7 (r_hip_yaw): no status packet")
+    assert not any(v.torque_on for i, v in bus.servos.items() if i != 7)
+
+
+def test_hold_sends_nothing_and_reads_nothing_back(link, bus):
+    link.identify()
+    link.configure()
+    link.torque_on()
+    bus.wait_idle()
+    before = len(bus.instructions())
+    outcome = link.safe_stop("hold")
+    bus.wait_idle()
+    assert outcome.action == "holding the last goal" and outcome.torque is None
+    assert len(bus.instructions()) == before and all(v.torque_on for v in bus.servos.values())

@@ -47,6 +47,17 @@ def after_fault_instructions(bus):
     return packets[last_read + 1:]
 
 
+def split_at_torque_off(packets):
+    """(before, after) the first broadcast torque off in ``packets``; raises if there is none."""
+    k = next(i for i, p in enumerate(packets) if p.servo_id == P.BROADCAST_ID and p.params == bytes([64, 0, 0]))
+    return packets[:k], packets[k + 1:]
+
+
+def is_torque_off_check(packet) -> bool:
+    """A read of Torque Enable, or a torque off (broadcast or addressed): the stop's read back."""
+    return packet.params in (bytes([64, 0, 1, 0]), bytes([64, 0, 0]))
+
+
 def test_long_stream_never_leaves_the_limits_nor_exceeds_the_speed_cap(servo_map):
     # Swings far beyond the limits (amplitude 1.6 x half range) and faster than the cap.
     motion = make_motion(servo_map, seconds=2.5, amplitude=1.6, freq=1.5, seed=1)
@@ -108,15 +119,20 @@ def test_each_fault_stops_safely_within_one_cycle(servo_map, kind):
     assert 30 < report.fault_cycle < 60 and report.cycles == report.fault_cycle
     assert report.fault_phase == "motion"
     # Nothing moved after the fault: no goal; the next instruction is the safe stop
-    # (a hardware error is read out first, so the message can name it).
+    # (a hardware error is read out first, so the message can name it), then only its read back.
     assert not [p for p in after if p.name in ("SYNC_WRITE", "BULK_WRITE")]
-    names = [(p.name, p.servo_id) for p in after]
-    expected = [("WRITE", P.BROADCAST_ID)]
-    if kind == "hardware_error":
-        expected = [("READ", 11)] + expected
-    assert names == expected and after[-1].params == bytes([64, 0, 0])
+    before, read_back = split_at_torque_off(after)
+    assert [(p.name, p.servo_id) for p in before] == ([("READ", 11)] if kind == "hardware_error" else [])
+    assert all(is_torque_off_check(p) for p in read_back)
+    assert {p.servo_id for p in read_back if p.name == "READ"} == set(servo_map.ids)
     assert not any(t for i, t in enumerate(torque, start=1) if i != 11 or kind != "missing")
-    assert report.end_action == "torque off"
+    lost = ["r_hip_pitch"] if kind == "missing" else []
+    assert [j for j, state in report.torque_state.items() if state != "off"] == lost
+    if lost:
+        assert report.end_action.startswith("torque off; torque state unconfirmed for 1 of 20 servos: "
+                                            "servo 11 (r_hip_pitch): no status packet")
+    else:
+        assert report.end_action == "torque off (read back from all 20 servos)"
     assert 0 < report.fault_to_stop_ms < 2000
 
 
@@ -230,10 +246,28 @@ def test_ctrl_c_stops_safely_and_reraises(servo_map):
         thread.join()
         bus.wait_idle()
         assert not any(v.torque_on for v in bus.servos.values())
-        assert bus.instructions()[-1].params == bytes([64, 0, 0])
+        _, read_back = split_at_torque_off(bus.instructions())
+        assert read_back and all(is_torque_off_check(p) for p in read_back)
     report = e.value.report
     assert report.stopped_reason == "interrupted" and 0 < report.cycles < 3.0 * RATE
-    assert report.stop_signal == "SIGINT"
+    assert report.stop_signal == "SIGINT" and report.end_action == "torque off (read back from all 20 servos)"
+
+
+def test_a_torque_off_that_cannot_be_read_back_makes_a_finished_run_a_fault(servo_map):
+    # Servo 11 goes silent as the end's broadcast torque off reaches it: the motion was
+    # streamed, but nothing says that servo let go. Before, the run was "completed", exit 0,
+    # "torque off".
+    motion = make_motion(servo_map, seconds=0.3)
+    with VirtualServoBus(servo_map.ids, positions=start_at_first_frame(servo_map, motion)) as bus:
+        bus.on_instruction("WRITE", lambda: bus.remove_servo(11), servo_id=P.BROADCAST_ID)
+        with pytest.raises(HardwareError, match=r"torque state unconfirmed .*servo 11 \(r_hip_pitch\): "
+                                                r"no status packet") as e:
+            run_on_bus(servo_map, motion, bus, on_end="torque_off")
+    report = e.value.report
+    assert report.stopped_reason == "fault" and report.fault_phase == "after streaming" and not report.ok
+    assert report.fault_cycle is None and report.motion_cycles > 0
+    assert report.torque_state["r_hip_pitch"].startswith("no status packet")
+    assert [j for j, state in report.torque_state.items() if state != "off"] == ["r_hip_pitch"]
 
 
 def test_refuses_to_start_from_a_pose_outside_the_limits(servo_map):

@@ -308,3 +308,59 @@ def test_a_bus_process_locks_its_memory_in_ram_when_realtime(realtime):
     with VirtualBusProcess([1], realtime=realtime) as bus:
         locked = _locked_kb(bus.proc.pid)
     assert (locked > 1000) if realtime else (locked == 0)
+
+
+def _torque_on_all(bus):
+    for servo in bus.servos.values():
+        servo.write(T["torque_enable"].address, b"\x01")
+
+
+def test_a_client_that_leaves_while_its_replies_are_due_still_has_its_last_packet_handled():
+    # The signal test's failure in CI: the streamer, stopped in mid-read, sent its torque off
+    # and closed. The bus thread, held up by another thread of the test process (the GIL,
+    # or its lock as bus.instructions() takes it), then wrote the read's replies to the
+    # closed socket, died of the broken pipe and never read the torque off: all 20 servos
+    # kept torque, and the test did not look at bus.error. Here the lock is held past the
+    # replies' due time.
+    from humotion.hardware.link import connect_socket_url
+
+    with VirtualServoBus(range(1, 21)) as bus:
+        _torque_on_all(bus)
+        sock = connect_socket_url(bus.port)
+        sock.sendall(P.build_sync_read(T["present_position"].address, 4, list(bus.servos)))
+        while not bus.instructions("SYNC_READ"):
+            time.sleep(0.001)
+        with bus._lock:
+            time.sleep(0.02)  # the replies (1.7 ms) are due: the bus thread waits here to write them
+            sock.sendall(P.build_write(P.BROADCAST_ID, T["torque_enable"].address, 1, 0))
+            sock.close()
+        bus.wait_client_gone()
+        assert bus.error is None
+        assert not any(v.torque_on for v in bus.servos.values())
+        assert bus.instructions()[-1].params == bytes([64, 0, 0])
+
+
+def test_an_instruction_sent_while_servos_answer_collides_and_is_lost():
+    # Half duplex: at 57600 bit/s the 20 replies to a sync read take 52 ms on the wire. A
+    # torque off sent 5 ms in garbles with them (a real chain loses both); one sent after
+    # the replies have come is executed.
+    from humotion.hardware.link import connect_socket_url
+
+    off = P.build_write(P.BROADCAST_ID, T["torque_enable"].address, 1, 0)
+    with VirtualServoBus(range(1, 21), baudrate=57600) as bus:
+        _torque_on_all(bus)
+        sock = connect_socket_url(bus.port)
+        sock.settimeout(5.0)
+        sock.sendall(P.build_sync_read(T["present_position"].address, 4, list(bus.servos)))
+        time.sleep(0.005)
+        sock.sendall(off)
+        replies = b""
+        while len(P.parse_packets(replies)) < 20:
+            replies += sock.recv(4096)
+        bus.wait_idle()
+        assert [p.raw for p in bus.collided] == [off]
+        assert all(v.torque_on for v in bus.servos.values())
+        sock.sendall(off)
+        bus.wait_idle()
+        sock.close()
+        assert len(bus.collided) == 1 and not any(v.torque_on for v in bus.servos.values())

@@ -9,6 +9,7 @@ import pytest
 
 from humotion.pipeline.cli import main
 from humotion.pipeline.planner import plan
+from humotion.retarget.hands import hands_apart
 from humotion.retarget.robots import frame_type_of, load_robot
 from humotion.retarget.targets import frame_pose
 
@@ -27,18 +28,24 @@ keys:
 """
 
 
-def _hand_gap(robot, p, t_s: float) -> float:
-    m, d = robot.model, mujoco.MjData(robot.model)
+def _at(p, t_s: float) -> np.ndarray:
     src = np.asarray(p.robot_motion.meta.get("source_time_s") or np.arange(p.robot_motion.num_frames) / p.robot_motion.fps)
-    d.qpos[:] = p.robot_motion.qpos[int(np.argmin(np.abs(src - t_s)))]
+    return p.robot_motion.qpos[int(np.argmin(np.abs(src - t_s)))]
+
+
+def _wrist_gap(robot, p, t_s: float) -> float:
+    m, d = robot.model, mujoco.MjData(robot.model)
+    d.qpos[:] = _at(p, t_s)
     mujoco.mj_kinematics(m, d)
     a, b = (frame_pose(m, d, t.frame, frame_type_of(m, t.frame, t.frame_type))[0]
             for t in (robot.config.target("l_wrist"), robot.config.target("r_wrist")))
     return float(np.linalg.norm(a - b))
 
 
-@pytest.mark.parametrize("name,gap", [("op3", 0.06), ("humo20", 0.04)])
-def test_a_clap_plans_from_a_model_candidate_and_the_hands_meet(tmp_path, name, gap):
+@pytest.mark.parametrize("name", ["op3", "humo20"])
+def test_a_clap_plans_from_a_model_candidate_and_the_hands_meet(tmp_path, name):
+    """Together at the clap (the hands' geoms within 15 mm of the IK's margin; humo20's wrists
+    within the issue's 40 mm), then apart."""
     warnings.simplefilter("ignore")
     keys = tmp_path / "clap.yaml"
     keys.write_text(CLAP)
@@ -46,7 +53,10 @@ def test_a_clap_plans_from_a_model_candidate_and_the_hands_meet(tmp_path, name, 
     p = plan(keys, robot, samples=2, out=None, render=False, progress=False)
     assert p.passed, p.validation["reasons"] + p.fidelity["reasons"]
     assert p.meta["synthesizer"] == "model" and p.meta["fallback"] is None
-    assert max(_hand_gap(robot, p, 1.2), 0.0) < gap and _hand_gap(robot, p, 2.0) > 0.15  # together, then apart
+    assert hands_apart(robot, _at(p, 1.2)) < robot.config.collision_margin + 0.015
+    if name == "humo20":
+        assert _wrist_gap(robot, p, 1.2) < 0.04
+    assert _wrist_gap(robot, p, 2.0) > 0.15
 
 
 def test_plan_exits_1_when_the_plan_is_slower_than_allowed(tmp_path, capsys):

@@ -24,7 +24,7 @@ TILT_DEG = 8.0
 
 
 def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, scale=1.0, feet="box",
-                 horn=0.0, servo_speed=None, roll_link=False) -> str:
+                 horn=0.0, servo_speed=None, roll_link=False, bracket=0.0) -> str:
     """A small humanoid MJCF: capsule limbs, box feet (toes ahead of the ankle), a sphere head.
 
     ``axes`` picks the model frame (AXES), ``splay`` (rad) spreads the legs sideways in the zero
@@ -35,7 +35,9 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
     on a hinge: flat on the floor, the foot body's frame tilts from the sole), ``horn`` (m) puts
     the elbow body's origin that far along its hinge axis off the forearm's line (a servo horn),
     ``servo_speed`` (rad/s) adds the custom numeric ``servo_max_velocity``, ``roll_link`` puts the
-    ankle's roll hinge and the foot on a link of their own below the pitch (as on the G1).
+    ankle's roll hinge and the foot on a link of their own below the pitch (as on the G1);
+    ``bracket`` (m) gives each shoulder an OP3's layout: a pitch link (its hinge along the T-posed
+    arm) and below it a roll link whose origin and servo box sit that far forward of the arm's line.
     """
     M = AXES[axes]
     count = iter(range(1000))
@@ -90,12 +92,17 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
                 + '</body></body></body>')
 
     def arm(s, side):
+        forearm = (f'<body name="{nm(s + "radius")}" pos="{v(-bracket, 0.25 * side, horn)}">'
+                   f'{hinge(s + "elbow", (0, 0, 1))}{capsule((0, 0, -horn), (0, 0.22 * side, -horn), 0.03)}'
+                   f'{sphere((0, 0.25 * side, -horn), 0.04)}</body>')
+        if bracket:
+            return (f'<body name="{nm(s + "scapula")}" pos="{v(0, 0.2 * side, 0.45)}">{hinge(s + "sho_y", (0, 1, 0))}'
+                    f'{sphere((0, 0, 0), 0.03)}<body name="{nm(s + "humerus")}" pos="{v(bracket, 0, 0)}">'
+                    f'{hinge(s + "sho_x", (1, 0, 0))}{box((0, 0.03 * side, 0), (0.02, 0.02, 0.02))}'
+                    f'{capsule((-bracket, 0, 0), (-bracket, 0.25 * side, 0), 0.035)}{forearm}</body></body>')
         return (f'<body name="{nm(s + "humerus")}" pos="{v(0, 0.2 * side, 0.45)}">'
                 f'{hinge(s + "sho_x", (1, 0, 0))}{hinge(s + "sho_y", (0, 1, 0))}'
-                f'{capsule((0, 0, 0), (0, 0.25 * side, 0), 0.035)}'
-                f'<body name="{nm(s + "radius")}" pos="{v(0, 0.25 * side, horn)}">{hinge(s + "elbow", (0, 0, 1))}'
-                f'{capsule((0, 0, -horn), (0, 0.22 * side, -horn), 0.03)}'
-                f'{sphere((0, 0.25 * side, -horn), 0.04)}</body></body>')
+                f'{capsule((0, 0, 0), (0, 0.25 * side, 0), 0.035)}{forearm}</body>')
 
     root_joint = '<freejoint name="root"/>' if free else ""
     acts = ""

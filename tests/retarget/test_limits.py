@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from humotion.retarget.ik import SOLVER
-from humotion.retarget.limits import FLOOR_GEOM, SOLE_CORNER, CollisionLimit, JointBoxLimit, ik_model
+from humotion.retarget.limits import (
+    FLOOR_GEOM,
+    SOLE_CORNER,
+    CollisionLimit,
+    JointBoxLimit,
+    ik_model,
+)
 
 
 @pytest.fixture(scope="module")
@@ -138,3 +144,80 @@ def test_acceleration_bound_follows_the_previous_step_and_yields_to_the_range(mo
     up = c.h[np.flatnonzero(c.G[:, dof] == 1.0)][0]
     low = c.h[np.flatnonzero(c.G[:, dof] == -1.0)][0]
     assert up <= 1e-9 and -low <= up  # a non-empty box that never leaves the range
+
+
+def _proposed_standing(tmp_path, **shape):
+    """A test humanoid (``test_frames.humanoid_xml(**shape)``) on its proposed config: the robot,
+    its IK model and data, its own model and data, both in the standing reference pose."""
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+
+    xml, cfg = tmp_path / "bot.xml", tmp_path / "bot.yaml"
+    xml.write_text(humanoid_xml(**shape))
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    m, rm = ik_model(robot), robot.model
+    d, rd = mujoco.MjData(m), mujoco.MjData(rm)
+    d.qpos[:] = rd.qpos[:] = robot.reference_qpos
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_kinematics(rm, rd)
+    return robot, m, d, rm, rd
+
+
+@pytest.mark.parametrize("axes", ["yup", "xup"])
+def test_sole_corners_lie_on_the_sole_of_a_model_whose_body_z_is_not_up(tmp_path, axes):
+    """A y-up model with identity body frames has its foot bodies' z forward: corners across
+    body z lay on the foot's back face, a foot never read as down, and a walk held its feet in
+    0.16 of the human's contact frames (0.95 for the same model built z-up). The corners are on
+    the face the foot stands on in the reference pose; the walk's feet are held."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.robots import collision_geoms
+    from humotion.retarget.verify import load_verify_clips
+
+    robot, m, d, rm, rd = _proposed_standing(tmp_path, axes=axes)
+    for foot in robot.config.feet:
+        corners = np.array([d.geom_xpos[g] for g in range(m.ngeom) if m.geom(g).name.startswith(f"{SOLE_CORNER}{foot.side}_")])
+        (box,) = collision_geoms(rm, foot.geoms[0])
+        low = rd.geom_xpos[box][2] - np.abs(rd.geom_xmat[box].reshape(3, 3)[2]) @ rm.geom_size[box]
+        assert len(corners) == 4 and np.allclose(corners[:, 2], low, atol=1e-6)
+        assert np.ptp(corners[:, 0]) > 0.15 and np.ptp(corners[:, 1]) > 0.05  # the sole, 0.2 x 0.08 m
+    (walk,) = load_verify_clips(("walk",))
+    assert Retargeter(robot)(walk).metrics.contact_coverage >= 0.8
+
+
+def test_sole_corners_hold_a_pitched_capsule_by_its_surface_not_its_turned_box(tmp_path):
+    """A capsule heel pitched in its body (dm_control's CMU feet): its bounding box turned into the
+    sole's axes reaches below the capsule, corners the IK then holds on the floor with the real
+    heel above it (dm_control's humanoid walk held its feet in 0.73 of the contact frames, 0.95
+    with the corners on the surface). The lowest corner is the capsule's own lowest point."""
+    from humotion.retarget.frames import bottom_points
+    from humotion.retarget.robots import collision_geoms
+
+    robot, m, d, rm, rd = _proposed_standing(tmp_path, feet="tilted")
+    for foot in robot.config.feet:
+        geoms = [g for n in foot.geoms for g in collision_geoms(rm, n)]
+        assert any(int(rm.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_CAPSULE) for g in geoms)
+        low = min(bottom_points(rm, rd, g, np.array([0, 0, 1.0]))[:, 2].min() for g in geoms)
+        corners = [d.geom_xpos[g][2] for g in range(m.ngeom) if m.geom(g).name.startswith(f"{SOLE_CORNER}{foot.side}_")]
+        assert np.allclose(corners, low, atol=1e-6)
+
+
+def test_a_pair_close_at_rest_keeps_half_its_rest_clearance_not_the_whole_margin():
+    """Two spheres 22 mm apart at rest under a 20 mm margin: the margin would pin them where they
+    stand (the G1's upper arm beside its torso, which then could not swing in for a clap); they
+    keep 11 mm. A pair far apart at rest keeps the whole margin."""
+    model = mujoco.MjModel.from_xml_string("""
+<mujoco><worldbody>
+  <body name="a"><joint name="ax" type="slide" axis="1 0 0"/><geom name="a" type="sphere" size="0.05" pos="0 0 1"/></body>
+  <body name="b"><joint name="bx" type="slide" axis="1 0 0"/><geom name="b" type="sphere" size="0.05" pos="0.122 0 1"/></body>
+  <body name="c"><joint name="cx" type="slide" axis="1 0 0"/><geom name="c" type="sphere" size="0.05" pos="0 1 1"/></body>
+</worldbody></mujoco>""")
+    groups = [([(["a"], ["b"]), (["a"], ["c"])], 0.02, 0.1, 0.5)]
+    lim = CollisionLimit(model, groups, rest=np.zeros(model.nq))
+    margins = dict(zip(map(tuple, lim.geom_id_pairs), lim.pair_min_distance))
+    a, b, c = (model.geom(n).id for n in "abc")
+    assert margins[(a, b)] == pytest.approx(0.011, abs=1e-6)
+    assert margins[(a, c)] == pytest.approx(0.02)
+    assert CollisionLimit(model, groups).pair_min_distance.tolist() == [0.02, 0.02]  # without a rest pose

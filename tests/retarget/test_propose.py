@@ -207,10 +207,11 @@ def test_the_proposed_feet_are_the_geoms_that_stand_on_the_floor(tmp_path):
 
 def test_a_foot_whose_frame_tilts_from_its_flat_sole_is_held_on_a_walk(tmp_path):
     """A dm_control CMU foot: its heel capsule pitched 8 deg in the foot body's frame, sphere toes
-    on a hinge. Laid flat, the foot body's frame tilts from the sole, and the IK's sole corners (a
-    box in the sole body's frame) never read as down on a level sole frame: with the sole on that
-    body, the CMU walks held their feet in 0.07 / 0.00 of the human's contact frames. The sole is
-    the body whose corners lie level, its frame on that body's axes; the walk's feet are held."""
+    on a hinge. Laid flat, the foot body's frame tilts from the sole, and IK sole corners boxed
+    across the body's own z never read as down on a level sole frame: the CMU walks held their
+    feet in 0.07 / 0.00 of the human's contact frames. The corners lie across the floor's side
+    of the body in the standing pose (:func:`humotion.retarget.limits.body_sole_corners`), the
+    sole frame level; the walk's feet are held."""
     from humotion.retarget.retarget import Retargeter
     from humotion.retarget.verify import load_verify_clips
 
@@ -219,3 +220,47 @@ def test_a_foot_whose_frame_tilts_from_its_flat_sole_is_held_on_a_walk(tmp_path)
     (walk,) = load_verify_clips(("walk",))
     metrics = Retargeter(robot)(walk).metrics
     assert metrics.contact_coverage >= 0.8
+
+
+def test_a_shoulder_target_on_a_bracket_link_sits_on_the_arms_line(tmp_path):
+    """The OP3's shoulder roll link (a servo bracket) has its origin and servo 19-24 mm off the
+    arm's line: a shoulder target at the link's middle sat 2.2 mm in front of the elbow and
+    wrist, an offset a straight arm makes only by bending the elbow and swinging the shoulder
+    pitch, which at the T-pose (the arm along the pitch axis) swings freely: on arms up the pitch
+    went 0.16 -> 0.20 -> -0.08 rad in 4 frames, 1.10x the servo's torque. The shoulder target is
+    on the roll axis where it passes the elbow's line; the pitch holds still over the clip."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import load_verify_clips
+
+    xml, cfg, _ = _propose(tmp_path, bracket=0.02)
+    robot = load_robot(xml, cfg)
+    d = _world(robot, robot.model.qpos0)
+    for s in "lr":  # zero pose: the arms straight out
+        shoulder, elbow, wrist = (d.site(f"hm_{s}_{j}").xpos for j in ("shoulder", "elbow", "wrist"))
+        line = (wrist - elbow) / np.linalg.norm(wrist - elbow)
+        off = (shoulder - elbow) - ((shoulder - elbow) @ line) * line
+        assert np.linalg.norm(off) < 1e-4
+    res = Retargeter(robot)(load_verify_clips(("arms-up",))[0])
+    pitch = res.motion.qpos[:, robot.model.joint("rsho_y").qposadr[0]]
+    assert np.ptp(pitch) < 0.02
+
+
+@pytest.mark.parametrize("mjcf, clip", [("robotis_op3/op3.xml", "arms-up"), ("unitree_g1/g1.xml", "bow")])
+def test_real_robots_proposals_hold_the_clip_that_failed(tmp_path, shared, mjcf, clip):
+    """The OP3's arms up (its shoulder pitch flipped at the T-pose: 1.10x the servo's torque) and
+    the G1's bow (its hip targets on the hip pitch links' origins, 53 mm inside the thighs' line,
+    put the knee targets inside the knees: at the bow's straight knee the IK alternated between
+    two solutions frame by frame, knee -0.08 / +0.03 rad, and the G1 fell 2.7 s in). With the
+    shoulder and hip targets on the limb's line both pass, the knees and shoulders held still."""
+    from humotion.retarget.verify import verify_robot
+
+    xml = shared / "robots" / mjcf
+    cfg = tmp_path / "p.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    (row,) = verify_robot(robot, clips=(clip,))
+    assert row.passed, row.failures
+    d = _world(robot, robot.model.qpos0)
+    for s in "lr":  # zero pose (legs straight): the hip target above the knee's
+        off = d.site(f"hm_{s}_hip").xpos - d.site(f"hm_{s}_knee").xpos
+        assert np.linalg.norm(off[:2]) < 0.01, off

@@ -95,3 +95,22 @@ def test_flat_feet_have_their_sole_area(tmp_path):
     cfg.write_text(propose_config(xml))
     areas = sole_areas(load_robot(xml, cfg))
     assert all(abs(a - 0.2 * 0.08) < 1e-3 for a in areas.values())  # the 200 x 80 mm foot boxes
+
+
+def test_a_motor_too_weak_for_a_clip_fails_it_in_one_line_with_both_torques(tmp_path):
+    """dm_control's humanoid drives its ankles with 20 N m motors; its bow needs 26 N m there,
+    and the row said only "raise actuators kp / force", which the config cannot do past the
+    MJCF's motor. The row names the joint, the torque it needs and the one its motor gives; a
+    clip whose plan takes the CoM off the feet fails on balance, not on the motor."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup", motors=True).replace('joint="lankle_y" gear="50"', 'joint="lankle_y" gear="1"'))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    stand, bow = verify_robot(robot, clips=("stand", "bow"))
+    assert not stand.passed
+    (what, change), = [f for f in stand.failures if f[0].startswith("the MJCF's own motors cannot do it")]
+    need = float(what.split("lankle_y needs ")[1].split(" N m")[0])
+    assert need > 1.0 and "its motor gives 1.0 N m" in what and "no config change" in change
+    assert not bow.passed and not any(w.startswith("the MJCF's own motors") for w, _ in bow.failures)
+    assert any("CoM outside the support polygon" in w for w, _ in bow.failures)

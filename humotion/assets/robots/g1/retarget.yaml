@@ -44,7 +44,14 @@ collision_pairs:
      [right_thigh_collision, right_shin_collision, right_linkage_brace_collision, right_foot4_collision]]
   - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [torso_collision, head_collision, pelvis_collision, left_thigh_collision, left_hip_collision]]
   - [[right_elbow_yaw_collision, right_wrist_collision, right_hand_collision], [torso_collision, head_collision, pelvis_collision, right_thigh_collision, right_hip_collision]]
-  - [[left_wrist_collision, left_hand_collision], [right_wrist_collision, right_hand_collision]]
+  - [[left_elbow_yaw_collision, left_wrist_collision, left_hand_collision], [right_elbow_yaw_collision, right_wrist_collision, right_hand_collision]]
+  # An arm raised across the head (a sway with the hands clasped overhead) swings the upper arm onto the
+  # torso; 22 mm clear standing.
+  - [[left_shoulder_yaw_collision], [torso_collision, head_collision]]
+  - [[right_shoulder_yaw_collision], [torso_collision, head_collision]]
+  # The hands reach 23 cm past the wrists: across the body they meet the other thigh.
+  - [[left_wrist_collision, left_hand_collision], [right_thigh_collision, right_hip_collision]]
+  - [[right_wrist_collision, right_hand_collision], [left_thigh_collision, left_hip_collision]]
 
 # Position servos the physics check adds (the MJCF has none): kp N m/rad, damping (kv) N m s/rad,
 # force = torque clamp N m. Forces are the G1's published peak torques (29-DoF URDF effort limits).
