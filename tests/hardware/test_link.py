@@ -1,8 +1,8 @@
 """ServoLink on the virtual bus: identify, configure, torque, teach-in reads, fault messages,
 the safe stop."""
 
-import os
 import signal
+import threading
 
 import pytest
 from hw_helpers import LATENCY_MS
@@ -190,16 +190,27 @@ def test_time_the_host_did_not_run_us_is_not_held_against_the_servos(servo_map):
         assert time.monotonic() < end
 
 
-def test_the_safe_stop_waits_out_a_read_it_cut_short_then_reads_every_servo_back(servo_map):
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's own Ctrl-C handler for the test (whatever an earlier test left), restored after."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_the_safe_stop_waits_out_a_read_it_cut_short_then_reads_every_servo_back(servo_map, ctrl_c_raises):
     # Ctrl-C lands as the sync read goes out; at 57600 bit/s its 20 replies are on the
     # half-duplex wire for 52 ms. The stop's torque off sent at once collided with them
-    # (lost on a real chain, and on the virtual one) and nothing noticed.
+    # (lost on a real chain, and on the virtual one) and nothing noticed. Once in CI the read
+    # ended without the interrupt (os.kill from the bus thread; not reproduced in 15 runs under
+    # load): the signal now goes to the main thread itself, under Python's own handler.
+    main = threading.main_thread().ident
     with VirtualServoBus(servo_map.ids, baudrate=57600) as bus, \
             ServoLink(servo_map, bus.port, baudrate=57600, latency_timer_ms=LATENCY_MS) as link:
         link.identify()
         link.configure()
         link.torque_on()
-        bus.on_instruction("SYNC_READ", lambda: os.kill(os.getpid(), signal.SIGINT))
+        bus.on_instruction("SYNC_READ", lambda: signal.pthread_kill(main, signal.SIGINT))
         with pytest.raises(KeyboardInterrupt):
             link.read_present()
         outcome = link.safe_stop("torque_off")
