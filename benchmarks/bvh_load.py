@@ -2,12 +2,19 @@
 ``humotion.motion.bvh`` against the line-by-line parser it replaced, run in the same process.
 
     python benchmarks/bvh_load.py [--mb 200] [--repeat 3] [--no-memory] [--options [--options-mb 20]]
+    taskset -c 0 python benchmarks/bvh_load.py ...   # the figure on 1 CPU (the reader then uses 1 process)
 
 Writes a Bandai-Namco-like BVH (23 joints x 6 channels, 30 fps, numbers as ``%.6g``) of about
 ``--mb`` megabytes into a temp dir, then prints for each reader the wall time (the best of
 ``--repeat`` runs, the two readers taking turns, so both see the same load on a shared
-machine), the peak memory traced while it runs (tracemalloc: numpy arrays and Python objects;
-a separate, slower pass) and its ratio to the file size, and the speed-up. Target (issue 13): peak <= 3x the file size, >= 5x faster than the
+machine), the peak memory traced while it runs (tracemalloc: numpy arrays and Python objects
+of this process; a separate, slower pass) and its ratio to the file size, and the speed-up.
+The bulk reader runs twice: as ``read_bvh`` decides (worker processes, one per CPU this
+process may use, for a MOTION section of 32 MB or more) and in this process alone
+(``workers=1``). The parallel figure includes starting the worker pool on every run; the
+first call of the process, which also starts the forkserver, is printed apart. Its traced
+peak leaves out the workers and the shared memory they write the joint locations to (printed
+apart: float32, 12 bytes per joint and frame). Target (issue 13): peak <= 3x the file size, >= 5x faster than the
 old parser. The old parser lives only here, as the baseline.
 
 ``--options`` then times each candidate text-to-float parser on the first ``--options-mb`` MB
@@ -456,24 +463,36 @@ def main() -> None:
         size = path.stat().st_size
         print(f"file: {size / 1e6:.1f} MB, {frames} frames ({frames / 30 / 60:.1f} min at 30 fps), "
               f"{len(JOINTS)} joints x 6 channels")
-        m_new, m_old = read_bvh(path), old_read_bvh(path)
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        cold = _timed(read_bvh, path)
+        print(f"CPUs this process may use: {cpus}; first read_bvh call"
+              f"{' (it also starts the forkserver)' if cpus > 1 else ''}: {cold:.2f} s")
+        serial = lambda p: read_bvh(p, workers=1)
+        m_new, m_one, m_old = read_bvh(path), serial(path), old_read_bvh(path)
         same = np.allclose(m_new.positions, m_old.positions, rtol=0, atol=1e-6)
         exact = bool(np.array_equal(m_new.positions, m_old.positions))
-        del m_new, m_old
-        t_new = t_old = float("inf")
+        one_same = bool(np.array_equal(m_new.positions.view(np.uint32), m_one.positions.view(np.uint32)))
+        shared_mb = m_new.positions.nbytes / 1e6
+        del m_new, m_one, m_old
+        t_new = t_one = t_old = float("inf")
         for _ in range(a.repeat):
             t_new = min(t_new, _timed(read_bvh, path))
+            t_one = min(t_one, _timed(serial, path))
             t_old = min(t_old, _timed(old_read_bvh, path))
-        print(f"{'reader':28s} {'time s':>8s} {'peak MB':>9s} {'x file':>7s}")
+        print(f"{'reader':28s} {'time s':>8s} {'peak MB':>9s} {'x file':>7s} {'x old':>6s}")
         peaks = {}
-        for name, fn, t in (("bulk (humotion.motion.bvh)", read_bvh, t_new), ("line by line (before)", old_read_bvh, t_old)):
+        for name, fn, t in (("bulk (humotion.motion.bvh)", read_bvh, t_new), ("bulk, workers=1", serial, t_one),
+                            ("line by line (before)", old_read_bvh, t_old)):
             if a.no_memory:
-                print(f"{name:28s} {t:8.2f} {'-':>9s} {'-':>7s}")
+                print(f"{name:28s} {t:8.2f} {'-':>9s} {'-':>7s} {t_old / t:6.2f}")
                 continue
             peaks[name] = p = _peak(fn, path)
-            print(f"{name:28s} {t:8.2f} {p / 1e6:9.1f} {p / size:7.2f}")
-        print(f"speed-up: {t_old / t_new:.1f}x (target >= 5x); same positions: "
-              f"{'bit for bit' if exact else ('within 1e-6 m' if same else 'NO')}")
+            print(f"{name:28s} {t:8.2f} {p / 1e6:9.1f} {p / size:7.2f} {t_old / t:6.2f}")
+        print(f"speed-up: {t_old / t_new:.2f}x (target >= 5x), workers=1: {t_old / t_one:.2f}x; same positions "
+              f"as before: {'bit for bit' if exact else ('within 1e-6 m' if same else 'NO')}, as workers=1: "
+              f"{'bit for bit' if one_same else 'NO'}")
+        if cpus > 1:
+            print(f"shared memory of the parallel path (not in its traced peak): {shared_mb:.1f} MB")
         if peaks:
             new_peak = peaks["bulk (humotion.motion.bvh)"]
             print(f"bulk reader peak: {new_peak / size:.2f}x the file (target <= 3x)")

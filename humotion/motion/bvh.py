@@ -18,7 +18,12 @@ End Sites with a non-zero offset become joints named ``<parent>_end``; zero-offs
 
 Reading: the hierarchy line by line, the MOTION frames in bulk by
 :mod:`humotion.motion.number_table` (blocks of a megabyte into one float64 array, never the
-whole file as text), forward kinematics in blocks of frames. A leading UTF-8 byte-order mark
+whole file as text), forward kinematics in blocks of frames. A MOTION section of at least
+``PARALLEL_MIN_BYTES`` is read by worker processes (one per CPU this process may use, started
+by 'forkserver', never forked from a process that may hold torch threads), each its own
+``TASK_BYTES`` of lines parsed and turned into joint locations written straight into shared
+memory: the same arrays, bit for bit, and the same errors on the same lines as one process.
+With one CPU, or less MOTION, one process does it all. A leading UTF-8 byte-order mark
 is accepted. Bounded by :mod:`humotion.limits`: file size, joints, ``Frames``, the rate
 ``1 / Frame Time`` and the magnitude of every OFFSET and channel value (a value that would
 overflow float32 is refused, naming its line).
@@ -27,9 +32,14 @@ overflow float32 is refused, naming its line).
 from __future__ import annotations
 
 import io
+import itertools
+import multiprocessing
 import os
 import re
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing.shared_memory import SharedMemory
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +48,13 @@ from humotion import limits
 from humotion.errors import InputError
 from humotion.fileio import atomic_write, decode_text, input_file
 from humotion.motion.motion import Motion
-from humotion.motion.number_table import read_table
+from humotion.motion.number_table import (
+    ByteRange,
+    line_starts,
+    max_line_bytes,
+    read_table_lines,
+    row_bound,
+)
 from humotion.motion.rotations import Y_UP_TO_Z_UP
 from humotion.motion.skeleton import Skeleton
 
@@ -63,7 +79,13 @@ def unit_scale_from_extent(extent: float) -> float:
     return 0.001
 
 
-def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: str | None = None) -> Motion:
+PARALLEL_MIN_BYTES = 32 << 20  # below it, starting the worker processes costs more than they save
+TASK_BYTES = 4 << 20  # of MOTION lines per task of a worker process
+_FIRST_BYTES = 1 << 16  # the first frames, read in this process for the unit scale
+
+
+def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: str | None = None,
+             workers: int | None = None) -> Motion:
     """Read a BVH file into a Motion on the file's own skeleton.
 
     Args:
@@ -71,6 +93,8 @@ def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: st
         unit_scale: metres per file unit; None applies the extent rule of the module doc.
         up: "y" (the BVH convention, converted to z-up) or "z" (already z-up).
         action: optional action label to attach.
+        workers: processes reading the frames; None: one per usable CPU when the MOTION
+            section has at least ``PARALLEL_MIN_BYTES``, else 1 (this process alone).
     Returns:
         Motion with positions (T, J, 3) float32, metres, z-up, +x forward.
     Raises:
@@ -81,7 +105,7 @@ def read_bvh(path, *, unit_scale: float | None = None, up: str = "y", action: st
     try:
         with open(path, "rb") as f:
             size = os.fstat(f.fileno()).st_size
-            return _parse_stream(f, size, str(path), unit_scale, up, action)
+            return _parse_stream(f, size, str(path), unit_scale, up, action, workers=workers)
     except OSError as e:
         raise InputError(f"cannot read ({e.strerror})", path=path) from None
 
@@ -92,32 +116,31 @@ def parse_bvh(text: str, *, source: str = "<bvh>", unit_scale: float | None = No
     return _parse_stream(io.BytesIO(data), len(data), source, unit_scale, up, action)
 
 
-def _parse_stream(f, size: int, source: str, unit_scale, up: str, action) -> Motion:
-    """Parse the BVH in binary stream ``f`` (``size`` bytes): the hierarchy and the MOTION
-    header line by line, the frames in bulk (:mod:`humotion.motion.number_table`)."""
+def _parse_stream(f, size: int, source: str, unit_scale, up: str, action, *, workers: int | None = 1) -> Motion:
+    """Parse the BVH in binary stream ``f`` (``size`` bytes; a file of path ``source`` unless
+    ``workers`` is 1): the hierarchy and the MOTION header line by line, the frames in bulk
+    (:mod:`humotion.motion.number_table`), by worker processes for a big file."""
     if up not in ("y", "z"):
         raise InputError(f"up must be 'y' or 'z', got {up!r}", field="up")
     lines = _Lines(f, source)
     joints = _parse_hierarchy(lines, source)
-    n_frames, frame_time, data = _parse_motion(lines, f, size, sum(len(j.channels) for j in joints), source)
-    to_z_up = Y_UP_TO_Z_UP if up == "y" else np.eye(3)
-    offsets = np.array([j.offset for j in joints]) @ to_z_up.T
-    if unit_scale is None:
-        first = _forward_kinematics(joints, data[:1]) @ to_z_up.T
-        unit_scale = unit_scale_from_extent(float(np.ptp(first[0, :, 2])))
-    if not (np.isfinite(unit_scale) and unit_scale > 0):
-        raise InputError(f"unit scale must be positive, got {unit_scale}", path=source, field="unit_scale")
-    positions = np.empty((n_frames, len(joints), 3), np.float32)
-    for t in range(0, n_frames, _FK_FRAMES):  # in blocks: the rotations of every frame at once would be 9x the data
-        block = _forward_kinematics(joints, data[t:t + _FK_FRAMES]) @ to_z_up.T
-        positions[t:t + _FK_FRAMES] = block * unit_scale
-    del data
+    head = _parse_motion_header(lines, source)
+    frames = _Frames(joints, sum(len(j.channels) for j in joints), head[0], head[2], head[3], source,
+                     Y_UP_TO_Z_UP if up == "y" else np.eye(3), unit_scale)
+    offsets = np.array([j.offset for j in joints]) @ frames.to_z_up.T
+    start = f.tell()
+    n = _worker_count(workers, size - start)
+    positions = _read_parallel(f, start, size, frames, n) if n > 1 else None
+    if positions is None:  # one process (or a file the parallel split cannot cut: it says why)
+        f.seek(start)
+        positions = _read_serial(f, size - start, frames)
+    unit_scale = frames.unit_scale
     if not np.isfinite(positions).all():
         raise InputError("joint locations overflow: the offsets or channel values are too large", path=source)
     skeleton = Skeleton(tuple(j.name for j in joints), np.array([j.parent for j in joints]), offsets * unit_scale)
     return Motion(
         positions,
-        fps=_tidy_fps(1.0 / frame_time),
+        fps=_tidy_fps(1.0 / head[1]),
         skeleton=skeleton,
         action=action,
         source=source,
@@ -273,7 +296,8 @@ def _header_value(lines: _Lines, prefix: str, source: str) -> tuple[str, int]:
     return text.split(":", 1)[1].strip(), lines.number
 
 
-def _parse_motion(lines: _Lines, f, size: int, n_channels: int, source: str) -> tuple[int, float, np.ndarray]:
+def _parse_motion_header(lines: _Lines, source: str) -> tuple[int, float, int, int]:
+    """(Frames, Frame Time, the line of Frames, the line of the first frame)."""
     value, frames_line = _header_value(lines, "Frames", source)
     try:
         n_frames = int(value)
@@ -290,12 +314,155 @@ def _parse_motion(lines: _Lines, f, size: int, n_channels: int, source: str) -> 
     if not (np.isfinite(frame_time) and frame_time > 0):
         raise InputError("Frame Time must be positive", path=source, line=line)
     limits.check_fps(1.0 / frame_time, path=source, line=line, field="Frame Time")
-    data = read_table(f, n_channels, n_frames, first_line=line + 1, size=size - f.tell(), source=source,
-                      what="frame", max_abs=limits.MAX_BVH_VALUE)
-    if len(data) < n_frames:
-        raise InputError(f"Frames says {n_frames} but the file has {len(data)} frame lines", path=source,
-                         line=frames_line)
-    return n_frames, frame_time, data
+    return n_frames, frame_time, frames_line, line + 1
+
+
+@dataclass
+class _Frames:
+    """What reading the frames needs (small: it goes to each worker process)."""
+
+    joints: list[_Joint]
+    channels: int
+    n_frames: int
+    frames_line: int
+    first_line: int
+    source: str
+    to_z_up: np.ndarray  # (3, 3)
+    unit_scale: float | None  # None until the first frame decides it
+
+    def table(self, stream, size: int, first_line: int, rows: int) -> tuple[np.ndarray, int]:
+        """((n, channels) values, lines) of at most ``rows`` frame lines of ``stream``."""
+        return read_table_lines(stream, self.channels, rows, first_line=first_line, size=size, source=self.source,
+                                what="frame", max_abs=limits.MAX_BVH_VALUE)
+
+    def decide_unit_scale(self, data: np.ndarray) -> None:
+        """Set ``unit_scale`` (if None) from the first frame of ``data`` (n >= 1, channels)."""
+        if self.unit_scale is None:
+            first = _forward_kinematics(self.joints, data[:1]) @ self.to_z_up.T
+            self.unit_scale = unit_scale_from_extent(float(np.ptp(first[0, :, 2])))
+        if not (np.isfinite(self.unit_scale) and self.unit_scale > 0):
+            raise InputError(f"unit scale must be positive, got {self.unit_scale}", path=self.source,
+                             field="unit_scale")
+
+    def positions_into(self, out: np.ndarray, data: np.ndarray) -> None:
+        """Joint locations (n, J, 3) float32 into ``out`` from frames ``data`` (n, channels)."""
+        axes = np.argmax(self.to_z_up, axis=1)  # a permutation matrix: row i takes file axis axes[i]
+        for t in range(0, len(data), _FK_FRAMES):  # in blocks: the rotations of every frame at once would be 9x the data
+            rows = _forward_kinematics(self.joints, data[t:t + _FK_FRAMES]).transpose(1, 2, 0)  # (J, 3, n) contiguous
+            into = out[t:t + _FK_FRAMES].transpose(1, 2, 0)
+            for i, k in enumerate(axes):  # permuted, scaled and cast to float32 in one pass over each row
+                np.multiply(rows[:, k], self.unit_scale, out=into[:, i], casting="same_kind")
+
+    def shared(self, shm: SharedMemory, base: int, n: int) -> np.ndarray:
+        """Rows ``base...base + n`` (n, J, 3) float32 of joint locations in ``shm``."""
+        J = len(self.joints)
+        return np.ndarray((n, J, 3), np.float32, buffer=shm.buf, offset=base * J * 12)
+
+    def too_few(self, rows: int) -> InputError:
+        return InputError(f"Frames says {self.n_frames} but the file has {rows} frame lines", path=self.source,
+                          line=self.frames_line)
+
+
+def _read_serial(f, size: int, frames: _Frames) -> np.ndarray:
+    """(T, J, 3) float32 joint locations from the frames in stream ``f`` (``size`` bytes)."""
+    data, _ = frames.table(f, size, frames.first_line, frames.n_frames)
+    if len(data) < frames.n_frames:
+        raise frames.too_few(len(data))
+    frames.decide_unit_scale(data)
+    positions = np.empty((frames.n_frames, len(frames.joints), 3), np.float32)
+    frames.positions_into(positions, data)
+    return positions
+
+
+def _worker_count(workers: int | None, motion_bytes: int) -> int:
+    if workers is not None:
+        if workers < 1:
+            raise InputError(f"workers must be at least 1, got {workers}", field="workers")
+        return workers
+    if motion_bytes < PARALLEL_MIN_BYTES:
+        return 1
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _read_parallel(f, start: int, size: int, frames: _Frames, workers: int) -> np.ndarray | None:
+    """(T, J, 3) float32 joint locations, the frames ``[start, size)`` of file ``f`` cut at line
+    starts into tasks for ``workers`` processes; the first task in this process, for the unit
+    scale, and the second while the workers start. None where the serial reader must decide
+    (no cut at a newline, no frame in the first task, more frame lines than stated: it names
+    the line) or where worker processes cannot run (no shared memory, a worker that cannot start)."""
+    cuts = line_starts(f, start, size, TASK_BYTES, max_line_bytes(frames.channels), first_step=_FIRST_BYTES)
+    if not cuts or len(cuts) < 4:
+        return None
+    bases = np.cumsum([0] + [row_bound(b - a, frames.channels) for a, b in itertools.pairwise(cuts)])
+    try:
+        shm = SharedMemory(create=True, size=int(bases[-1]) * len(frames.joints) * 12)  # pages only as written
+    except OSError:
+        return None
+    try:
+        tasks = [(f.name, a, b, int(base), shm.name) for a, b, base in zip(cuts, cuts[1:], bases, strict=False)]
+        done = [_task(frames, *tasks[0])]
+        if done[0][0] == "ok" and done[0][1] == 0:
+            return None
+        if done[0][0] == "ok":
+            frames.decide_unit_scale(done[0][3])
+            context = multiprocessing.get_context("forkserver")
+            context.set_forkserver_preload([__name__])  # a new worker starts with this module imported
+            try:
+                with ProcessPoolExecutor(min(workers, len(tasks) - 2), mp_context=context) as pool:
+                    rest = pool.map(_task, [frames] * (len(tasks) - 2), *zip(*tasks[2:], strict=True))
+                    done.append(_task(frames, *tasks[1]))
+                    done += rest
+            except BrokenProcessPool:  # e.g. a __main__ the workers cannot import (python - < script)
+                return None
+        return _gather(done, shm, bases, frames)
+    finally:
+        shm.close()
+        shm.unlink()
+
+
+def _task(frames: _Frames, path: str, start: int, stop: int, base: int, shm_name: str):
+    """Read the frame lines ``[start, stop)`` of ``path`` into rows ``base...`` of the shared
+    memory: ("ok", rows, lines, the values when unit scale is unset) or ("error", reason, line
+    within the task, 1-based)."""
+    shm = SharedMemory(name=shm_name)
+    try:
+        with open(path, "rb") as f:
+            rows = row_bound(stop - start, frames.channels)
+            try:
+                data, lines = frames.table(ByteRange(f, start, stop), stop - start, 1, rows)
+            except InputError as e:
+                return "error", e.reason, e.line
+        if frames.unit_scale is None:
+            return "ok", len(data), lines, data  # the first task: this process goes on with it
+        out = frames.shared(shm, base, len(data))
+        frames.positions_into(out, data)
+        del out
+        return "ok", len(data), lines, None
+    finally:
+        shm.close()
+
+
+def _gather(done: list, shm: SharedMemory, bases: np.ndarray, frames: _Frames) -> np.ndarray | None:
+    """The tasks' rows one after another, or the first error on its line in the file."""
+    most = min(frames.n_frames, int(bases[-1]))  # bounded by the bytes, whatever Frames says
+    positions = np.empty((most, len(frames.joints), 3), np.float32)
+    rows, line = 0, frames.first_line
+    for k, result in enumerate(done):
+        if result[0] == "error":
+            raise InputError(result[1], path=frames.source, line=line + result[2] - 1)
+        n, lines, data = result[1:]
+        if rows + n > frames.n_frames:
+            return None
+        if data is not None:
+            frames.positions_into(positions[rows:rows + n], data)
+        else:
+            shared = frames.shared(shm, int(bases[k]), n)
+            positions[rows:rows + n] = shared
+            del shared
+        rows, line = rows + n, line + lines
+    if rows < frames.n_frames:
+        raise frames.too_few(rows)
+    return positions
 
 
 # The plane (i, k) an axis rotation turns: R[i, i] = R[k, k] = cos, R[k, i] = sin, R[i, k] = -sin.

@@ -11,6 +11,10 @@ as ``float()``) is most of the time: per megabyte here 19-24 ms, the same whethe
 handed over as bytes or as text, split at any whitespace or at single spaces, while the
 line-by-line parser this replaced took ~67 ms for the whole file. Every error names the line: a row with another number
 of values, a non-number, NaN or infinity, a value beyond ``max_abs``, more rows than stated.
+
+For worker processes (``humotion.motion.bvh``): :func:`line_starts` cuts a file's table into
+parts at line starts, :class:`ByteRange` hands one part to :func:`read_table_lines`, which also
+counts its lines so that the parts' errors can be put on their lines in the file.
 """
 
 from __future__ import annotations
@@ -26,7 +30,15 @@ BLOCK_BYTES = 1 << 20
 
 def read_table(stream, cols: int, rows: int, *, first_line: int, size: int, source=None, what: str = "row",
                max_abs: float | None = None) -> np.ndarray:
-    """Read at most ``rows`` rows of ``cols`` numbers, one row per non-blank line.
+    """Read at most ``rows`` rows of ``cols`` numbers, one row per non-blank line; the array
+    of :func:`read_table_lines` (same arguments)."""
+    return read_table_lines(stream, cols, rows, first_line=first_line, size=size, source=source, what=what,
+                            max_abs=max_abs)[0]
+
+
+def read_table_lines(stream, cols: int, rows: int, *, first_line: int, size: int, source=None, what: str = "row",
+                     max_abs: float | None = None) -> tuple[np.ndarray, int]:
+    """Read at most ``rows`` rows of ``cols`` numbers, one row per non-blank line, and count the lines.
 
     Args:
         stream: binary stream positioned at the first row; read to its end.
@@ -38,14 +50,14 @@ def read_table(stream, cols: int, rows: int, *, first_line: int, size: int, sour
         what: the name of a row in messages ("frame").
         max_abs: largest magnitude admitted, None for any finite value.
     Returns:
-        (n, cols) float64, n <= rows (fewer when the stream ends early: the caller decides).
+        ((n, cols) float64, n <= rows (fewer when the stream ends early: the caller decides);
+        the lines read, blank ones included).
     Raises:
         InputError naming ``source`` and the line.
     """
-    cap = min(rows, (size + 1) // (2 * cols) + 1)  # a row takes at least 2 bytes per number
-    out = np.empty((cap, cols))
+    out = np.empty((min(rows, row_bound(size, cols)), cols))
     n, line, tail = 0, first_line, b""
-    max_line = 64 * cols + 4096
+    max_line = max_line_bytes(cols)
     while True:
         block = stream.read(BLOCK_BYTES)
         data = tail + block
@@ -67,7 +79,50 @@ def read_table(stream, cols: int, rows: int, *, first_line: int, size: int, sour
             n += len(values)
             line += lines
         if not block:
-            return out[:n]
+            return out[:n], line - first_line
+
+
+class ByteRange:
+    """The bytes ``[start, stop)`` of a binary file as a stream for :func:`read_table` (only
+    ``read``): a worker process reads its part of the MOTION section without the rest."""
+
+    def __init__(self, f, start: int, stop: int):
+        self.f, self.left = f, stop - start
+        f.seek(start)
+
+    def read(self, n: int) -> bytes:
+        data = self.f.read(min(n, self.left))
+        self.left -= len(data)
+        return data
+
+
+def line_starts(f, start: int, stop: int, step: int, max_line: int, first_step: int | None = None) -> list[int] | None:
+    """Offsets ``[start, ..., stop]`` of ``f`` about ``step`` bytes apart (the first
+    ``first_step``), each (but the ends) just after a newline; None where ``max_line`` bytes
+    after a cut hold no newline (old Mac line ends, or a line too long: the serial reader says which)."""
+    cuts = [start]
+    gap = first_step or step
+    while cuts[-1] + gap < stop:
+        f.seek(cuts[-1] + gap)
+        at = f.read(max_line).find(b"\n")
+        if at < 0:
+            return None
+        cut = cuts[-1] + gap + at + 1
+        gap = step
+        if cut >= stop:
+            break
+        cuts.append(cut)
+    return cuts + [stop]
+
+
+def row_bound(size: int, cols: int) -> int:
+    """Most rows of ``cols`` numbers ``size`` bytes can hold (a number takes at least 2 bytes)."""
+    return (size + 1) // (2 * cols) + 1
+
+
+def max_line_bytes(cols: int) -> int:
+    """Longest row line of ``cols`` numbers admitted."""
+    return 64 * cols + 4096
 
 
 def _parse_block(data: bytes, cols: int, first_line: int, source, what: str, max_abs):
@@ -87,7 +142,7 @@ def _parse_block(data: bytes, cols: int, first_line: int, source, what: str, max
         values = None
     if values is not None and values.size == 0:
         values = np.empty((0, cols))
-    if values is None or values.shape[1] != cols or not _tame(values, max_abs).all():
+    if values is None or values.shape[1] != cols or not _all_tame(values, max_abs):
         values, row_lines = _parse_lines(lines, cols, first_line, source, what, max_abs)
         return values, row_lines, len(lines)
     return values, None, len(lines)
@@ -96,6 +151,13 @@ def _parse_block(data: bytes, cols: int, first_line: int, source, what: str, max
 def _tame(values: np.ndarray, max_abs) -> np.ndarray:
     ok = np.isfinite(values)
     return ok if max_abs is None else ok & (np.abs(values) <= max_abs)
+
+
+def _all_tame(values: np.ndarray, max_abs) -> bool:
+    """:func:`_tame` of every value, in one pass without a mask (NaN fails the comparison)."""
+    if max_abs is None or not values.size:
+        return bool(np.isfinite(values).all())
+    return bool(np.abs(values).max() <= max_abs)
 
 
 def row_lines_of(data_lines: list[bytes], first_line: int) -> list[int]:

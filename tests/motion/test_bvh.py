@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from humotion.errors import InputError
 from humotion.motion.bvh import parse_bvh, read_bvh, write_bvh
@@ -213,3 +214,78 @@ def test_frame_count_is_checked_past_the_first_block(tmp_path):
     with pytest.raises(InputError, match=f"has {BIG_FRAMES - 1} frame lines") as e:
         read_bvh(_big_bvh(tmp_path, lines=BIG_FRAMES - 1))
     assert e.value.line == FRAMES_LINE
+
+
+def _random_bvh(tmp_path, bad_frame=None, bad="0 100 0 nan 0 0 0 0 0", extra=0, newline="\n"):
+    """SMALL's hierarchy with BIG_FRAMES random frames (a blank line after every 997th, CRLF
+    ends on every 5th, the frames' lines ended by ``newline``), frame ``bad_frame`` replaced by
+    ``bad``, ``extra`` frame lines more than stated; returns (path, line of frame k)."""
+    rng = np.random.default_rng(7)
+    values = rng.uniform(-180, 180, (BIG_FRAMES + extra, 9))
+    values[:, 1] += 100
+    rows = [" ".join(f"{v:.6g}" for v in row) for row in values]
+    if bad_frame is not None:
+        rows[bad_frame] = bad
+    head = SMALL[:SMALL.index("Frames:")] + f"Frames: {BIG_FRAMES}\nFrame Time: 0.04\n"
+    body, line_of = [], {}
+    for k, row in enumerate(rows):
+        line_of[k] = FIRST_FRAME_LINE + len(body)
+        body.append(row + ("\r" if k % 5 == 4 else ""))
+        if k % 997 == 996:
+            body.append("  ")
+    path = tmp_path / "random.bvh"
+    path.write_bytes((head + newline.join(body) + newline).encode())
+    return path, line_of
+
+
+@pytest.fixture
+def small_tasks(monkeypatch):
+    from humotion.motion import bvh
+
+    monkeypatch.setattr(bvh, "TASK_BYTES", 200_000)  # 5.3 MB of frames: 27 tasks, all but the first 2 in 2 workers
+
+
+@pytest.mark.parametrize("kw", [{}, {"unit_scale": 0.5, "up": "z"}])
+def test_worker_processes_give_the_arrays_of_one_process_bit_for_bit(tmp_path, small_tasks, kw):
+    path, _ = _random_bvh(tmp_path)
+    one, two = read_bvh(path, workers=1, **kw), read_bvh(path, workers=2, **kw)
+    assert one.num_frames == two.num_frames == BIG_FRAMES
+    assert np.array_equal(one.positions.view(np.uint32), two.positions.view(np.uint32))
+    assert one.meta == two.meta and one.fps == two.fps
+    assert np.array_equal(one.skeleton.offsets, two.skeleton.offsets)
+
+
+# frames ~75 bytes: this process's first task (64 kB) and its head start, a worker's first, the last task
+@pytest.mark.parametrize("frame", [100, 2_000, 4_000, 69_999])
+@pytest.mark.parametrize("bad, message", [("0 100 0 nan 0 0 0 0 0", "NaN or infinity"),
+                                          ("0 100 0 abc 0 0 0 0 0", "non-number"),
+                                          ("0 100 0 0 0 0 0 0", "expected 9 values"),
+                                          ("0 100 0 1e300 0 0 0 0 0", "beyond")])
+def test_a_bad_frame_in_any_workers_task_names_its_line(tmp_path, small_tasks, frame, bad, message):
+    path, line_of = _random_bvh(tmp_path, bad_frame=frame, bad=bad)
+    for workers in (2, 1):
+        with pytest.raises(InputError, match=message) as e:
+            read_bvh(path, workers=workers)
+        assert e.value.path == str(path) and e.value.line == line_of[frame], (workers, str(e.value))
+
+
+def test_worker_processes_check_the_frame_count(tmp_path, small_tasks):
+    path, line_of = _random_bvh(tmp_path, extra=1)
+    with pytest.raises(InputError, match="more frame lines") as e:
+        read_bvh(path, workers=2)
+    assert e.value.line == line_of[BIG_FRAMES]
+    path.write_bytes(path.read_bytes().rsplit(b"\n", 3)[0] + b"\n")  # the extra frame, the blank line, one more
+    with pytest.raises(InputError, match=f"has {BIG_FRAMES - 1} frame lines") as e:
+        read_bvh(path, workers=2)
+    assert e.value.line == FRAMES_LINE
+
+
+def test_frames_with_old_mac_line_ends_go_to_one_process_with_the_same_result(tmp_path, small_tasks):
+    path, _ = _random_bvh(tmp_path, newline="\r")
+    one, two = read_bvh(path, workers=1), read_bvh(path, workers=2)
+    assert two.num_frames == BIG_FRAMES and np.array_equal(one.positions, two.positions)
+
+
+def test_workers_must_be_positive(tmp_path):
+    with pytest.raises(InputError, match="workers must be at least 1"):
+        read_bvh(_big_bvh(tmp_path), workers=0)

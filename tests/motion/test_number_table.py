@@ -1,4 +1,5 @@
 import io
+import itertools
 
 import numpy as np
 import pytest
@@ -73,3 +74,30 @@ def test_a_line_without_an_end_beyond_the_limit_is_refused(monkeypatch):
     monkeypatch.setattr(number_table, "BLOCK_BYTES", 1024)
     with pytest.raises(InputError, match="longer than"):
         _read("1 " * 20000, rows=1)
+
+
+def test_line_starts_cut_just_after_newlines_and_cover_the_range():
+    data = b"".join(b"%d %d %d\n" % (k, k + 1, k + 2) for k in range(2000))
+    f = io.BytesIO(b"head\n" + data)
+    cuts = number_table.line_starts(f, 5, 5 + len(data), 1000, 64, first_step=100)
+    assert cuts[0] == 5 and cuts[-1] == 5 + len(data) and cuts == sorted(set(cuts))
+    assert 100 <= cuts[1] - 5 < 120 and all(f.getvalue()[c - 1:c] == b"\n" for c in cuts[1:-1])
+    parts = [_read_part(f, a, b) for a, b in itertools.pairwise(cuts)]
+    assert np.array_equal(np.concatenate([p for p, _ in parts]), np.array([[k, k + 1, k + 2] for k in range(2000)]))
+    assert sum(n for _, n in parts) == 2000
+
+
+def test_line_starts_without_a_newline_in_reach_is_none():
+    f = io.BytesIO(b"1 2 3\r" * 1000)
+    assert number_table.line_starts(f, 0, 6000, 1000, 64) is None
+
+
+def test_read_table_lines_counts_blank_lines_and_a_byte_range_ends_at_its_stop():
+    f = io.BytesIO(b"skip\n1 2 3\n\n  \n4 5 6\n7 8 9\n")
+    values, lines = _read_part(f, 5, 21)
+    assert np.array_equal(values, [[1, 2, 3], [4, 5, 6]]) and lines == 4
+
+
+def _read_part(f, start, stop):
+    return number_table.read_table_lines(number_table.ByteRange(f, start, stop), 3, 10**6, first_line=1,
+                                         size=stop - start)
