@@ -192,7 +192,7 @@ def main(argv=None) -> int:
               f"(the stream's own span: {report.duration_s:.2f} s)")
     worst = sorted(late, key=lambda x: -x[1])[:5]
     print(f"  bus process late  {len(late)} replies written over 2 ms after due"
-          + (f"; worst: " + ", ".join(f"{ms:.1f} ms at {t:.1f} s" for t, ms in sorted(worst)) if late else ""))
+          + ("; worst: " + ", ".join(f"{ms:.1f} ms at {t:.1f} s" for t, ms in sorted(worst)) if late else ""))
     if faults:
         near = [f"{ms:.1f} ms at {t:.2f} s" for t, ms in late if abs(t - ended) <= 2.0]
         print(f"  bus late near it  {', '.join(near) if near else 'none within 2 s of the fault'}")

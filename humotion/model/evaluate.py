@@ -35,7 +35,7 @@ from humotion.errors import ModelError
 from humotion.model import checkpoint as ckpt
 from humotion.model import kinematics as K
 from humotion.model.config import with_defaults
-from humotion.model.data import DATASETS, load_windows, to_tensor
+from humotion.model.data import load_windows, to_tensor
 from humotion.model.features import Frame, anchor, from_features, to_features
 from humotion.model.networks import classifier_from_config
 from humotion.model.sampling import ASSETS, MotionModel, load_model

@@ -136,21 +136,6 @@ def _bearing_corners(model: mujoco.MjModel, geoms: list[int], up: np.ndarray) ->
     return _box_corners(pts[h <= h.min() + SOLE_FACE_M], n)
 
 
-def body_frame_aabb(model: mujoco.MjModel, geoms: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned box (in the geoms' body frame) around the given geoms."""
-    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    for g in geoms:
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, model.geom_quat[g])
-        R = R.reshape(3, 3)
-        half = model.geom_aabb[g, 3:]
-        centre = model.geom_pos[g] + R @ model.geom_aabb[g, :3]
-        extent = np.abs(R) @ half
-        lo = np.minimum(lo, centre - extent)
-        hi = np.maximum(hi, centre + extent)
-    return lo, hi
-
-
 class CollisionLimit(mink.CollisionAvoidanceLimit):
     """mink's CollisionAvoidanceLimit (its private broadphase through
     :mod:`humotion.retarget.mink_compat`) with its bound taken as a displacement per solve, per-group
