@@ -26,7 +26,7 @@ import numpy as np
 
 from humotion.geometry import geom_points
 from humotion.motion.canonical import CANONICAL_INDEX
-from humotion.retarget.robots import Robot, frame_type_of
+from humotion.retarget.robots import Robot, body_of, frame_type_of
 
 J = CANONICAL_INDEX
 CONTACT_FAR, CONTACT_NEAR = 0.15, 0.06
@@ -92,7 +92,7 @@ def _hand_shapes(robot: Robot) -> tuple[HandShape, HandShape] | None:
         kind = frame_type_of(m, wrist.frame, wrist.frame_type)
         pos, rot = frame_pose(m, d, wrist.frame, kind)
         elbow_pos = frame_pose(m, d, elbow.frame, frame_type_of(m, elbow.frame, elbow.frame_type))[0]
-        below = _subtree(m, _body_of(m, wrist.frame, kind))
+        below = _subtree(m, body_of(m, wrist.frame, kind))
         pts, radii = [], []
         geoms = tuple(g for g in range(m.ngeom)
                       if m.geom_bodyid[g] in below and (m.geom_contype[g] or m.geom_conaffinity[g]))
@@ -119,14 +119,6 @@ def hands_apart(robot: Robot, qpos: np.ndarray) -> float | None:
     mujoco.mj_kinematics(m, d)
     far = 1.0
     return float(min(mujoco.mj_geomDistance(m, d, a, b, far, None) for a in hands[0].geoms for b in hands[1].geoms))
-
-
-def _body_of(m: mujoco.MjModel, name: str, kind: str) -> int:
-    if kind == "site":
-        return int(m.site(name).bodyid[0])
-    if kind == "geom":
-        return int(m.geom(name).bodyid[0])
-    return int(m.body(name).id)
 
 
 def _subtree(m: mujoco.MjModel, root: int) -> set[int]:

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from humotion.motion.canonical import CANONICAL_INDEX
+from humotion.retarget.robots import body_of
 
 SEED_ITERATIONS = 40
 SEED_DT = 0.2
@@ -140,7 +141,7 @@ def arm_qadr(robot) -> dict[str, np.ndarray]:
     wrists = {s: _target(robot, f"{s}_wrist") for s in ("l", "r")}
     if any(t is None for t in wrists.values()):
         return {"l": np.zeros(0, int), "r": np.zeros(0, int)}
-    chains = {s: _ancestors(m, _body_of(m, t.frame, t.frame_type)) for s, t in wrists.items()}
+    chains = {s: _ancestors(m, body_of(m, t.frame, t.frame_type)) for s, t in wrists.items()}
     common = next(b for b in chains["l"] if b in chains["r"])
     out = {}
     for side, chain in chains.items():
@@ -162,17 +163,6 @@ def _ancestors(m: mujoco.MjModel, body: int) -> list[int]:
 
 def _target(robot, joint: str):
     return next((t for t in robot.config.targets if t.joint == joint), None)
-
-
-def _body_of(m: mujoco.MjModel, name: str, kind: str | None) -> int:
-    from humotion.retarget.robots import frame_type_of
-
-    kind = frame_type_of(m, name, kind)
-    if kind == "site":
-        return int(m.site_bodyid[m.site(name).id])
-    if kind == "geom":
-        return int(m.geom_bodyid[m.geom(name).id])
-    return int(m.body(name).id)
 
 
 class KeyPoseSolver:

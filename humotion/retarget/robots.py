@@ -230,6 +230,16 @@ def frame_type_of(model: mujoco.MjModel, name: str, frame_type: str | None) -> s
     return None
 
 
+def body_of(model: mujoco.MjModel, name: str, frame_type: str | None) -> int:
+    """The id of the body a configured frame (a body, site or geom of that name) moves with."""
+    kind = frame_type_of(model, name, frame_type)
+    if kind == "site":
+        return int(model.site_bodyid[model.site(name).id])
+    if kind == "geom":
+        return int(model.geom_bodyid[model.geom(name).id])
+    return int(model.body(name).id)
+
+
 def collision_geoms(model: mujoco.MjModel, name: str) -> list[int] | None:
     """Geom ids for a config name: the geom of that name, else every colliding geom of the body
     of that name; None when neither exists."""
