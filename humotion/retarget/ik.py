@@ -347,6 +347,7 @@ class IkSolver:
             box = self._box_limit
             if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
+            apart = False  # the first frame's previous iterate had every configured pair apart
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
                 if t == 0:
@@ -354,6 +355,19 @@ class IkSolver:
                     # not depend on dt), no speed limit from a previous frame yet.
                     v = self._step(conf, task, FIRST_DT, damping, limits, active, pinned[t], feet, pinned_cost)
                     conf.integrate_inplace(v, FIRST_DT)
+                    overlap = self._penetrating(conf)
+                    if overlap:
+                        # The large step overshot the linearised collision bound: redo it in sub-steps.
+                        conf.update(q_before)
+                        for _ in range(o.max_substeps):
+                            v = self._step(conf, task, FIRST_DT / o.max_substeps, damping, limits, active,
+                                           pinned[t], feet, pinned_cost)
+                            conf.integrate_inplace(v, FIRST_DT / o.max_substeps)
+                        overlap = self._penetrating(conf)
+                        if overlap and apart:
+                            conf.update(q_before)  # the last pose the pairs were apart in
+                            break
+                    apart = not overlap
                     if it > 2 and np.abs(v).max() * FIRST_DT < 2e-4:
                         break
                     continue

@@ -526,7 +526,7 @@ def propose_config(mjcf) -> str:
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",
               (f"leg_reach: {_leg_reach(m, d, a):.3f}   # the reference stand's hip-ankle span / leg length: "
                "a straight human leg keeps the knees bent as there"),
-              _velocity_line(m)]
+              _velocity_line(m), _ik_line(m, d, a, soles)]
     lines += _actuator_lines(servos, loads)
     pairs = _collision_pairs(m, d, a)
     lines.append("collision_pairs:" if pairs else "collision_pairs: []")
@@ -577,6 +577,20 @@ def _loads(m, a: Anatomy) -> dict:
     d = _standing_data(m, a)
     soles = _soles(m, d, a)
     return gravity_loads(m, d, a.frame.up, {soles[s][2]: soles[s][0] for s in ("l", "r")})
+
+
+MARGIN_PER_M = 0.016  # collision margin per metre of standing height (the G1's own config: 20 mm at 1.3 m)
+
+
+def _ik_line(m, d, a: Anatomy, soles) -> str:
+    """``ik:`` collision margin and detection distance for the robot's size: a tall robot's
+    hands swing centimetres between solves and its servos lag further behind the plan, so a
+    10 mm margin lets the GR1's hands into its thighs in physics; 25 mm keeps them out."""
+    low = min(float(np.dot(soles[s][0], a.frame.up)) for s in ("l", "r"))
+    height = float(np.dot(_head_centre(m, d, a), a.frame.up)) - low
+    margin = float(np.clip(MARGIN_PER_M * height, 0.01, 0.03))
+    return (f"ik: {{collision_margin: {margin:.3f}, collision_distance: {max(0.04, 3 * margin):.3f}}}   "
+            f"# {MARGIN_PER_M * 1000:g} mm per metre of standing height ({height:.2f} m), 10-30 mm")
 
 
 def _leg_reach(m, d, a: Anatomy) -> float:

@@ -178,6 +178,7 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
     except Exception as e:
         raise ConfigError(f"cannot read MJCF: {e}", path=mjcf) from None
     root_frame = None  # where the turned root's MJCF-frame contents live
+    drop_stray_floors(spec)
     if cfg.frame is not None:
         from humotion.retarget.frames import apply_frame
 
@@ -202,6 +203,35 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
     if cfg.reference_pose:
         _add_reference_key(spec, mjcf, cfg)
     return spec
+
+
+def stray_floors(spec: mujoco.MjSpec) -> list:
+    """The MJCF's own world planes that are not humotion's floor (z = 0, facing +z): e.g.
+    robosuite's GR1 lays its floor 0.97 m below its root, a y-up model's floor stands upright.
+    The retargeter puts the soles on z = 0, so such a plane would be a second floor the
+    physics stands the robot on, or a wall. Returns their spec geoms."""
+    planes = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
+    if not planes:
+        return []
+    model = spec.compile()
+    world = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0 and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    stray = []
+    for g, geom in zip(world, planes):
+        normal = np.zeros(3)
+        mujoco.mju_rotVecQuat(normal, np.array([0.0, 0.0, 1.0]), model.geom_quat[g])
+        if abs(model.geom_pos[g, 2]) > 1e-6 or normal[2] < 1.0 - 1e-9:
+            stray.append(geom)
+    return stray
+
+
+def drop_stray_floors(spec: mujoco.MjSpec) -> list[str]:
+    """Delete :func:`stray_floors` from ``spec`` (the sim and the IK then add a floor at z = 0);
+    returns a description of each, e.g. ``"floor (z = -0.970 m)"``."""
+    out = []
+    for geom in stray_floors(spec):
+        out.append(f"{geom.name or 'unnamed plane'} (z = {geom.pos[2]:.3f} m)")
+        spec.delete(geom)
+    return out
 
 
 def _add_reference_key(spec: mujoco.MjSpec, mjcf: Path, cfg: RobotConfig) -> None:

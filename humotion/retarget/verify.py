@@ -190,7 +190,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_upright(row, robot, res, motion.fps)
     _judge_feet(row, metrics)
     _judge_arms(row, robot, res)
-    _judge_self_collision(row, metrics)
+    _judge_self_collision(row, robot, metrics)
     _judge_torque(row, sim)
     _judge_physics(row, check(res.motion, sim, settings), soles, motors)
     return row
@@ -234,13 +234,34 @@ def _judge_arms(row: Row, robot: Robot, res) -> None:
             "faces backwards) and the arm joints' ranges")))
 
 
-def _judge_self_collision(row: Row, metrics: dict) -> None:
+def configured_pair(robot: Robot, a: str, b: str) -> bool:
+    """Whether bodies (or geoms) ``a`` and ``b`` are one of the config's collision pairs."""
+    return any((a in x and b in y) or (b in x and a in y) for x, y in robot.config.collision_pairs)
+
+
+def _judge_self_collision(row: Row, robot: Robot, metrics: dict) -> None:
     frames = metrics["self_collision_frames"]
     row.figures["self_collision_frames"] = frames
-    if frames is None or frames > 0:
-        worst = ", ".join("-".join(w["geoms"]) for w in metrics.get("self_collision_worst") or [])
-        row.failures.append((f"self-collision in {_fmt(frames, 'd')} frames",
-                             f"add these pairs to collision_pairs: {worst}" if worst else "see retarget_metrics.json"))
+    if frames is not None and frames == 0:
+        return
+    worst = metrics.get("self_collision_worst") or []
+    if not worst:
+        row.failures.append((f"self-collision in {_fmt(frames, 'd')} frames", "see retarget_metrics.json"))
+        return
+    # A worst pair's names are "body/geom"; the config pairs bodies (or geoms).
+    known = [w for w in worst if configured_pair(robot, *(g.split("/")[0] for g in w["geoms"]))
+             or configured_pair(robot, *(g.split("/")[-1] for g in w["geoms"]))]
+    new = [w for w in worst if w not in known]
+    what = f"self-collision in {_fmt(frames, 'd')} frames"
+    if new:
+        row.failures.append((what, "add these pairs to collision_pairs: " + ", ".join("-".join(w["geoms"]) for w in new)))
+    if known:
+        pairs = ", ".join(f"{'-'.join(w['geoms'])} ({w['depth_mm']:.0f} mm deep)" for w in known)
+        row.failures.append((what if not new else f"configured pairs touching: {pairs}",
+                             f"{pairs} {'are' if len(known) > 1 else 'is'} in collision_pairs already, and the IK "
+                             "could not keep them apart: the human's hands or legs pass where the robot's body is "
+                             "(wider hips, shorter arms); raise ik.collision_margin, or give the pair's limb a "
+                             "reference_pose out of the way"))
 
 
 def _judge_torque(row: Row, sim) -> None:

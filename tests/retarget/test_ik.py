@@ -159,3 +159,15 @@ def test_leg_reach_keeps_the_knees_off_full_extension(humo20):
     straight = Retargeter(full)(stand).motion.angle("l_knee")[-1]
     assert humo20.config.leg_reach == 0.98
     assert bent > 0.3 and bent > straight + 0.15
+
+
+def test_first_frame_keeps_configured_pairs_apart(humo20):
+    # Wrist targets inside the belly from the first frame: the first frame's large settling steps
+    # overshot the linearised collision rows (forearm 22 mm into the hip, 4 frames) before the
+    # overshoot was redone in sub-steps.
+    p = standing(4)
+    p[:, J["l_wrist"]] = p[:, J["pelvis"]] + [0.02, 0.03, 0.15]
+    p[:, J["r_wrist"]] = p[:, J["pelvis"]] + [0.02, -0.03, 0.15]
+    res = Retargeter(humo20)(motion_from(p))
+    assert res.metrics.self_collision_frames == 0
+    assert res.metrics.min_self_distance_mm > 0.0

@@ -264,3 +264,17 @@ def test_real_robots_proposals_hold_the_clip_that_failed(tmp_path, shared, mjcf,
     for s in "lr":  # zero pose (legs straight): the hip target above the knee's
         off = d.site(f"hm_{s}_hip").xpos - d.site(f"hm_{s}_knee").xpos
         assert np.linalg.norm(off[:2]) < 0.01, off
+
+
+def test_the_collision_margin_grows_with_the_robots_height(tmp_path):
+    """A 1.5 m robot's hands swing centimetres between solves and its servos lag the plan: the
+    GR1's 10 mm margin let its hands into its thighs in physics (25 mm keeps them out)."""
+    margins = {}
+    for scale in (0.5, 1.0, 1.8):
+        (tmp_path / f"s{scale}").mkdir()
+        _, cfg, _ = _propose(tmp_path / f"s{scale}", scale=scale)
+        ik = parse_robot_config(yaml.safe_load(cfg.read_text()), path=cfg)
+        margins[scale] = (ik.collision_margin, ik.collision_distance)
+    assert margins[0.5][0] <= margins[1.0][0] < margins[1.8][0] <= 0.03
+    assert min(m for m, _ in margins.values()) >= 0.01
+    assert all(d >= 3 * m - 1e-9 for m, d in margins.values())

@@ -114,3 +114,25 @@ def test_a_motor_too_weak_for_a_clip_fails_it_in_one_line_with_both_torques(tmp_
     assert need > 1.0 and "its motor gives 1.0 N m" in what and "no config change" in change
     assert not bow.passed and not any(w.startswith("the MJCF's own motors") for w, _ in bow.failures)
     assert any("CoM outside the support polygon" in w for w, _ in bow.failures)
+
+
+def test_a_configured_pair_that_touches_is_not_proposed_again():
+    """`--verify` told the GR1 to add its hand-thigh pairs, which the proposal had configured:
+    a configured pair that touches says the IK could not keep it apart; an unconfigured one is
+    proposed."""
+    from humotion.retarget.verify import Row, _judge_self_collision, configured_pair
+
+    robot = load_robot("humo20")
+    assert configured_pair(robot, "l_forearm", "torso") and configured_pair(robot, "torso", "l_forearm")
+    assert not configured_pair(robot, "l_forearm", "r_thigh")
+    worst = [{"geoms": ["l_forearm/geom7", "torso/geom2"], "frames": 3, "depth_mm": 4.0},
+             {"geoms": ["l_forearm/geom7", "r_thigh/geom30"], "frames": 1, "depth_mm": 2.0}]
+    row = Row("stand")
+    _judge_self_collision(row, robot, {"self_collision_frames": 3, "self_collision_worst": worst})
+    hints = " ".join(h for _, h in row.failures)
+    assert "add these pairs to collision_pairs: l_forearm/geom7-r_thigh/geom30" in hints
+    assert "torso/geom2 (4 mm deep) is in collision_pairs already" in hints
+    assert "add these pairs to collision_pairs: l_forearm/geom7-torso" not in hints
+    clean = Row("stand")
+    _judge_self_collision(clean, robot, {"self_collision_frames": 0, "self_collision_worst": []})
+    assert not clean.failures

@@ -53,3 +53,32 @@ def test_unknown_robot_name_lists_bundled(tmp_path):
         build_sim_robot("no_such_robot")
     with pytest.raises(InputError):
         build_sim_robot(str(tmp_path / "missing.xml"))
+
+
+def test_a_floor_off_z0_in_the_mjcf_is_replaced_by_one_at_z0(tmp_path):
+    # robosuite's GR1 lays its own floor 0.97 m below its root; the sim stood the robot on it
+    # while the retargeter put the soles on z = 0 ("no foot on the floor").
+    p = tmp_path / "toy.xml"
+    p.write_text(_toy(tmp_path).read_text().replace(
+        "<worldbody>", '<worldbody><geom name="low" type="plane" size="1 1 0.1" pos="0 0 -0.97"/>'))
+    sim = build_sim_robot(str(p))
+    planes = [g for g in range(sim.model.ngeom) if sim.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    assert planes == [sim.floor_geom] and sim.model.geom_pos[sim.floor_geom, 2] == 0.0
+    p.write_text(p.read_text().replace('pos="0 0 -0.97"', 'pos="0 0 0"'))
+    kept = build_sim_robot(str(p))
+    assert kept.geom_name(kept.floor_geom) == "low"  # the MJCF's own floor at z = 0 is the floor
+
+
+def test_a_robot_whose_mjcf_floor_is_low_stands_in_the_check(tmp_path):
+    from humotion.retarget.retarget import Retargeter, stand_motion
+    from humotion.retarget.robots import ROBOTS_DIR, load_robot, robot_config_path
+    from humotion.sim.check import check
+
+    xml = (ROBOTS_DIR / "humo20" / "humo20.xml").read_text().replace(
+        "<worldbody>", '<worldbody>\n    <geom name="low" type="plane" size="1 1 0.1" pos="0 0 -0.5"/>', 1)
+    (tmp_path / "humo20.xml").write_text(xml)
+    robot = load_robot(tmp_path / "humo20.xml", robot_config_path("humo20"))
+    assert mujoco.mjtGeom.mjGEOM_PLANE not in robot.model.geom_type
+    res = Retargeter(robot)(stand_motion(30, 30.0))
+    verdict = check(res.motion, build_sim_robot(robot))
+    assert verdict.passed, verdict.reasons
