@@ -422,9 +422,10 @@ def _geom_name(m, g) -> str:
 def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]]:
     """Geom groups of different limbs whose geoms can touch, minus pairs touching at rest."""
     kids = _children(m)
-    # The parts that can swing into another limb: from the elbow / knee down, and the thighs.
-    distal = {f"{s}_{k}": _subtree(kids, lim.middle[0]) for k, limbs in (("leg", anatomy.legs), ("arm", anatomy.arms))
-              for s, lim in limbs.items()}
+    # The parts that can swing into another limb: the whole arm (an upper arm swings into the
+    # torso: the OP3's did, 0.2 mm, on a wave), the leg from the knee down, and the thighs.
+    distal = {f"{s}_{k}": _subtree(kids, lim.root if k == "arm" else lim.middle[0])
+              for k, limbs in (("leg", anatomy.legs), ("arm", anatomy.arms)) for s, lim in limbs.items()}
     thighs = [b for lim in anatomy.legs.values() for b in lim.bodies if b not in
               {x for v in distal.values() for x in v}]
     limb = {b for lim in [*anatomy.legs.values(), *anatomy.arms.values()] for b in lim.bodies}

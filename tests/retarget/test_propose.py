@@ -81,6 +81,9 @@ def test_collision_pairs_skip_bodies_touching_at_rest(tmp_path):
     assert not pairs & resting
     assert frozenset(("lradius", "rradius")) in pairs  # hand against hand (a clap)
     assert frozenset(("lradius", "spine")) in pairs  # forearm against the trunk
+    # The upper arm too (the OP3 proposal's touched its torso on a wave), unless adjacent to it.
+    assert frozenset(("lhumerus", "hips")) in pairs and frozenset(("lhumerus", "rhumerus")) in pairs
+    assert frozenset(("lhumerus", "spine")) not in pairs
 
 
 def test_anatomy_finds_limbs_by_structure_not_names(tmp_path):

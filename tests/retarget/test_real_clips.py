@@ -47,3 +47,13 @@ def test_real_clip_meets_the_limits(shared, retargeter, rel):
     assert m.hand_error_mean_mm <= 30.0
     assert res.targets.contacts.any()  # the walk has planted feet (CMU: after treadmill travel recovery)
     assert np.isfinite(res.motion.ik_residuals).all()
+
+
+def test_a_side_step_keeps_the_hips_apart(shared):
+    """humo20's and the OP3's hips met on side-steps and turns (27 and 21 frames, 6 mm deep, on
+    the throughput benchmark's clips; the metric counts every pair, the IK avoided only the
+    configured ones): their configs pair the two hip links now."""
+    motion = to_canonical(load_motion(shared / "data/bandai-namco-1/data/dataset-1_walk-left_proud_001.bvh"))
+    for robot in ("humo20", "op3"):
+        res = Retargeter(shared_robot(robot))(motion)
+        assert res.metrics.self_collision_frames == 0, (robot, res.metrics.self_collision_worst)

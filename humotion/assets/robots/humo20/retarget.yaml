@@ -56,6 +56,7 @@ playback:
 
 collision_pairs:
   - [[l_thigh, l_shin, l_ankle, l_foot_wide], [r_thigh, r_shin, r_ankle, r_foot_wide]]
+  - [[l_hip], [r_hip]]   # a side-step brings the hips together (27 frames, 6 mm, before)
   - [[l_forearm, l_upper_arm], [torso, head, l_thigh, l_hip]]
   - [[r_forearm, r_upper_arm], [torso, head, r_thigh, r_hip]]
   - [[l_forearm], [r_forearm]]

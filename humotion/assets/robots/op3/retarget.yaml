@@ -93,6 +93,7 @@ playback:
 
 collision_pairs:
   - [[l_hip_pitch_link, l_knee_link, l_ank_pitch_link, l_ank_roll_link], [r_hip_pitch_link, r_knee_link, r_ank_pitch_link, r_ank_roll_link]]
+  - [[l_hip_roll_link], [r_hip_roll_link]]   # a side-step brings the hips together (21 frames, 6 mm, before)
   - [[l_sho_roll_link, l_el_link], [l_hip_roll_link, l_hip_pitch_link]]
   - [[r_sho_roll_link, r_el_link], [r_hip_roll_link, r_hip_pitch_link]]
   - [[l_el_link], [r_el_link]]
