@@ -40,6 +40,7 @@ from humotion.retarget.frames import (
     horizontal_extent,
     standing_pose,
 )
+from humotion.retarget.robots import drop_stray_floors
 
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 _BALL = int(mujoco.mjtJoint.mjJNT_BALL)
@@ -522,6 +523,9 @@ def propose_config(mjcf) -> str:
         lines.append("# The standing reference pose: legs under the hips, soles flat, knees bent, CoM over the soles.")
         lines.append("reference_pose: {" + ", ".join(f"{j}: {v}" for j, v in a.reference_pose.items()) + "}")
     lines += [f"# {n}" for n in a.notes]
+    gone = drop_stray_floors(mujoco.MjSpec.from_file(str(path)))
+    if gone:
+        lines.append(f"# Left out on load, the MJCF's own floor: {', '.join(gone)} (humotion's floor is z = 0).")
     lines += ["posture_weight: 0.02", "targets:", *targets, "feet:", *feet, "sites:"]
     lines += [f"  {k}: {{body: {v['body']}, pos: {v['pos']}, quat: {v['quat']}}}" for k, v in sites.items()]
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",

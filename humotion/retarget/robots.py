@@ -226,10 +226,10 @@ def stray_floors(spec: mujoco.MjSpec) -> list:
 
 def drop_stray_floors(spec: mujoco.MjSpec) -> list[str]:
     """Delete :func:`stray_floors` from ``spec`` (the sim and the IK then add a floor at z = 0);
-    returns a description of each, e.g. ``"floor (z = -0.970 m)"``."""
+    returns a description of each, e.g. ``"plane `floor` at z = -0.970 m"``."""
     out = []
     for geom in stray_floors(spec):
-        out.append(f"{geom.name or 'unnamed plane'} (z = {geom.pos[2]:.3f} m)")
+        out.append(f"plane `{geom.name}` at z = {geom.pos[2]:.3f} m" if geom.name else f"a plane at z = {geom.pos[2]:.3f} m")
         spec.delete(geom)
     return out
 

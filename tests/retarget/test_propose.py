@@ -281,3 +281,16 @@ def test_the_collision_margin_grows_with_the_robots_height(tmp_path):
     assert margins[0.5][0] <= margins[1.0][0] < margins[1.8][0] <= 0.03
     assert min(m for m, _ in margins.values()) >= 0.01
     assert all(d >= 3 * m - 1e-9 for m, d in margins.values())
+
+
+def test_a_floor_off_z0_in_the_mjcf_is_said_in_the_proposal(tmp_path):
+    """The GR1's file lays its own floor 0.97 m below its root; every model built from the
+    config leaves it out, and the proposal says so."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml().replace("<worldbody>", '<worldbody><geom name="low" type="plane" size="1 1 0.1" pos="0 0 -0.97"/>', 1))
+    text = propose_config(xml)
+    assert "# Left out on load, the MJCF's own floor: plane `low` at z = -0.970 m" in text
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(text)
+    robot = load_robot(xml, cfg)
+    assert mujoco.mjtGeom.mjGEOM_PLANE not in robot.model.geom_type
