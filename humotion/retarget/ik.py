@@ -359,10 +359,8 @@ class IkSolver:
                     if overlap:
                         # The large step overshot the linearised collision bound: redo it in sub-steps.
                         conf.update(q_before)
-                        for _ in range(o.max_substeps):
-                            v = self._step(conf, task, FIRST_DT / o.max_substeps, damping, limits, active,
+                        v = self._substeps(conf, task, FIRST_DT, o.max_substeps, damping, limits, active,
                                            pinned[t], feet, pinned_cost)
-                            conf.integrate_inplace(v, FIRST_DT / o.max_substeps)
                         overlap = self._penetrating(conf)
                         if overlap and apart:
                             conf.update(q_before)  # the last pose the pairs were apart in
@@ -386,9 +384,7 @@ class IkSolver:
                     # (the acceleration bound, per frame, is not applied to them).
                     if box is not None:
                         box.previous = None
-                    for _ in range(n):
-                        v = self._step(conf, task, dt / n, damping, limits, active, pinned[t], feet, pinned_cost)
-                        conf.integrate_inplace(v, dt / n)
+                    v = self._substeps(conf, task, dt, n, damping, limits, active, pinned[t], feet, pinned_cost)
                 task.previous = v * dt
             if o.floor_limit:
                 self._lift_above_floor(conf)
@@ -437,6 +433,14 @@ class IkSolver:
             if pinned[s]:
                 task.cost[feet[s]] = pinned_cost[s]
         return mink.solve_ik(conf, tasks, dt, SOLVER, damping=damping, limits=limits)
+
+    def _substeps(self, conf, task, dt, n, damping, limits, active, pinned, feet, pinned_cost) -> np.ndarray:
+        """Integrate ``dt`` in ``n`` solves (each re-linearises the collision limits); returns the
+        last one's velocity."""
+        for _ in range(n):
+            v = self._step(conf, task, dt / n, damping, limits, active, pinned, feet, pinned_cost)
+            conf.integrate_inplace(v, dt / n)
+        return v
 
     def _drop_optional_bound(self) -> bool:
         """Let go of the acceleration bound, else of the CoM bound, else of the collision rows'

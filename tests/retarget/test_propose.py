@@ -276,8 +276,8 @@ def test_the_collision_margin_grows_with_the_robots_height(tmp_path):
     for scale in (0.5, 1.0, 1.8):
         (tmp_path / f"s{scale}").mkdir()
         _, cfg, _ = _propose(tmp_path / f"s{scale}", scale=scale)
-        ik = parse_robot_config(yaml.safe_load(cfg.read_text()), path=cfg)
-        margins[scale] = (ik.collision_margin, ik.collision_distance)
+        config = parse_robot_config(yaml.safe_load(cfg.read_text()), path=cfg)
+        margins[scale] = (config.collision_margin, config.collision_distance)
     assert margins[0.5][0] <= margins[1.0][0] < margins[1.8][0] <= 0.03
     assert min(m for m, _ in margins.values()) >= 0.01
     assert all(d >= 3 * m - 1e-9 for m, d in margins.values())
