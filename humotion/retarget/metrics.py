@@ -87,10 +87,11 @@ def format_metric(figures: dict, key: str, spec: str = ".2f", unit: str = "") ->
     return f"{format(value, spec)}{' ' + unit if unit else ''}"
 
 
-def collidable_pairs(model: mujoco.MjModel, geoms, rest_qpos: np.ndarray) -> np.ndarray:
+def collidable_pairs(model: mujoco.MjModel, geoms, rest_qpos: np.ndarray | None) -> np.ndarray:
     """(P, 2) geom id pairs among ``geoms`` that can collide: contype/conaffinity compatible, on
     bodies that are neither the same rigid piece (welded) nor parent and child, not excluded by
-    the MJCF, and not already touching (within REST_CONTACT) at ``rest_qpos`` (nq,)."""
+    the MJCF, and not already touching (within REST_CONTACT) at ``rest_qpos`` (nq,; None: no
+    pair is left out for touching)."""
     g = np.asarray(sorted({int(x) for x in geoms}), int)
     if len(g) < 2:
         return np.zeros((0, 2), int)
@@ -105,9 +106,11 @@ def collidable_pairs(model: mujoco.MjModel, geoms, rest_qpos: np.ndarray) -> np.
     if model.nexclude:
         ba, bb = model.geom_bodyid[a], model.geom_bodyid[b]
         sig = set(model.exclude_signature.tolist())
-        ok &= ~np.array([((int(x) + 1) << 16) + int(y) + 1 in sig or ((int(y) + 1) << 16) + int(x) + 1 in sig
+        ok &= ~np.array([(int(x) << 16) + int(y) in sig or (int(y) << 16) + int(x) in sig  # MuJoCo's (body1 << 16) + body2
                          for x, y in zip(ba, bb)], bool)
     pairs = np.stack([a[ok], b[ok]], axis=1)
+    if rest_qpos is None:
+        return pairs
     d = mujoco.MjData(model)
     d.qpos[:] = rest_qpos
     mujoco.mj_kinematics(model, d)

@@ -421,7 +421,8 @@ def _geom_name(m, g) -> str:
 
 
 def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]]:
-    """Geom groups of different limbs whose geoms can touch, minus pairs touching at rest."""
+    """Body groups of different limbs whose geoms can collide (:func:`humotion.retarget.metrics.collidable_pairs`
+    in the standing pose of ``d``: what the all-pairs self-collision metric counts)."""
     kids = _children(m)
     # The parts that can swing into another limb: the whole arm (an upper arm swings into the
     # torso: the OP3's did, 0.2 mm, on a wave), the leg from the knee down, and the thighs.
@@ -433,28 +434,20 @@ def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]
     groups = dict(distal)
     groups["trunk"] = [b for b in _subtree(kids, anatomy.root) if b not in limb] + thighs
     groups["l_leg"] = distal["l_leg"] + [b for b in thighs if b in anatomy.legs["l"].bodies]
-    touching = set()
-    mujoco.mj_collision(m, d)
-    for c in d.contact[:d.ncon]:
-        touching.add(tuple(sorted((int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])))))
+    # What can collide as the metric counts it (contype/conaffinity, not welded or parent and
+    # child, not excluded by the MJCF, not touching in the standing pose): dm_control's CMU
+    # humanoid excludes its clavicles from its neck, which overlap it by 11 cm at rest.
+    from humotion.retarget.metrics import collidable_pairs
 
-    def can_touch(g1, g2):
-        return bool((m.geom_contype[g1] & m.geom_conaffinity[g2]) or (m.geom_contype[g2] & m.geom_conaffinity[g1]))
+    def bodies(pairs) -> set:
+        return {tuple(sorted((int(m.geom_bodyid[x]), int(m.geom_bodyid[y])))) for x, y in pairs}
 
-    def adjacent(b1, b2):
-        return m.body_parentid[b1] == b2 or m.body_parentid[b2] == b1
-
+    geoms = [g for g in range(m.ngeom) if _colliding(m, g)]
+    apart = {tuple(p) for p in collidable_pairs(m, geoms, d.qpos).tolist()}
+    touching = {tuple(p) for p in collidable_pairs(m, geoms, None).tolist()} - apart
+    can = bodies(apart) - bodies(touching)  # no geom of the two touching at rest
     plan = [("l_leg", "r_leg"), ("l_arm", "trunk"), ("r_arm", "trunk"), ("l_arm", "r_arm")]
-    pairs = []
-    for ga, gb in plan:
-        for b1 in groups[ga]:
-            for b2 in groups[gb]:
-                if adjacent(b1, b2) or tuple(sorted((b1, b2))) in touching:
-                    continue
-                g1s = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b1 and _colliding(m, g)]
-                g2s = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b2 and _colliding(m, g)]
-                if any(can_touch(x, y) for x in g1s for y in g2s):
-                    pairs.append((b1, b2))
+    pairs = [(b1, b2) for ga, gb in plan for b1 in groups[ga] for b2 in groups[gb] if tuple(sorted((b1, b2))) in can]
     # One entry per (limb-body, group) keeps the YAML short and the pair set exact.
     merged: dict[tuple[int, str], list[int]] = {}
     for b1, b2 in pairs:
@@ -533,6 +526,11 @@ def propose_config(mjcf) -> str:
                "a straight human leg keeps the knees bent as there"),
               _velocity_line(m), _ik_line(m, d, a, soles)]
     lines += _actuator_lines(servos, loads)
+    sprung = _spring_ranges(m, mujoco.MjSpec.from_file(str(path)), servos, loads, a.reference_pose)
+    if sprung:
+        lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
+                  f"# where the spring takes at most {SPRING_SHARE:g} of the torque the standing load leaves.",
+                  "joint_ranges:", *(f"  {j}: [{lo:g}, {hi:g}]" for j, (lo, hi) in sprung.items())]
     pairs = _collision_pairs(m, d, a)
     lines.append("collision_pairs:" if pairs else "collision_pairs: []")
     lines += [f"  - [[{', '.join(x)}], [{', '.join(y)}]]" for x, y in pairs]
@@ -549,13 +547,13 @@ def _fit_stance(m, a: Anatomy, path: Path):
     none does: the table of ``--verify`` then says which torque is over); returns the servos the
     proposal gives the joints without one (:func:`humotion.sim.actuators.stance_servos`) and the
     joints' :class:`~humotion.sim.actuators.Load` in that pose."""
-    from humotion.sim.actuators import default_servos, joint_force_limits
+    from humotion.sim.actuators import default_servos
     from humotion.sim.settings import default_settings
 
     spec = mujoco.MjSpec.from_file(str(path))
     st = default_settings()
     servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
-    limits = {**joint_force_limits(spec), **{j: sv.force for j, sv in servos.items()}}
+    limits = _force_limits(spec, servos)
     knees = {m.joint(j).name for lim in a.legs.values() for j in range(m.body_jntadr[lim.middle[0]],
                                                                       m.body_jntadr[lim.middle[0]] + m.body_jntnum[lim.middle[0]])}
     legs = None
@@ -572,6 +570,46 @@ def _fit_stance(m, a: Anatomy, path: Path):
                    f"knees bent {bend:g} rad standing, the least tried: a knee carries over {LOAD_MAX:g} of its "
                    "force limit even so")
     return servos, loads
+
+
+def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
+    """joint -> torque limit (N m): the MJCF's own actuators', else the servo the proposal gives it."""
+    from humotion.sim.actuators import joint_force_limits
+
+    return {**joint_force_limits(spec), **{j: sv.force for j, sv in servos.items()}}
+
+
+SPRING_SHARE = 0.5  # of a sprung joint's torque left after its standing load, the spring may take
+
+
+def _spring_ranges(m, spec: mujoco.MjSpec, servos: dict, loads: dict, reference: dict) -> dict[str, tuple[float, float]]:
+    """joint -> (lo, hi) rad, for the joints whose MJCF spring (``stiffness``) their motor cannot
+    hold over the whole range: the angles from the spring's rest at which the spring takes at
+    most :data:`SPRING_SHARE` of the torque the standing load leaves, within the MJCF range and
+    around the reference pose. dm_control's CMU humanoid gives a clavicle a 200 N m/rad spring and
+    a 20 N m motor: held 0.175 rad off its rest (at its range's end) the spring alone needs 35 N m."""
+    limits = _force_limits(spec, servos)
+    out = {}
+    for j in range(m.njnt):
+        name, k = m.joint(j).name, float(m.jnt_stiffness[j])
+        if k <= 0 or name not in limits or int(m.jnt_type[j]) not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            continue
+        adr = int(m.jnt_qposadr[j])
+        rest = float(m.qpos_spring[adr])
+        free = max(limits[name] - abs(loads[name].torque - k * (reference.get(name, m.qpos0[adr]) - rest))
+                   if name in loads else limits[name], 0.0)
+        half = SPRING_SHARE * free / k
+        lo, hi = rest - half, rest + half
+        if m.jnt_limited[j]:
+            lo, hi = max(lo, float(m.jnt_range[j, 0])), min(hi, float(m.jnt_range[j, 1]))
+        if name in reference:
+            lo, hi = min(lo, reference[name]), max(hi, reference[name])
+        if lo > hi:  # the spring's rest lies outside the range: the end nearest it
+            lo = hi = float(np.clip(rest, m.jnt_range[j, 0], m.jnt_range[j, 1]))
+        full = m.jnt_range[j] if m.jnt_limited[j] else (-np.inf, np.inf)
+        if lo > full[0] + 1e-4 or hi < full[1] - 1e-4:
+            out[name] = (round(lo, 4), round(hi, 4))
+    return out
 
 
 def _loads(m, a: Anatomy) -> dict:

@@ -191,7 +191,9 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
         if name not in joints:
             raise RobotConfigMismatch(
                 f"no joint `{name}` in {mjcf.name}", path=cfg.path, field=f"joint_ranges.{name}")
-        joints[name].range = [lo, hi]
+        # The config is in radians; an MJCF that states its angles in degrees (MuJoCo's default)
+        # reads a spec's ranges in degrees too.
+        joints[name].range = np.degrees([lo, hi]) if spec.compiler.degree else [lo, hi]
         joints[name].limited = mujoco.mjtLimited.mjLIMITED_TRUE
     bodies = {b.name: b for b in spec.bodies}
     for name, (body, pos, quat) in cfg.sites.items():

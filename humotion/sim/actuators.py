@@ -182,9 +182,10 @@ DAMPING_RATIO = 1.0     # kv = 2 zeta sqrt(kp I): critical damping of the load's
 
 @dataclass(frozen=True)
 class Load:
-    """What a joint carries in a standing pose: the static gravity torque about its axis
-    ``torque`` (N m), the toppling stiffness m g r of its load ``stiffness`` (N m/rad) and the
-    load's inertia m r^2 about the joint ``inertia`` (kg m^2)."""
+    """What a joint carries in a standing pose: the static gravity torque about its axis plus
+    its own spring's pull (MJCF ``stiffness`` times the angle from the spring's rest) ``torque``
+    (N m), the toppling stiffness m g r of its load plus the spring's ``stiffness`` (N m/rad)
+    and the load's inertia m r^2 about the joint ``inertia`` (kg m^2)."""
 
     torque: float
     stiffness: float
@@ -234,7 +235,10 @@ def gravity_loads(model: mujoco.MjModel, data: mujoco.MjData, up, stance: Mappin
         else:
             mass = float(model.body_subtreemass[b])
             torque, r = axis @ weight, float(np.linalg.norm(data.subtree_com[b] - p))
-        out[model.joint(j).name] = Load(torque=float(torque), stiffness=mass * g * r,
+        # A joint spring (MJCF stiffness) pulls toward its rest angle: the servo holds that too.
+        k = float(model.jnt_stiffness[j])
+        spring = k * (float(data.qpos[model.jnt_qposadr[j]]) - float(model.qpos_spring[model.jnt_qposadr[j]]))
+        out[model.joint(j).name] = Load(torque=float(torque) + spring, stiffness=mass * g * r + k,
                                         inertia=mass * r * r + float(model.dof_armature[model.jnt_dofadr[j]]))
     return out
 

@@ -99,7 +99,7 @@ def collisions(sim: SimRobot, qpos: np.ndarray):
     """Per frame: deepest floor penetration, deepest self-penetration (+ pair), non-foot floor touch."""
     m = sim.model
     d = mujoco.MjData(m)
-    feet = set(sim.all_foot_geoms.tolist())
+    feet = sim.foot_touch_geoms
     T = len(qpos)
     floor, selfp, touch, pairs = np.zeros(T), np.zeros(T), np.zeros(T, bool), {}
     for t in range(T):

@@ -135,7 +135,7 @@ def simulate(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings | N
     mujoco.mj_forward(m, d)
     dt = m.opt.timestep
     substeps = max(1, int(round(1.0 / (settings.servo_rate_hz * dt))))
-    feet = set(sim.all_foot_geoms.tolist())
+    feet = sim.foot_touch_geoms
     root_h = plan.body_pos[:, sim.root_body, 2] + offset
     rec_q, rec_force, fell_at, reason = [], [], None, None
     force_cols = np.zeros(len(sim.joint_names))

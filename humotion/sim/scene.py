@@ -97,6 +97,25 @@ class SimRobot:
         return np.concatenate([self.foot_geoms[s] for s in SIDES])
 
     @property
+    def foot_touch_geoms(self) -> set[int]:
+        """Geom ids that may touch the floor without it being a fall: the feet's geoms and every
+        colliding geom on a body below a foot body (toes behind a toe joint, which the sole
+        geoms, all on one body, leave out)."""
+        m = self.model
+        feet = set(self.foot_bodies.values())
+
+        def below_foot(b: int) -> bool:
+            while b > 0:
+                if b in feet:
+                    return True
+                b = int(m.body_parentid[b])
+            return False
+
+        out = set(self.all_foot_geoms.tolist())
+        out.update(g for g in range(m.ngeom) if _is_collision(m, g) and below_foot(int(m.geom_bodyid[g])))
+        return out
+
+    @property
     def foot_bodies(self) -> dict[str, int]:
         """side -> body id that carries that foot's geoms."""
         return {s: int(self.model.geom_bodyid[g[0]]) for s, g in self.foot_geoms.items()}

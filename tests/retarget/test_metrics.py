@@ -195,3 +195,24 @@ def test_collidable_pairs_follow_the_geometry():
     assert frozenset(("tip_ball", "welded_box")) not in got    # parent and child
     assert frozenset(("root_box", "tip_ball")) in got          # two joints apart
     assert not any("tip_ghost" in p for p in got)              # contype 2 meets nothing
+
+
+def test_a_pair_the_mjcf_excludes_is_not_counted():
+    """MuJoCo signs an excluded body pair (body1 << 16) + body2; read with +1 offsets, no
+    exclusion ever matched, and the all-pairs metric counted pairs the physics never collides."""
+    import mujoco
+
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.metrics import collidable_pairs
+
+    base = humanoid_xml()
+    excluded = base.replace("</worldbody>", '</worldbody><contact><exclude body1="lradius" body2="rradius"/></contact>')
+
+    def body_pairs(xml):
+        m = mujoco.MjModel.from_xml_string(xml)
+        return {frozenset((m.body(int(m.geom_bodyid[a])).name, m.body(int(m.geom_bodyid[b])).name))
+                for a, b in collidable_pairs(m, range(m.ngeom), None)}
+
+    pair = frozenset(("lradius", "rradius"))
+    assert pair in body_pairs(base) and pair not in body_pairs(excluded)

@@ -294,3 +294,34 @@ def test_a_floor_off_z0_in_the_mjcf_is_said_in_the_proposal(tmp_path):
     cfg.write_text(text)
     robot = load_robot(xml, cfg)
     assert mujoco.mjtGeom.mjGEOM_PLANE not in robot.model.geom_type
+
+
+def test_a_joint_spring_its_motor_cannot_hold_narrows_the_joints_range(tmp_path):
+    """dm_control's CMU humanoid springs its clavicles at 200 N m/rad against 20 N m motors: the
+    retarget held one 0.175 rad off the spring's rest (its range's end) and the check read 35 N m.
+    The proposal keeps a sprung joint where the spring takes at most half of what its motor has
+    left standing, and its servo's kp counts the spring; an unsprung joint keeps its range."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(motors=True).replace('<joint name="lsho_x"', '<joint stiffness="500" name="lsho_x"'))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    raw = yaml.safe_load(cfg.read_text())
+    lo, hi = raw["joint_ranges"]["lsho_x"]
+    assert -50 / 500 / 2 <= lo < 0 < hi <= 50 / 500 / 2  # gear 50 x ctrlrange 1, half of it, over 500 N m/rad
+    assert set(raw["joint_ranges"]) == {"lsho_x"}
+    assert raw["actuators"]["joints"]["lsho_x"]["kp"] >= 10 * 500 > raw["actuators"]["joints"]["rsho_x"]["kp"]
+    robot = load_robot(xml, cfg)
+    j = robot.model.joint("lsho_x").id
+    assert np.allclose(robot.model.jnt_range[j], [lo, hi], atol=1e-4)
+
+
+def test_pairs_the_mjcf_excludes_are_not_proposed(tmp_path):
+    """An MJCF may exclude body pairs from contact (dm_control's CMU humanoid: the clavicles and
+    the neck, 11 cm into each other at rest). The physics never collides them and no metric counts
+    them; a configured pair that overlaps from the start stalls the IK's first frame."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml().replace("</worldbody>", '</worldbody><contact><exclude body1="lradius" body2="rradius"/></contact>'))
+    raw = yaml.safe_load(propose_config(xml))
+    pairs = {frozenset((a, b)) for x, y in raw["collision_pairs"] for a in x for b in y}
+    assert frozenset(("lradius", "rradius")) not in pairs
+    assert frozenset(("lradius", "spine")) in pairs and frozenset(("lhumerus", "rhumerus")) in pairs

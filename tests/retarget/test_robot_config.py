@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -137,3 +138,22 @@ def test_reference_pose_out_of_range_is_named(tmp_path):
     with pytest.raises(RobotConfigMismatch) as e:
         load_robot("humo20", _write(tmp_path, raw))
     assert e.value.field == "reference_pose.l_knee"
+
+
+def test_joint_ranges_are_radians_in_an_mjcf_that_states_degrees(tmp_path):
+    """MuJoCo reads an MJCF's angles in degrees unless it says radians (dm_control's CMU suite
+    humanoid does not): the config's radians set in its spec as they were made the knee's range
+    [0.1, 1.0] rad read 0.1 to 1.0 degrees, and the proposal's own reference pose failed to load."""
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml().replace('<compiler angle="radian"/>', '<compiler angle="degree"/>')
+                   .replace('range="-2 2"', 'range="-114.59 114.59"'))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml) + "joint_ranges: {lknee: [0.1, 1.0]}\n")
+    m = load_robot(xml, cfg).model
+    assert np.allclose(m.jnt_range[m.joint("lknee").id], [0.1, 1.0])
+    assert np.allclose(m.jnt_range[m.joint("rknee").id], [-2.0, 2.0], atol=1e-3)

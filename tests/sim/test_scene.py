@@ -82,3 +82,29 @@ def test_a_robot_whose_mjcf_floor_is_low_stands_in_the_check(tmp_path):
     res = Retargeter(robot)(stand_motion(30, 30.0))
     verdict = check(res.motion, build_sim_robot(robot))
     assert verdict.passed, verdict.reasons
+
+
+def test_toes_on_a_hinge_touching_the_floor_are_not_a_fall(tmp_path):
+    """The proposal's sole geoms lie on one body (the heel, nearest the ankle); toes behind a toe
+    hinge stand on the floor too. dm_control's CMU humanoid "fell at t=0.00s: ltoes0 touched the
+    floor" standing still. Its toes are the foot's, and a shin on the floor is still a fall."""
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.retarget import Retargeter, stand_motion
+    from humotion.retarget.robots import load_robot
+    from humotion.sim.check import check
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(feet="toes", motors=True))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    sim = build_sim_robot(robot)
+    m = sim.model
+    toes = {g for g in range(m.ngeom) if m.body(int(m.geom_bodyid[g])).name in ("ltoes", "rtoes")}
+    shins = {g for g in range(m.ngeom) if m.body(int(m.geom_bodyid[g])).name in ("ltibia", "rtibia")}
+    assert toes and not toes & set(sim.all_foot_geoms.tolist())  # not sole geoms ...
+    assert toes <= sim.foot_touch_geoms and not shins & sim.foot_touch_geoms  # ... but the foot's
+    verdict = check(Retargeter(robot)(stand_motion(45, 30.0)).motion, sim)
+    assert not any("touched the floor" in r for r in verdict.reasons), verdict.reasons
