@@ -185,8 +185,20 @@ def _bends(m, d, b, direction) -> bool:
     return False
 
 
+def _palm(m, kids, bodies: list[int]) -> int | None:
+    """Index in ``bodies`` (an arm's main chain) of its hand: the first body from which two or
+    more bodies with geoms branch (the fingers); None where the arm does not branch."""
+    def has_geoms(b):
+        return any(int(m.body_geomnum[x]) > 0 for x in _subtree(kids, b))
+    return next((i for i, b in enumerate(bodies) if sum(has_geoms(c) for c in kids.get(b, [])) >= 2), None)
+
+
 def _limb(m, d, kids, parent, child, merge: float, hand: bool) -> Limb:
     bodies = _main_chain(m, d, kids, child)
+    if hand and (palm := _palm(m, kids, bodies)) is not None:
+        # A hand with fingers ends the arm at its palm: the human's wrist is the robot's, not a
+        # fingertip (the G1's Dex3 hand made the wrist its elbow and a finger its wrist).
+        bodies = bodies[:palm + 1]
     tip = _far_point(m, d, bodies[-1:], d.xpos[bodies[0]])
     points = []
     for b in bodies:
@@ -270,6 +282,8 @@ def find_anatomy(m: mujoco.MjModel, knee_bend: float = 0.0) -> Anatomy:
                   if head_geom is not None else d.xpos[ap] + 0.3 * leg_len * up_guess)
     head_body = int(m.geom_bodyid[head_geom]) if head_geom is not None else ap
     toe = _toe_direction(m, d, legs, up_guess)
+    if toe is None and (toe := _knee_direction(m, legs, up_guess)) is not None:
+        notes.append("facing told from the knees' bend (the feet have no toes): they flex the shins backward")
     left_hint = None
     sides = [_name_side(m.body(arm.root).name) for arm in arms]
     if set(sides) == {"l", "r"}:
@@ -295,7 +309,9 @@ def _foot_geoms(m, leg: Limb) -> list[int]:
     return [g for g in range(m.ngeom) if m.geom_bodyid[g] in below and _colliding(m, g)]
 
 
-SOLE_HULL = 0.1  # a geom is part of the sole where it reaches this share of the foot's length from its outline
+# A geom is part of the sole where it reaches this share of the foot's length from its outline
+# (0.1 took the Menagerie G1's ankle-pitch box, 14 mm above its sphere soles, and tilted the stand).
+SOLE_HULL = 0.05
 
 
 def stance_legs(m, d, legs: dict[str, Limb], up, forward) -> list[Leg]:
@@ -324,6 +340,41 @@ def _above_outline(pts, up, forward) -> np.ndarray:
     hull = convex_hull(np.stack([x, h], axis=1))  # CCW from the leftmost: the lower chain first
     lower = hull[:int(np.argmax(hull[:, 0])) + 1]
     return h - np.interp(x, lower[:, 0], lower[:, 1])
+
+
+KNEE_ASYMMETRY = 2.0  # a knee bends this many times further one way than the other: that way is its flexion
+
+
+def _knee_direction(m, legs, up) -> np.ndarray | None:
+    """Forward from the knees (unit, horizontal): a knee flexes the shin backward, the way its
+    hinge's range reaches far (a human-like knee: [0, 2.6] rad), so forward is opposite to where
+    flexing moves the ankle. None where a knee has no such hinge (a symmetric range or none)."""
+    out = []
+    for leg in legs:
+        hinges = [j for j in _hinges(m, leg.middle[0]) if m.jnt_limited[j]]
+        if len(hinges) != 1:
+            return None
+        j = hinges[0]
+        lo, hi = (float(x) for x in m.jnt_range[j])
+        if max(abs(lo), abs(hi)) < KNEE_ASYMMETRY * max(min(abs(lo), abs(hi)), 1e-3):
+            return None
+        d = mujoco.MjData(m)
+        d.qpos[:] = m.qpos0
+        mujoco.mj_kinematics(m, d)
+        below = _subtree(_children(m), leg.middle[0])[1:]
+        if not below:
+            return None
+        foot = min(below, key=lambda b: float(d.xpos[b] @ up))  # the lowest body the knee swings
+        before = d.xpos[foot].copy()
+        d.qpos[m.jnt_qposadr[j]] += 0.2 * (1.0 if abs(hi) > abs(lo) else -1.0)
+        mujoco.mj_kinematics(m, d)
+        move = d.xpos[foot] - before
+        move -= (move @ up) * up
+        if np.linalg.norm(move) < 1e-4:
+            return None
+        out.append(-move / np.linalg.norm(move))
+    v = np.mean(out, axis=0)
+    return v / np.linalg.norm(v) if np.linalg.norm(v) > 0.5 else None
 
 
 def _toe_direction(m, d, legs, up) -> np.ndarray | None:

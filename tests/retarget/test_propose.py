@@ -325,3 +325,78 @@ def test_pairs_the_mjcf_excludes_are_not_proposed(tmp_path):
     pairs = {frozenset((a, b)) for x, y in raw["collision_pairs"] for a in x for b in y}
     assert frozenset(("lradius", "rradius")) not in pairs
     assert frozenset(("lradius", "spine")) in pairs and frozenset(("lhumerus", "rhumerus")) in pairs
+
+
+def test_a_robot_without_toes_or_side_names_faces_the_way_its_knees_bend(tmp_path):
+    """Booster's T1 (Menagerie): box feet centred on the ankles and arm links named AL1, AR1: the
+    proposal could not tell which way it faces. A knee flexes the shin backward, the way its
+    range reaches far; a y-up model on ball feet with plain names stands facing +x from that."""
+    import re
+
+    from humotion.errors import ConfigError
+
+    base = humanoid_xml(axes="yup", feet="ball", names="plain")
+    with pytest.raises(ConfigError, match="which way the robot faces"):
+        find_anatomy(mujoco.MjModel.from_xml_string(base))
+    xml = tmp_path / "bot.xml"
+    xml.write_text(re.sub(r'(<joint name="[lr]knee" axis="[^"]*") range="-2 2"', r'\1 range="-0.1 2.5"', base))
+    text = propose_config(xml)
+    assert "facing told from the knees" in text
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(text)
+    robot = load_robot(xml, cfg)
+    m = robot.model
+    d = _world(robot)
+    foot = int(np.argmin(d.geom_xpos[:, 2]))  # the lowest ball: a foot
+    before = d.geom_xpos[foot].copy()
+    knee = m.joint("lknee" if d.geom_xpos[foot, 1] > 0 else "rknee")
+    d.qpos[knee.qposadr[0]] += 1.0  # flexed
+    mujoco.mj_kinematics(m, d)
+    assert d.geom_xpos[foot, 0] < before[0] - 0.1  # the shin swings back: the robot faces +x
+    assert d.site("hm_l_wrist").xpos[1] > 0.3 > -0.3 > d.site("hm_r_wrist").xpos[1]
+
+
+def test_an_arm_with_fingers_ends_at_its_palm(tmp_path):
+    """A hand whose fingers branch from the palm (the G1's Dex3, the CMU humanoid's) ends the
+    arm there: the wrist target on a fingertip made the G1's forearm its upper arm."""
+    finger = '<body name="{n}" pos="{p}"><joint name="{n}_j" axis="0 0 1" range="-1 1"/><geom type="capsule" fromto="0 0 0 {d}" size="0.008"/></body>'
+
+    def hand(side):
+        y = 0.25 * side
+        fingers = "".join(finger.format(n=f"{'l' if side > 0 else 'r'}{k}", p=f"0 {y + 0.04 * side:.3f} {dz}",
+                                        d=f"0 {0.08 * side:.3f} 0") for k, dz in (("f1", 0.015), ("f2", -0.015)))
+        return (f'<body name="{"l" if side > 0 else "r"}palm" pos="0 0 0"><geom type="box" pos="0 {y + 0.02 * side:.3f} 0" '
+                f'size="0.01 0.02 0.03"/>{fingers}</body>')
+
+    xml = tmp_path / "bot.xml"
+    text = humanoid_xml()
+    for side, name in ((1, "lradius"), (-1, "rradius")):
+        i = text.index(f'<body name="{name}"')
+        j = text.index("</body>", i)
+        text = text[:j] + hand(side) + text[j:]
+    xml.write_text(text)
+    a = find_anatomy(mujoco.MjModel.from_xml_path(str(xml)))
+    for side, arm in a.arms.items():
+        names = {n: mujoco.MjModel.from_xml_path(str(xml)).body(arm_part[0]).name
+                 for n, arm_part in (("top", arm.top), ("middle", arm.middle), ("end", arm.end))}
+        assert names["top"].endswith("humerus") and names["middle"].endswith("radius"), names
+        assert abs(arm.tip[1]) < 0.45 + 0.30  # within the palm (the forearm starts at 0.45), not a fingertip (0.82)
+
+
+def test_a_link_box_above_the_soles_does_not_tilt_the_stand(tmp_path):
+    """The Menagerie G1's ankle-pitch link carries a small collision box 14 mm above its roll
+    link's sphere soles: taken for part of the sole, the stand levelled it with them and tilted
+    the foot (15 mm heel to toe). The sole is what lies on the foot's underside."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(roll_link=True).replace(
+        '<body name="lroll">', '<geom type="box" pos="0 0 -0.039" size="0.006 0.018 0.012"/><body name="lroll">'))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    m = robot.model
+    d = _world(robot)
+    sole = next(g for g in range(m.ngeom) if m.body(int(m.geom_bodyid[g])).name == "lroll")
+    R = d.geom_xmat[sole].reshape(3, 3)
+    corners = [d.geom_xpos[sole] + R @ (np.array([sx, sy, -1.0]) * m.geom_size[sole]) for sx in (-1, 1) for sy in (-1, 1)]
+    heights = [c[2] for c in corners]
+    assert max(heights) - min(heights) < 1e-3, heights
