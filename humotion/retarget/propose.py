@@ -526,6 +526,7 @@ def propose_config(mjcf) -> str:
     except ConfigError as e:
         raise ConfigError(e.reason, path=path, field=e.field) from None
     servos, loads = _fit_stance(m, a, path)
+    soft = _soft_servos(mujoco.MjSpec.from_file(str(path)), loads)
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
     sites: dict[str, dict] = {}
@@ -576,7 +577,7 @@ def propose_config(mjcf) -> str:
               (f"leg_reach: {_leg_reach(m, d, a):.3f}   # the reference stand's hip-ankle span / leg length: "
                "a straight human leg keeps the knees bent as there"),
               _velocity_line(m), _ik_line(m, d, a, soles)]
-    lines += _actuator_lines(servos, loads)
+    lines += _actuator_lines(servos, soft, loads)
     sprung = _spring_ranges(m, mujoco.MjSpec.from_file(str(path)), servos, loads, a.reference_pose)
     if sprung:
         lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
@@ -698,22 +699,50 @@ def _leg_reach(m, d, a: Anatomy) -> float:
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
 
-def _actuator_lines(servos: dict, loads: dict) -> list[str]:
+SOFT_RATIO = 2.0  # an MJCF servo's kp under this many times its load's gravity stiffness m g r is replaced
+
+
+def _soft_servos(spec: mujoco.MjSpec, loads: dict) -> dict:
+    """joint -> :class:`~humotion.sim.actuators.Servo` (its force limit kept) for the joints whose
+    MJCF position servo is too soft to hold the robot standing: kp under :data:`SOFT_RATIO` x the
+    gravity stiffness m g r of the joint's load (below 1x the pose topples; gains written for a
+    learned policy's own feedback: Booster T1's kp 75 at ankles that carry 89 N m/rad)."""
+    from humotion.sim.actuators import Servo, is_position_servo, joint_actuators, joint_force_limits
+
+    limits = joint_force_limits(spec)
+    out = {}
+    for j, acts in joint_actuators(spec).items():
+        kp = sum(float(act.gainprm[0]) for act in acts if is_position_servo(act))
+        if j in loads and j in limits and kp > 0 and kp < SOFT_RATIO * loads[j].stiffness:
+            out[j] = Servo(kp=kp, kv=0.0, force=limits[j], source="MJCF servo forcerange")
+    return out
+
+
+def _actuator_lines(servos: dict, soft: dict, loads: dict) -> list[str]:
     """The ``actuators:`` section for the joints the MJCF drives by torque motors or not at all
     (the physics check gives them position servos): force from each motor's torque range, else
-    from the mass (:func:`humotion.sim.actuators.default_servos`); kp and damping from what the
+    from the mass (:func:`humotion.sim.actuators.default_servos`), and for the joints whose MJCF
+    servo is too soft (``soft``, :func:`_soft_servos`: force kept); kp and damping from what the
     joint carries standing (:func:`humotion.sim.actuators.stance_servos`)."""
     from humotion.sim.actuators import stance_servos
     from humotion.sim.settings import default_settings
 
-    if not servos:
+    if not servos and not soft:
         return []
-    servos = stance_servos(servos, loads, armature=default_settings().armature)
+    armature = default_settings().armature
     entry = lambda sv: f"{{kp: {sv.kp:.4g}, damping: {sv.kv:.4g}, force: {sv.force:.4g}}}"
-    return [f"# {len(servos)} joints have no position servo (motors or none): the check gives them servos,",
-            "# force from each motor's ctrlrange x gear (else from the mass); kp 10x the gravity stiffness",
-            "# m g r of what the joint carries standing, damping critical for its inertia m r^2.",
-            "actuators:", "  joints:", *(f"    {j}: {entry(sv)}" for j, sv in servos.items())]
+    lines = []
+    if servos:
+        lines += [f"# {len(servos)} joints have no position servo (motors or none): the check gives them servos,",
+                  "# force from each motor's ctrlrange x gear (else from the mass); kp 10x the gravity stiffness",
+                  "# m g r of what the joint carries standing, damping critical for its inertia m r^2."]
+    if soft:
+        worst = min(soft, key=lambda j: soft[j].kp / loads[j].stiffness)
+        lines += [f"# {len(soft)} joints' MJCF servos are too soft to stand (kp under {SOFT_RATIO:g}x the gravity stiffness",
+                  f"# m g r of their load: {worst} kp {soft[worst].kp:.4g} against {loads[worst].stiffness:.4g} N m/rad);",
+                  "# the check uses these in their place, the MJCF's force limits kept, gains as above."]
+    merged = stance_servos({**servos, **soft}, loads, armature=armature)
+    return [*lines, "actuators:", "  joints:", *(f"    {j}: {entry(sv)}" for j, sv in merged.items())]
 
 
 DEFAULT_SPEED = 10.0  # rad/s, where the MJCF states none: a human's joints at a brisk walk

@@ -431,7 +431,17 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             # takes a large knee motion.
             k *= cfg.leg_reach
         scale_info[j] = float(k)
-        pos[j] = pos[a] + k * (p[:, J[j]] - p[:, J[a]])
+        bone = p[:, J[j]] - p[:, J[a]]
+        if LIMB_OF[j] == "torso" and np.linalg.norm(offset0) > 1e-6:
+            # A robot's trunk is rigid: the offset to this frame keeps the robot's own slant, turned
+            # as the human's bone turns from upright (and the way the shoulders face). The scaled
+            # human bone stood Booster T1's chest straight over its waist, 62 mm ahead of where its
+            # trunk sits, and the arms hung from there pulled its soles 6 cm off their targets.
+            turn = frame_from_axes(_lateral(p, present, (("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"))), bone)
+            stretch = k * np.linalg.norm(bone, axis=-1) / np.linalg.norm(offset0)
+            pos[j] = pos[a] + stretch[:, None] * (turn @ offset0)
+        else:
+            pos[j] = pos[a] + k * bone
 
     if key_joints is not None:
         for arm in ARMS:

@@ -262,12 +262,18 @@ def stance_servos(servos: Mapping[str, Servo], loads: Mapping[str, Load], stiffn
 
 def joint_force_limits(spec: mujoco.MjSpec) -> dict[str, float]:
     """joint -> the torque limit (N m) of its actuators in the MJCF: a position servo's
-    forcerange, a motor's :func:`motor_torque`; joints without a bounded one are left out."""
+    forcerange, a motor's :func:`motor_torque`, at most the joint's own ``actuatorfrcrange``
+    (Menagerie's Booster T1 bounds its servos there only); joints without a bound are left out."""
+    joints = {jt.name: jt for jt in spec.joints}
     out = {}
     for j, acts in joint_actuators(spec).items():
         limits = [x for x in (_actuator_torque(a) for a in acts) if x is not None]
-        if limits:
-            out[j] = sum(limits)
+        total = sum(limits) if len(limits) == len(acts) else np.inf
+        jt = joints.get(j)
+        if jt is not None and _is_limited(jt.actfrclimited, jt.actfrcrange):
+            total = min(total, float(np.max(np.abs(jt.actfrcrange))))
+        if np.isfinite(total):
+            out[j] = float(total)
     return out
 
 

@@ -25,6 +25,7 @@ from humotion.retarget.robots import drop_stray_floors
 from humotion.sim.actuators import (
     Servo,
     default_servos,
+    hinge_joints,
     install_servos,
     unservoed_joints,
 )
@@ -353,14 +354,19 @@ def _build(robot, settings: Settings | None) -> SimRobot:
 
 def _servos(spec: mujoco.MjSpec, facts: dict, settings: Settings) -> dict[str, Servo]:
     """The position servos to add: one per joint the MJCF does not drive by position, from the
-    config's ``actuators:`` (the joint's entry, else its default), else :func:`default_servos`."""
-    joints = unservoed_joints(spec)
+    config's ``actuators:`` (the joint's entry, else its default), else :func:`default_servos`;
+    and one per joint the config's ``actuators.joints`` names that has an MJCF servo, in its place
+    (an RL model's soft gains, kp below the gravity's pull on the joint, cannot hold a stand)."""
+    unservoed = set(unservoed_joints(spec))
     per_joint, default = facts.get("actuators") or {}, facts.get("actuators_default")
+    joints = [j for j in hinge_joints(spec) if j in unservoed or j in per_joint]
     derived = default_servos(spec, settings.kp_per_kg, settings.force_per_kg, settings.kv_ratio,
                              [j for j in joints if j not in per_joint and default is None])
     out = {}
     for j in joints:
         given, where = (per_joint[j], f"config actuators.joints.{j}") if j in per_joint else (default, "config actuators.default")
+        if j not in unservoed:
+            where += ", in place of the MJCF's servo"
         out[j] = derived[j] if given is None else Servo(kp=given.kp, kv=given.damping, force=given.force, source=where)
     return out
 

@@ -1,6 +1,8 @@
 """robot-config proposals from structure and geometry: a y-up, bone-named or unnamed humanoid
 loads with zero edits, stands z-up facing +x, its soles on the lowest faces."""
 
+import re
+
 import mujoco
 import numpy as np
 import pytest
@@ -400,3 +402,38 @@ def test_a_link_box_above_the_soles_does_not_tilt_the_stand(tmp_path):
     corners = [d.geom_xpos[sole] + R @ (np.array([sx, sy, -1.0]) * m.geom_size[sole]) for sx in (-1, 1) for sy in (-1, 1)]
     heights = [c[2] for c in corners]
     assert max(heights) - min(heights) < 1e-3, heights
+
+
+def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
+    """Menagerie's Booster T1 gives every joint kp 75 (gains for a learned policy's own feedback)
+    while its ankles carry 89 N m/rad of gravity stiffness: on its own servos every still pose fell
+    backward at 0.8 s. The proposal gives such joints servos of their own, the MJCF's force limit
+    kept (here the joints' actuatorfrcrange, the T1's only bound), which the check installs in the
+    MJCF servos' place; the light elbow keeps its own."""
+    from humotion.retarget.verify import verify_robot
+    from humotion.sim.scene import build_sim_robot
+
+    soft = re.sub(r'<motor joint="(\w+)" gear="50" ctrlrange="-1 1"/>', r'<position joint="\1" kp="20"/>',
+                  humanoid_xml(motors=True)).replace(
+        '<compiler angle="radian"/>', '<compiler angle="radian"/><default><joint actuatorfrcrange="-300 300"/></default>')
+    xml = tmp_path / "bot.xml"
+    xml.write_text(soft)
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    raw = yaml.safe_load(cfg.read_text())
+    joints = raw["actuators"]["joints"]
+    assert {"lknee", "rknee"} <= set(joints) and "lelbow" not in joints
+    servoed = {j: v for j, v in joints.items() if j not in ("spine_y", "neck")}  # these two have no actuator
+    assert all(v["force"] == 300 and v["kp"] > 2 * 20 for v in servoed.values())
+    robot = load_robot(xml, cfg)
+    sim = build_sim_robot(robot)
+    k = sim.joint_names.index("lknee")
+    assert "in place of the MJCF's servo" in sim.force_limit_sources[k]
+    assert sim.model.actuator_gainprm[sim.joint_actuator[k], 0] == joints["lknee"]["kp"]
+    (row,) = verify_robot(robot, clips=("stand",))
+    assert row.figures["physics"] == "passed", row.failures
+    del raw["actuators"]
+    own = tmp_path / "own.yaml"
+    own.write_text(yaml.safe_dump(raw))
+    (row,) = verify_robot(load_robot(xml, own), clips=("stand",))
+    assert row.figures["physics"] == "failed" and any("fell" in what for what, _ in row.failures)

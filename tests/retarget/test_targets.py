@@ -92,3 +92,33 @@ def test_a_wrist_given_without_its_elbow_is_reached_from_the_shoulder():
     np.testing.assert_allclose(pos["l_wrist"][1], [0, 0.1, 1.0 + k * 0.5])
     np.testing.assert_allclose(pos["l_elbow"][1], [0, 0.1, 1.0 + 0.3 / 0.425 * k * 0.5])
     np.testing.assert_allclose(pos["l_wrist"][0], 0.0)  # not a key that leaves the elbow out: untouched
+
+
+@pytest.mark.parametrize("facing", [0.0, np.pi])
+def test_a_slanted_trunk_keeps_its_own_slant_turned_as_the_human_faces(tmp_path, facing):
+    """Booster T1's chest frame sits 62 mm behind its waist's: scaled from the human's upright
+    spine, the chest target stood straight over the waist, the arms hung from there pulled its
+    soles 6 cm off their targets and its arms 24 deg off the human's. The offset keeps the robot's
+    slant, turned the way the human faces."""
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+    from scipy.spatial.transform import Rotation
+
+    from test_frames import humanoid_xml
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml().replace('<body name="spine" pos="0.0000 0.0000 0.1000">',
+                                          '<body name="spine" pos="-0.0600 0.0000 0.1000">'))
+    assert "-0.0600 0.0000 0.1000" in xml.read_text()
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    zero = zero_pose_frames(robot)
+    by = {t.joint: t.frame for t in robot.config.targets}
+    slant = zero[by["chest"]][0] - zero[by["pelvis"]][0]
+    p = standing(3) @ Rotation.from_rotvec([0, 0, facing]).as_matrix().T
+    got = {f.joint: f.pose[0, 4:] for f in _targets(robot, p).frames}
+    offset = got["chest"] - got["pelvis"]
+    turned = Rotation.from_rotvec([0, 0, facing]).apply(slant)
+    cos = offset @ turned / (np.linalg.norm(offset) * np.linalg.norm(turned))
+    assert np.degrees(np.arccos(min(cos, 1.0))) < 2.0, (offset, turned)
