@@ -192,7 +192,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_arms(row, robot, res)
     _judge_self_collision(row, robot, metrics)
     _judge_torque(row, sim)
-    _judge_physics(row, check(res.motion, sim, settings), soles, motors)
+    _judge_physics(row, check(res.motion, sim, settings), soles, motors, sim)
     return row
 
 
@@ -300,7 +300,7 @@ def over_motor_limit(val, motors: dict[str, float]) -> list[tuple[str, float, fl
     return sorted(out, key=lambda x: -x[1] / x[2])
 
 
-def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, float]) -> None:
+def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, float], sim) -> None:
     compared = row.figures.pop("all_torques_compared")
     row.figures.update(torque_ratio=val.max_torque_ratio if compared else None,
                        physics="passed" if val.passed else "failed")
@@ -325,10 +325,44 @@ def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, flo
              + f") ({'; '.join(val.reasons[:2])})"),
             ("no config change: the check holds each joint to its MJCF motor; give the MJCF stronger motors, "
              "or plan the motion (`humotion plan` slows it where a torque binds)")))
+    elif lag := servo_lag(val, sim):
+        j, err, t = lag
+        row.failures.append((
+            (f"{what}; the plan balances (CoM {val.min_margin_m * 1000:.0f} mm, ZMP {val.min_zmp_margin_m * 1000:.0f} mm "
+             f"inside the feet at the least) but physics does not follow it: {j} {err:+.2f} rad off the plan at t={t:.2f}s"),
+            ("compare plan and physics (`humotion play PLAN --side-by-side`): a servo that lags more as its load grows "
+             f"wants more kp and damping (actuators.joints.{j}); else slow the motion (`humotion plan` retimes it)")))
     else:
         row.failures.append((what, ("a robot that cannot hold a still pose: raise actuators kp / force (over "
                              "its torque limit or falling), or fix the feet (feet.*.frame, geoms) and the "
                              "reference pose (balance)")))
+
+
+def _leg_joints(sim) -> list[int]:
+    """Columns of ``sim.joint_names`` whose joint lies on the path from the root to a foot."""
+    m = sim.model
+    bodies = set()
+    for g in sim.all_foot_geoms:
+        b = int(m.geom_bodyid[g])
+        while b > 0 and b not in bodies:
+            bodies.add(b)
+            b = int(m.body_parentid[b])
+    return [k for k, name in enumerate(sim.joint_names) if int(m.jnt_bodyid[m.joint(name).id]) in bodies]
+
+
+def servo_lag(val, sim) -> tuple[str, float, float] | None:
+    """(joint, error rad, time s) of the largest physics-minus-plan error of a leg joint (on the
+    path from the root to a foot: what holds the robot up) until a fall, where the plan itself
+    balances (its CoM and ZMP inside the feet throughout): a fall the plan does not explain.
+    None otherwise. ``sim``: the SimRobot the check ran on."""
+    pb = val.playback
+    legs = _leg_joints(sim)
+    if val.fell_at_s is None or pb is None or not len(pb.joint_error) or not legs or not (
+            val.min_margin_m >= 0 and val.min_zmp_margin_m >= 0):
+        return None
+    err = pb.joint_error[pb.times <= val.fell_at_s][:, legs]
+    k, j = np.unravel_index(int(np.argmax(np.abs(err))), err.shape)
+    return sim.joint_names[legs[j]], float(err[k, j]), float(pb.times[k])
 
 
 def load_verify_clips(names=CLIPS) -> list:

@@ -152,6 +152,12 @@ def test_a_tall_robot_without_servos_stands_on_the_proposed_gains(tmp_path):
     weak.write_text(yaml.safe_dump(raw))
     (row,) = verify_robot(load_robot(xml, weak), clips=("stand",))
     assert row.figures["physics"] == "failed" and any("fell" in what for what, _ in row.failures)
+    # The still plan balances: the table says so and which leg servo lagged it most.
+    what, hint = next((w, h) for w, h in row.failures if "fell" in w)
+    assert "the plan balances" in what and "rad off the plan" in what, what
+    lagging = hint.split("actuators.joints.")[1].split(")")[0]
+    assert lagging in ("lhip_x", "lhip_y", "lknee", "lankle_y", "lankle_x", "rhip_x", "rhip_y", "rknee", "rankle_y",
+                       "rankle_x"), lagging
 
 
 def test_a_straight_zero_pose_gets_a_bent_knee_stand_with_the_com_over_the_soles(tmp_path):
