@@ -335,6 +335,7 @@ class IkSolver:
                     hold[s] = float(pins[s]._pose(conf.data)[0][2])  # hold it where it settled
                 pins[s].height = hold[s]
                 active.append(pins[s])
+            landing = [o.pinned_feet and t > 0 and bool(targets.contacts[t, s]) and not pinned[t, s] for s in range(2)]
             if self._collision_limit is not None:
                 # A sole whose height is held by its pin cannot sink: no floor rows for its corners.
                 held = [s for s in range(2) if pinned[t, s] and hold[s] is not None]
@@ -394,6 +395,12 @@ class IkSolver:
                     # onto an edge): it has left the floor and lands again, flat.
                     pinned[t, s] = False
                     pin[s] = hold[s] = None
+                elif landing[s] and self._touched_down(conf, s):
+                    # It came down in this frame's solve: held from here, where it landed (the pin
+                    # the next frame would take from this pose). Judged before the solve, each
+                    # landing lost its first frame: a run's 3-frame contacts read 2 of 3.
+                    pinned[t, s] = True
+                    pin[s] = self._flat_on_floor(task, feet[s], rot[t, feet[s]], conf)
             qpos[t] = conf.q
         centre.target = None
         centre.cost[:] = self._centre_cost(None)

@@ -171,3 +171,33 @@ def test_first_frame_keeps_configured_pairs_apart(humo20):
     res = Retargeter(humo20)(motion_from(p))
     assert res.metrics.self_collision_frames == 0
     assert res.metrics.min_self_distance_mm > 0.0
+
+
+def test_a_landing_foot_is_held_from_the_frame_it_comes_down_in(humo20):
+    """Touchdown was judged before a frame's solve, so every landing lost the frame the foot came
+    down in: a run's 3-frame contacts read 2 of 3 held (held-out runs 0.684 on humo20 and the
+    OP3). A foot that lands within a solve is held from that frame, at the pose it landed in."""
+    import mujoco
+
+    from humotion.retarget.verify import load_verify_clips
+
+    (walk,) = load_verify_clips(("walk",))
+    rt = Retargeter(humo20)
+    res = rt(walk)
+    solver, o = rt.solver, rt.solver.options
+    qpos, pinned = solver.solve(res.targets, walk.fps)
+    m, d = solver.model, mujoco.MjData(solver.model)
+    human = res.targets.contacts
+    landed = 0
+    for t in range(1, len(qpos)):
+        d.qpos[:] = qpos[t]
+        mujoco.mj_kinematics(m, d)
+        for s in range(2):
+            corners = solver._corners[s]
+            z = d.geom_xpos[corners, 2] - m.geom_size[corners, 0]
+            down = z.min() <= o.touchdown_height and z.max() <= o.touchdown_height + o.touchdown_tilt
+            if human[t, s] and not pinned[t - 1, s] and down:
+                landed += 1
+                assert pinned[t, s], (t, s, z)
+    assert landed >= 2  # the walk's steps land
+    assert res.metrics.contact_coverage >= 0.95
