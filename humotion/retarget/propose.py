@@ -331,15 +331,37 @@ def stance_legs(m, d, legs: dict[str, Limb], up, forward) -> list[Leg]:
     return out
 
 
+UNDERSIDE_TILT = np.radians(30.0)  # the most a zero pose tilts a foot's sole from level
+
+
 def _above_outline(pts, up, forward) -> np.ndarray:
-    """(k,) height of each point (k, 3) above the foot's underside seen from the side: the lower
-    convex hull of the points in the forward-up plane."""
+    """(k,) height of each point (k, 3) above the foot's underside: the lower convex hull of the
+    points, in 3-D (a foot the zero pose rolls sideways, as dm_control's CMU 2020 heel capsules
+    side by side, has a tilted underside; seen from the side only, the higher capsule was not
+    sole), else seen from the side (points in one plane)."""
+    from scipy.spatial import ConvexHull, QhullError
+
     from humotion.geometry import convex_hull
 
     x, h = pts @ forward, pts @ up
+    xyh = np.stack([x, pts @ np.cross(up, forward), h], axis=1)
+    try:
+        eq = ConvexHull(xyh).equations  # outward normals (nx, ny, nh) and offsets
+    except (QhullError, ValueError):  # the points lie in a plane (two parallel capsules) or a line
+        centre = xyh.mean(axis=0)
+        normal = np.linalg.svd(xyh - centre)[2][-1]
+        normal = -normal if normal[2] > 0 else normal  # facing down, as a lower facet's
+        eq = np.append(normal, -normal @ centre)[None] if len(xyh) >= 3 else np.zeros((0, 4))
+    # The underside: the hull's facets within UNDERSIDE_TILT of level (a steep facet runs up to a
+    # link hanging beside the sole, the OP3's ankle-pitch mesh, which is not sole).
+    lower = eq[eq[:, 2] < -np.cos(UNDERSIDE_TILT)]
+    if len(lower):
+        # Convex: under each point, the highest of the underside facets' planes.
+        planes = -(xyh[:, :2] @ lower[:, :2].T + lower[:, 3]) / lower[:, 2]
+        return h - planes.max(axis=1)
     hull = convex_hull(np.stack([x, h], axis=1))  # CCW from the leftmost: the lower chain first
-    lower = hull[:int(np.argmax(hull[:, 0])) + 1]
-    return h - np.interp(x, lower[:, 0], lower[:, 1])
+    chain = hull[:int(np.argmax(hull[:, 0])) + 1]
+    return h - np.interp(x, chain[:, 0], chain[:, 1])
 
 
 KNEE_ASYMMETRY = 2.0  # a knee bends this many times further one way than the other: that way is its flexion

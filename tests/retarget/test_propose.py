@@ -443,3 +443,30 @@ def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     own.write_text(yaml.safe_dump(raw))
     (row,) = verify_robot(load_robot(xml, own), clips=("stand",))
     assert row.figures["physics"] == "failed" and any("fell" in what for what, _ in row.failures)
+
+
+def test_a_foot_the_zero_pose_rolls_keeps_both_of_its_sole_geoms(tmp_path):
+    """dm_control's CMU 2020 heel is two capsules side by side, which its zero pose rolls
+    sideways: seen only from the side, the higher one sat 12 mm above the underside and was not
+    sole, and the foot stood on a line (0 cm^2: "cannot stand"). The underside is the foot's
+    lower hull in 3-D, within 30 deg of level; a link hanging beside it stays off (the OP3's
+    ankle-pitch mesh, test_bundled_robot_proposal_loads_as_is)."""
+    box = '<geom type="box" pos="0.0500 0.0000 -0.0500" size="0.1000 0.0400 0.0150"/>'
+
+    def heels(s):
+        return (f'<geom name="{s}heel_a" type="capsule" fromto="-0.05 0.03 -0.05 0.15 0.03 -0.05" size="0.015"/>'
+                f'<geom name="{s}heel_b" type="capsule" fromto="-0.05 -0.03 -0.062 0.15 -0.03 -0.062" size="0.015"/>')
+
+    text = humanoid_xml()
+    assert text.count(box) == 2
+    left, rest = text.split(box, 1)
+    xml = tmp_path / "bot.xml"
+    xml.write_text(left + heels("l") + rest.replace(box, heels("r")))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    raw = yaml.safe_load(cfg.read_text())
+    assert set(raw["feet"]["left"]["geoms"]) == {"lheel_a", "lheel_b"}
+    assert set(raw["feet"]["right"]["geoms"]) == {"rheel_a", "rheel_b"}
+    from humotion.retarget.verify import sole_areas
+
+    assert min(sole_areas(load_robot(xml, cfg)).values()) > 1e-3  # 10 cm^2 and more: a sole, not a line
