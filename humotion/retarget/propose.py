@@ -40,7 +40,7 @@ from humotion.retarget.frames import (
     horizontal_extent,
     standing_pose,
 )
-from humotion.retarget.robots import drop_stray_floors
+from humotion.retarget.robots import drop_stray_floors, pairs_as_contype
 
 _HINGE = int(mujoco.mjtJoint.mjJNT_HINGE)
 _BALL = int(mujoco.mjtJoint.mjJNT_BALL)
@@ -540,7 +540,11 @@ def propose_config(mjcf) -> str:
     """YAML text of a proposed config for the humanoid in ``mjcf`` (loads with no edits)."""
     path = Path(mjcf)
     try:
-        m = mujoco.MjModel.from_xml_path(str(path))
+        spec = mujoco.MjSpec.from_file(str(path))
+        paired = pairs_as_contype(spec, path)  # as load_robot reads it
+        m = spec.compile()
+    except ConfigError:
+        raise
     except Exception as e:
         raise ConfigError(f"cannot load MJCF: {e}", path=path) from None
     try:
@@ -593,6 +597,9 @@ def propose_config(mjcf) -> str:
     gone = drop_stray_floors(mujoco.MjSpec.from_file(str(path)))
     if gone:
         lines.append(f"# Left out on load, the MJCF's own floor: {', '.join(gone)} (humotion's floor is z = 0).")
+    if paired:
+        lines.append(f"# The MJCF's geoms collide only through its {paired} explicit <pair>s: on load each of those geoms"
+                     " gets contype/conaffinity bits that let exactly those pairs collide.")
     lines += ["posture_weight: 0.02", "targets:", *targets, "feet:", *feet, "sites:"]
     lines += [f"  {k}: {{body: {v['body']}, pos: {v['pos']}, quat: {v['quat']}}}" for k, v in sites.items()]
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",

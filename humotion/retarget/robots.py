@@ -179,6 +179,7 @@ def _spec_with_ranges(mjcf: Path, cfg: RobotConfig) -> mujoco.MjSpec:
         raise ConfigError(f"cannot read MJCF: {e}", path=mjcf) from None
     root_frame = None  # where the turned root's MJCF-frame contents live
     drop_stray_floors(spec)
+    pairs_as_contype(spec, mjcf)
     if cfg.frame is not None:
         from humotion.retarget.frames import apply_frame
 
@@ -234,6 +235,42 @@ def drop_stray_floors(spec: mujoco.MjSpec) -> list[str]:
         out.append(f"plane `{geom.name}` at z = {geom.pos[2]:.3f} m" if geom.name else f"a plane at z = {geom.pos[2]:.3f} m")
         spec.delete(geom)
     return out
+
+
+def pairs_as_contype(spec: mujoco.MjSpec, path: Path | None = None) -> int:
+    """Turn an MJCF's explicit ``<pair>`` contacts between geoms that collide with nothing else
+    (contype = conaffinity = 0: Menagerie's Apptronik Apollo) into contype/conaffinity bits that
+    let exactly those pairs collide, in place: each such geom gets a bit of its own as contype
+    and its partners' bits as conaffinity, and the pair's condim, friction and solref. Every stage
+    reads collisions from those bits (the proposal's feet and pairs, the IK's limits, the
+    metric, the check). Returns how many pairs were turned; ConfigError where the free bits do
+    not suffice."""
+    geoms = {g.name: g for g in spec.geoms if g.name}
+    pairs = [p for p in spec.pairs if p.geomname1 in geoms and p.geomname2 in geoms
+             and not any(geoms[n].contype or geoms[n].conaffinity for n in (p.geomname1, p.geomname2))]
+    if not pairs:
+        return 0
+    names = sorted({n for p in pairs for n in (p.geomname1, p.geomname2)})
+    used = 0
+    for g in spec.geoms:
+        used |= int(g.contype) | int(g.conaffinity)
+    free = [b for b in range(32) if not used >> b & 1]
+    if len(free) < len(names):
+        raise ConfigError(f"{len(names)} geoms collide only through explicit <pair>s, more than the "
+                          f"{len(free)} free contype bits", path=path, field="pair")
+    bit = {n: 1 << b for n, b in zip(names, free)}
+    for n in names:
+        geoms[n].contype = bit[n]
+    for p in pairs:
+        a, b = geoms[p.geomname1], geoms[p.geomname2]
+        a.conaffinity |= bit[p.geomname2]
+        b.conaffinity |= bit[p.geomname1]
+        for g in (a, b):
+            g.condim = max(int(g.condim), int(p.condim))
+            g.friction = np.maximum(g.friction, p.friction[:3])
+            g.solref = p.solref
+        spec.delete(p)
+    return len(pairs)
 
 
 def _add_reference_key(spec: mujoco.MjSpec, mjcf: Path, cfg: RobotConfig) -> None:

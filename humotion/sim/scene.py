@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from humotion.errors import ConfigError, InputError
-from humotion.retarget.robots import drop_stray_floors
+from humotion.retarget.robots import drop_stray_floors, pairs_as_contype
 from humotion.sim.actuators import (
     Servo,
     default_servos,
@@ -333,6 +333,7 @@ def _build(robot, settings: Settings | None) -> SimRobot:
     except Exception as e:  # mujoco raises ValueError with the parser message
         raise InputError(f"cannot read MJCF ({e})", path=mjcf) from None
     drop_stray_floors(spec)  # a plane off z = 0 (or not facing up) would be a second floor
+    pairs_as_contype(spec, mjcf)  # (a spec from the Robot has none left)
     if not _has_floor(spec):
         _add_floor(spec)
     servos = _servos(spec, facts, settings)

@@ -470,3 +470,42 @@ def test_a_foot_the_zero_pose_rolls_keeps_both_of_its_sole_geoms(tmp_path):
     from humotion.retarget.verify import sole_areas
 
     assert min(sole_areas(load_robot(xml, cfg)).values()) > 1e-3  # 10 cm^2 and more: a sole, not a line
+
+
+def test_geoms_that_collide_only_through_explicit_pairs_collide_as_the_pairs_say(tmp_path):
+    """Menagerie's Apptronik Apollo sets contype = conaffinity = 0 on every geom and lists its
+    contacts as <pair>s (soles with the floor, thigh with thigh): robot-config stopped at "the l
+    foot has no colliding geom". On load the pairs become contype/conaffinity bits that let
+    exactly those pairs collide: the feet are found, the stand holds in physics on the floor
+    pairs, and the all-pairs metric counts the MJCF's own self pair, not one it did not list."""
+    from humotion.retarget.metrics import collidable_pairs
+    from humotion.retarget.verify import verify_robot
+
+    box = '<geom type="box" pos="0.0500 0.0000 -0.0500" size="0.1000 0.0400 0.0150"/>'
+    text = humanoid_xml()
+    left, rest = text.split(box, 1)
+    text = left + box.replace("<geom ", '<geom name="lsole" ') + rest.replace(box, box.replace("<geom ", '<geom name="rsole" '))
+    text = text.replace('<compiler angle="radian"/>',
+                        '<compiler angle="radian"/><default><geom contype="0" conaffinity="0"/></default>')
+    text = text.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="0 0 0.05"/>')
+    thigh = re.search(r'<body name="lfemur"[^>]*>(?:<joint[^>]*/>)*<geom ', text)
+    text = text[:thigh.end()] + 'name="lthigh" ' + text[thigh.end():]
+    thigh = re.search(r'<body name="rfemur"[^>]*>(?:<joint[^>]*/>)*<geom ', text)
+    text = text[:thigh.end()] + 'name="rthigh" ' + text[thigh.end():]
+    pairs = ('<contact><pair geom1="lsole" geom2="floor" condim="6"/><pair geom1="rsole" geom2="floor" condim="6"/>'
+             '<pair geom1="lthigh" geom2="rthigh"/></contact>')
+    xml = tmp_path / "bot.xml"
+    xml.write_text(text.replace("</worldbody>", "</worldbody>" + pairs))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    raw = yaml.safe_load(cfg.read_text())
+    assert raw["feet"]["left"]["geoms"] == ["lsole"] and raw["feet"]["right"]["geoms"] == ["rsole"]
+    assert "3 explicit <pair>s" in cfg.read_text()
+    robot = load_robot(xml, cfg)
+    m = robot.model
+    assert m.npair == 0 and m.geom_condim[m.geom("lsole").id] == 6
+    robot_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0 and (m.geom_contype[g] or m.geom_conaffinity[g])]
+    names = {tuple(sorted((m.geom(int(a)).name, m.geom(int(b)).name))) for a, b in collidable_pairs(m, robot_geoms, None)}
+    assert names == {("lthigh", "rthigh")}
+    (row,) = verify_robot(robot, clips=("stand",))
+    assert row.figures["physics"] == "passed", row.failures
