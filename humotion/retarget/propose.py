@@ -372,6 +372,7 @@ def _knee_direction(m, legs, up) -> np.ndarray | None:
     hinge's range reaches far (a human-like knee: [0, 2.6] rad), so forward is opposite to where
     flexing moves the ankle. None where a knee has no such hinge (a symmetric range or none)."""
     out = []
+    kids, d = _children(m), mujoco.MjData(m)
     for leg in legs:
         hinges = [j for j in _hinges(m, leg.middle[0]) if m.jnt_limited[j]]
         if len(hinges) != 1:
@@ -380,10 +381,9 @@ def _knee_direction(m, legs, up) -> np.ndarray | None:
         lo, hi = (float(x) for x in m.jnt_range[j])
         if max(abs(lo), abs(hi)) < KNEE_ASYMMETRY * max(min(abs(lo), abs(hi)), 1e-3):
             return None
-        d = mujoco.MjData(m)
         d.qpos[:] = m.qpos0
         mujoco.mj_kinematics(m, d)
-        below = _subtree(_children(m), leg.middle[0])[1:]
+        below = _subtree(kids, leg.middle[0])[1:]
         if not below:
             return None
         foot = min(below, key=lambda b: float(d.xpos[b] @ up))  # the lowest body the knee swings
@@ -551,8 +551,8 @@ def propose_config(mjcf) -> str:
         a = find_anatomy(m, KNEE_BENDS[0])
     except ConfigError as e:
         raise ConfigError(e.reason, path=path, field=e.field) from None
-    servos, loads = _fit_stance(m, a, path)
-    soft = _soft_servos(mujoco.MjSpec.from_file(str(path)), loads)
+    servos, loads, limits = _fit_stance(m, a, spec)
+    soft = _soft_servos(spec, loads, limits)
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
     sites: dict[str, dict] = {}
@@ -607,7 +607,7 @@ def propose_config(mjcf) -> str:
                "a straight human leg keeps the knees bent as there"),
               _velocity_line(m), _ik_line(m, d, a, soles)]
     lines += _actuator_lines(servos, soft, loads)
-    sprung = _spring_ranges(m, mujoco.MjSpec.from_file(str(path)), servos, loads, a.reference_pose)
+    sprung = _spring_ranges(m, limits, loads, a.reference_pose)
     if sprung:
         lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
                   f"# where the spring takes at most {SPRING_SHARE:g} of the torque the standing load leaves.",
@@ -622,16 +622,15 @@ KNEE_BENDS = (0.4, 0.25, 0.1)  # rad, tried in turn (see _fit_stance)
 LOAD_MAX = 0.5  # a stand may load a knee joint with at most this share of its force limit
 
 
-def _fit_stance(m, a: Anatomy, path: Path):
+def _fit_stance(m, a: Anatomy, spec: mujoco.MjSpec):
     """Bend the knees of ``a``'s reference pose as far as :data:`KNEE_BENDS` allow while no knee
     joint carries more than :data:`LOAD_MAX` of its force limit standing (the least bent where
     none does: the table of ``--verify`` then says which torque is over); returns the servos the
-    proposal gives the joints without one (:func:`humotion.sim.actuators.stance_servos`) and the
-    joints' :class:`~humotion.sim.actuators.Load` in that pose."""
+    proposal gives the joints without one (:func:`humotion.sim.actuators.stance_servos`), the
+    joints' :class:`~humotion.sim.actuators.Load` in that pose and their :func:`_force_limits`."""
     from humotion.sim.actuators import default_servos
     from humotion.sim.settings import default_settings
 
-    spec = mujoco.MjSpec.from_file(str(path))
     st = default_settings()
     servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
     limits = _force_limits(spec, servos)
@@ -650,7 +649,7 @@ def _fit_stance(m, a: Anatomy, path: Path):
                    f"loads no knee past {LOAD_MAX:g} of its force limit" if held else
                    f"knees bent {bend:g} rad standing, the least tried: a knee carries over {LOAD_MAX:g} of its "
                    "force limit even so")
-    return servos, loads
+    return servos, loads, limits
 
 
 def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
@@ -663,13 +662,13 @@ def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
 SPRING_SHARE = 0.5  # of a sprung joint's torque left after its standing load, the spring may take
 
 
-def _spring_ranges(m, spec: mujoco.MjSpec, servos: dict, loads: dict, reference: dict) -> dict[str, tuple[float, float]]:
+def _spring_ranges(m, limits: dict, loads: dict, reference: dict) -> dict[str, tuple[float, float]]:
     """joint -> (lo, hi) rad, for the joints whose MJCF spring (``stiffness``) their motor cannot
     hold over the whole range: the angles from the spring's rest at which the spring takes at
     most :data:`SPRING_SHARE` of the torque the standing load leaves, within the MJCF range and
     around the reference pose. dm_control's CMU humanoid gives a clavicle a 200 N m/rad spring and
-    a 20 N m motor: held 0.175 rad off its rest (at its range's end) the spring alone needs 35 N m."""
-    limits = _force_limits(spec, servos)
+    a 20 N m motor: held 0.175 rad off its rest (at its range's end) the spring alone needs 35 N m.
+    ``limits``: :func:`_force_limits`."""
     out = {}
     for j in range(m.njnt):
         name, k = m.joint(j).name, float(m.jnt_stiffness[j])
@@ -731,19 +730,19 @@ def _leg_reach(m, d, a: Anatomy) -> float:
 SOFT_RATIO = 2.0  # an MJCF servo's kp under this many times its load's gravity stiffness m g r is replaced
 
 
-def _soft_servos(spec: mujoco.MjSpec, loads: dict) -> dict:
+def _soft_servos(spec: mujoco.MjSpec, loads: dict, limits: dict) -> dict:
     """joint -> :class:`~humotion.sim.actuators.Servo` (its force limit kept) for the joints whose
     MJCF position servo is too soft to hold the robot standing: kp under :data:`SOFT_RATIO` x the
     gravity stiffness m g r of the joint's load (below 1x the pose topples; gains written for a
-    learned policy's own feedback: Booster T1's kp 75 at ankles that carry 89 N m/rad)."""
-    from humotion.sim.actuators import Servo, is_position_servo, joint_actuators, joint_force_limits
+    learned policy's own feedback: Booster T1's kp 75 at ankles that carry 89 N m/rad).
+    ``limits``: :func:`_force_limits`."""
+    from humotion.sim.actuators import Servo, is_position_servo, joint_actuators
 
-    limits = joint_force_limits(spec)
     out = {}
     for j, acts in joint_actuators(spec).items():
         kp = sum(float(act.gainprm[0]) for act in acts if is_position_servo(act))
         if j in loads and j in limits and kp > 0 and kp < SOFT_RATIO * loads[j].stiffness:
-            out[j] = Servo(kp=kp, kv=0.0, force=limits[j], source="MJCF servo forcerange")
+            out[j] = Servo(kp=kp, kv=0.0, force=limits[j], source="MJCF force limit")
     return out
 
 

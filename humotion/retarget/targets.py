@@ -236,27 +236,29 @@ def _lateral(p, present, pairs):
     return np.tile([0.0, 1.0, 0.0], (len(p), 1))
 
 
+HIPS = (("l_hip", "r_hip"), ("l_shoulder", "r_shoulder"))  # lateral pairs, the first present used
+SHOULDERS = (("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"))
+
+
 def orientation_rule(kind: str, p: np.ndarray, present: np.ndarray) -> np.ndarray:
     """(T, 3, 3) rotation of a body part from the neutral stance (identity when standing facing +x)."""
-    hips = (("l_hip", "r_hip"), ("l_shoulder", "r_shoulder"))
-    shoulders = (("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"))
     pelvis = p[:, J["pelvis"]]
     if kind in ("pelvis", "trunk"):
         top = ("spine", "chest", "neck") if kind == "pelvis" else ("neck", "chest", "spine")
         up = _first_present(p, present, top)
         up = np.tile([0.0, 0, 1], (len(p), 1)) if up is None else up - pelvis
-        return frame_from_axes(_lateral(p, present, hips), up)
+        return frame_from_axes(_lateral(p, present, HIPS), up)
     if kind == "torso":
         base = _first_present(p, present, ("spine", "pelvis"))
         top = _first_present(p, present, ("neck", "chest", "head"))
         up = np.tile([0.0, 0, 1], (len(p), 1)) if top is None else top - base
-        return frame_from_axes(_lateral(p, present, shoulders), up)
+        return frame_from_axes(_lateral(p, present, SHOULDERS), up)
     if kind == "head":
         if present[J["head"]] and present[J["neck"]]:
             up = p[:, J["head"]] - p[:, J["neck"]]
         else:
             return orientation_rule("torso", p, present)
-        return frame_from_axes(_lateral(p, present, shoulders), up)
+        return frame_from_axes(_lateral(p, present, SHOULDERS), up)
     raise InputError(f"orientation rule `{kind}` needs a side; use hand_rotation / foot_rotation", field=kind)
 
 
@@ -437,7 +439,7 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             # as the human's bone turns from upright (and the way the shoulders face). The scaled
             # human bone stood Booster T1's chest straight over its waist, 62 mm ahead of where its
             # trunk sits, and the arms hung from there pulled its soles 6 cm off their targets.
-            turn = frame_from_axes(_lateral(p, present, (("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"))), bone)
+            turn = frame_from_axes(_lateral(p, present, SHOULDERS), bone)
             stretch = k * np.linalg.norm(bone, axis=-1) / np.linalg.norm(offset0)
             pos[j] = pos[a] + stretch[:, None] * (turn @ offset0)
         else:
