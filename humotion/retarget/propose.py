@@ -506,7 +506,8 @@ def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]
     limb = {b for lim in [*anatomy.legs.values(), *anatomy.arms.values()] for b in lim.bodies}
     groups = dict(distal)
     groups["trunk"] = [b for b in _subtree(kids, anatomy.root) if b not in limb] + thighs
-    groups["l_leg"] = distal["l_leg"] + [b for b in thighs if b in anatomy.legs["l"].bodies]
+    for side in ("l", "r"):  # each leg whole against the other: a thigh meets the other's thigh or shin
+        groups[f"{side}_leg"] = distal[f"{side}_leg"] + [b for b in thighs if b in anatomy.legs[side].bodies]
     # What can collide as the metric counts it (contype/conaffinity, not welded or parent and
     # child, not excluded by the MJCF, not touching in the standing pose): dm_control's CMU
     # humanoid excludes its clavicles from its neck, which overlap it by 11 cm at rest.

@@ -11,9 +11,14 @@ judges each clip on:
 * arms: each shoulder -> wrist direction within 15 deg of the human's (every frame);
 * self-collision: 0 frames over all geom pairs that can collide;
 * torque compared: every joint has a force limit the torque check compares against;
-* physics: the check's verdict (balance, torques, speeds, no fall) on the still poses (stand,
-  T-pose, arms up, bow); on the walk it is shown, not judged: a raw retarget of a human walk is
+* physics: the check's verdict (balance, torques, speeds, no fall) on the stand and the
+  gestures (T-pose, arms up, bow); on the walk it is shown, not judged: a raw retarget of a human walk is
   not a plan (``humotion plan`` repairs and retimes it), and its failing says little about the config.
+  A gesture whose raw retarget fails is then planned the way ``humotion plan`` plans a motion
+  (:func:`as_planned`: retimed to the servos' speed and torque limits, repaired where it still
+  fails) and judged on that; the physics cell says so ("passed, retimed 1.07x") and a note gives
+  the raw retarget's failure. The stand is judged as it is: it is the config's own reference
+  pose, and a stand that needs a repair is a config to fix.
   Where the feet touch the floor at points only (balls: no sole area, :func:`sole_areas`), a
   failing still pose says so in one line: no config makes such a model stand still on servos;
   where a joint needs more torque than the MJCF's own motor gives (:func:`over_motor_limit`),
@@ -43,6 +48,7 @@ COVERAGE_MIN = 0.8
 FOOT_HEIGHT_MM = 20.0
 ARMS = {"l": ("l_shoulder", "l_wrist"), "r": ("r_shoulder", "r_wrist")}
 LOCOMOTION = ("walk",)  # the physics verdict of a raw retargeted walk is shown, not judged
+STILL = ("stand",)  # judged as retargeted: the config's own reference pose
 
 
 # -- measures ------------------------------------------------------------------------------------
@@ -192,8 +198,70 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_arms(row, robot, res)
     _judge_self_collision(row, robot, metrics)
     _judge_torque(row, sim)
-    _judge_physics(row, check(res.motion, sim, settings), soles, motors, sim)
+    val = check(res.motion, sim, settings)
+    planned = None
+    on_points = min(soles.values(), default=0.0) < SOLE_AREA_MIN_M2  # no plan makes it stand
+    if not val.passed and row.clip not in LOCOMOTION + STILL and not on_points:
+        planned = as_planned(res.motion, robot, sim, val, settings)
+        row.notes.append(f"the raw retarget failed the physics check ({'; '.join(val.reasons[:2])}); "
+                         f"{planned.how}")
+        val = planned.validation
+    _judge_physics(row, val, soles, motors, sim, planned)
     return row
+
+
+@dataclass
+class Planned:
+    """A gesture planned as ``humotion plan`` plans a motion (:func:`as_planned`).
+
+    Attributes:
+        motion: the final RobotMotion.
+        validation: its check.
+        stretch: its duration / the raw retarget's (1.0: not slowed).
+        repaired: True when the repair re-solved frames (CoM over the feet) to pass.
+        how: one line saying what was done, for the row's note.
+    """
+
+    motion: object
+    validation: object
+    stretch: float
+    repaired: bool
+    how: str
+
+    @property
+    def label(self) -> str:
+        """The physics cell's qualifier: "retimed 1.07x", "repaired, 2.20x" or "unrepaired"."""
+        if self.repaired:
+            return f"repaired, {self.stretch:.2f}x"
+        return f"retimed {self.stretch:.2f}x" if self.stretch > 1.0 else "unrepaired"
+
+
+def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planned:
+    """``robot_motion`` (a raw retarget failing the check ``before``) retimed along its path to
+    the servos' speed and torque limits (:func:`humotion.sim.retime.retime_motion`) and, where
+    that still fails, repaired (:func:`humotion.sim.repair.repair`: the CoM pulled over the feet,
+    slowed where the ZMP leaves them): the steps ``humotion plan`` takes."""
+    from humotion.sim.check import check
+    from humotion.sim.repair import repair
+    from humotion.sim.retime import retime_motion
+
+    timed, info = retime_motion(robot_motion, robot, playback=False, settings=settings)
+    val = check(timed, sim, settings)
+    stretch = float(info["stretch"]) if timed is not robot_motion else 1.0
+    binds = sorted({s["limit"] for s in info.get("segments", []) if s.get("limit") != "cap"})
+    how = (f"retimed {stretch:.2f}x slower" + (f" where {', '.join(binds[:3])} binds" if binds else "")
+           if timed is not robot_motion else "retiming changed nothing")
+    if val.passed:
+        return Planned(timed, val, stretch, False, how + ": passes")
+    fixed = repair(timed, robot, settings, before=val)
+    if fixed.motion is timed:
+        return Planned(timed, val, stretch, False, how + "; the repair found nothing better")
+    changes = fixed.changes
+    total = stretch * changes["duration_after_s"] / changes["duration_before_s"]
+    how += (f"; repaired: {changes['frames_resolved']} frames re-solved with the CoM over the feet "
+            f"(CoM moved up to {changes['max_com_shift_m'] * 1000:.0f} mm), {total:.2f}x the raw duration"
+            f"{': passes' if fixed.repaired else ''}")
+    return Planned(fixed.motion, fixed.after, total, changes["frames_resolved"] > 0, how)
 
 
 def _judge_upright(row: Row, robot: Robot, res, fps: float) -> None:
@@ -300,13 +368,17 @@ def over_motor_limit(val, motors: dict[str, float]) -> list[tuple[str, float, fl
     return sorted(out, key=lambda x: -x[1] / x[2])
 
 
-def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, float], sim) -> None:
+def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, float], sim,
+                   planned: Planned | None = None) -> None:
     compared = row.figures.pop("all_torques_compared")
+    verdict = "passed" if val.passed else "failed"
     row.figures.update(torque_ratio=val.max_torque_ratio if compared else None,
-                       physics="passed" if val.passed else "failed")
+                       physics=verdict if planned is None else f"{verdict}, {planned.label}",
+                       stretch=None if planned is None else planned.stretch)
     if val.passed:
         return
-    what = "physics check failed: " + "; ".join(val.reasons[:2])
+    what = ("physics check failed: " if planned is None else f"physics check failed as planned ({planned.label}): ") \
+        + "; ".join(val.reasons[:2])
     points = [s for s, area in soles.items() if area < SOLE_AREA_MIN_M2]
     if row.clip in LOCOMOTION:
         row.notes.append(what + " (a raw retarget of a walk; `humotion plan` repairs and retimes it: not judged)")
@@ -324,7 +396,8 @@ def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, flo
              f"({need / motor:.2f}x" + (f"; {len(weak) - 1} more joint(s) over their motors" if len(weak) > 1 else "")
              + f") ({'; '.join(val.reasons[:2])})"),
             ("no config change: the check holds each joint to its MJCF motor; give the MJCF stronger motors, "
-             "or plan the motion (`humotion plan` slows it where a torque binds)")))
+             + ("or plan the motion (`humotion plan` slows it where a torque binds)" if planned is None else
+                f"or ask for less of it: even {planned.label} (as `humotion plan` would) it needs more"))))
     elif lag := servo_lag(val, sim):
         j, err, t = lag
         row.failures.append((

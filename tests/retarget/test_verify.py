@@ -101,7 +101,12 @@ def test_a_motor_too_weak_for_a_clip_fails_it_in_one_line_with_both_torques(tmp_
     """dm_control's humanoid drives its ankles with 20 N m motors; its bow needs 26 N m there,
     and the row said only "raise actuators kp / force", which the config cannot do past the
     MJCF's motor. The row names the joint, the torque it needs and the one its motor gives; a
-    clip whose plan takes the CoM off the feet fails on balance, not on the motor."""
+    retarget whose CoM leaves the feet is a balance failure, not the motor's (the bow's raw
+    retarget), and is repaired before the motor is judged."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import mjcf_motor_torques, over_motor_limit
+    from humotion.sim.check import check
+
     xml = tmp_path / "bot.xml"
     xml.write_text(humanoid_xml("zup", motors=True).replace('joint="lankle_y" gear="50"', 'joint="lankle_y" gear="1"'))
     cfg = tmp_path / "bot.yaml"
@@ -112,8 +117,12 @@ def test_a_motor_too_weak_for_a_clip_fails_it_in_one_line_with_both_torques(tmp_
     (what, change), = [f for f in stand.failures if f[0].startswith("the MJCF's own motors cannot do it")]
     need = float(what.split("lankle_y needs ")[1].split(" N m")[0])
     assert need > 1.0 and "its motor gives 1.0 N m" in what and "no config change" in change
-    assert not bow.passed and not any(w.startswith("the MJCF's own motors") for w, _ in bow.failures)
-    assert any("CoM outside the support polygon" in w for w, _ in bow.failures)
+    raw = check(Retargeter(robot)(load_verify_clips(("bow",))[0]).motion, robot)
+    assert raw.min_margin_m < 0 and over_motor_limit(raw, mjcf_motor_torques(robot)) == []
+    (note,) = [n for n in bow.notes if n.startswith("the raw retarget failed")]
+    assert "CoM outside the support polygon" in note and "repaired:" in note
+    assert not bow.passed and bow.figures["physics"].startswith("failed, repaired")
+    assert any(w.startswith("the MJCF's own motors cannot do it: lankle_y") for w, _ in bow.failures)
 
 
 def test_a_configured_pair_that_touches_is_not_proposed_again():
@@ -136,3 +145,31 @@ def test_a_configured_pair_that_touches_is_not_proposed_again():
     clean = Row("stand")
     _judge_self_collision(clean, robot, {"self_collision_frames": 0, "self_collision_worst": []})
     assert not clean.failures
+
+
+def test_a_gesture_too_fast_for_the_servos_passes_as_planned_and_says_so():
+    """dm_control's humanoid raised its arms at the human's pace and needed 2.55x its 20 N m
+    ankle motor for five frames; `humotion plan` would have slowed it 1.07x, and the row failed
+    it with "no config change". A gesture whose raw retarget fails is judged as planned
+    (retimed to the servos' limits, repaired where that fails), and the row says how; the stand
+    is judged as retargeted."""
+    from dataclasses import replace
+
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import verify_clip
+    from humotion.sim.check import check
+    from humotion.sim.scene import build_sim_robot
+
+    robot = load_robot("humo20")
+    rt, sim = Retargeter(robot), build_sim_robot(robot)
+    up = load_verify_clips(("arms-up",))[0]
+    fast = replace(up, fps=up.fps * 4)  # the same path in a quarter of the time
+    assert not check(rt(fast).motion, sim).passed
+    row = verify_clip(robot, rt, fast, sim)
+    assert row.figures["physics"].startswith("passed, retimed") and row.figures["stretch"] > 1.2, row.notes
+    assert not [w for w, _ in row.failures if "physics" in w or "motor" in w]
+    (note,) = [n for n in row.notes if n.startswith("the raw retarget failed the physics check")]
+    assert "slower where" in note and "binds" in note
+    stand = load_verify_clips(("stand",))[0]
+    still = verify_clip(robot, rt, replace(stand, fps=stand.fps * 4), sim)
+    assert still.figures["stretch"] is None and still.figures["physics"] in ("passed", "failed")
