@@ -200,7 +200,7 @@ def gravity_loads(model: mujoco.MjModel, data: mujoco.MjData, up, stance: Mappin
         stance: sole body id -> (3,) sole centre of each foot the robot stands on; each carries
             an equal share of the weight. A joint on the path from the root to a sole body carries
             that share of the body above it (the floor pushes up at the sole); any other joint
-            its own subtree.
+            its own subtree, a joint beyond a sole body (a toe) that share on its own lever.
     """
     up = np.asarray(up, float)
     g = 9.81
@@ -235,11 +235,18 @@ def gravity_loads(model: mujoco.MjModel, data: mujoco.MjData, up, stance: Mappin
         else:
             mass = float(model.body_subtreemass[b])
             torque, r = axis @ weight, float(np.linalg.norm(data.subtree_com[b] - p))
+        inertia = mass * r * r
+        if not feet and any(below(b, a) for a in stance):
+            # Beyond the sole (a toe): what it carries standing is its own weight, but once the
+            # body leans onto it the floor pushes it with the foot's share. dm_control's CMU
+            # humanoid held its toes with 1e-3 of the stiffest joint's kp, and they folded 0.8 rad
+            # under a bow. Its inertia stays its own (the damping is for its own motion).
+            mass = max(mass, share)
         # A joint spring (MJCF stiffness) pulls toward its rest angle: the servo holds that too.
         k = float(model.jnt_stiffness[j])
         spring = k * (float(data.qpos[model.jnt_qposadr[j]]) - float(model.qpos_spring[model.jnt_qposadr[j]]))
         out[model.joint(j).name] = Load(torque=float(torque) + spring, stiffness=mass * g * r + k,
-                                        inertia=mass * r * r + float(model.dof_armature[model.jnt_dofadr[j]]))
+                                        inertia=inertia + float(model.dof_armature[model.jnt_dofadr[j]]))
     return out
 
 

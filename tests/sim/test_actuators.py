@@ -125,3 +125,31 @@ def test_joint_force_limits_read_motors_and_servos_not_a_servos_position_range()
     # a: its motor's 1 x gear 80, and the servo's forcerange 5 x the default class's gear 30 (not
     # its ctrlrange, a position); b: 1 x gear 30; c has no actuator
     assert joint_force_limits(spec) == {"a": 80.0 + 5.0 * 30.0, "b": 30.0}
+
+
+def test_a_toe_beyond_the_sole_is_stiff_enough_to_carry_the_foots_share():
+    """dm_control's CMU humanoid stands on its heel bodies with its toes on a hinge beyond them:
+    the toe carries only itself standing, so its servo got 1e-3 of the stiffest joint's kp and the
+    toes folded 0.8 rad as a bow leaned onto them. A joint beyond a sole body gets the toppling
+    stiffness of the foot's share of the weight on its own lever; its inertia stays its own."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "retarget"))
+    from test_frames import humanoid_xml
+
+    from humotion.sim.actuators import gravity_loads
+
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup", free=False, feet="toes"))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    up = np.array([0.0, 0.0, 1.0])
+    soles = {m.body(f"{s}foot").id: d.xpos[m.body(f"{s}foot").id] for s in "lr"}
+    loads = gravity_loads(m, d, up, soles)
+    toe = m.joint("ltoe_y").id
+    body = int(m.jnt_bodyid[toe])
+    lever = float(np.linalg.norm(d.subtree_com[body] - d.xanchor[toe]))
+    share = m.body_subtreemass[m.body("hips").id] / 2
+    assert loads["ltoe_y"].stiffness == pytest.approx(share * 9.81 * lever, rel=1e-6)
+    assert loads["ltoe_y"].inertia == pytest.approx(m.body_subtreemass[body] * lever ** 2 + m.dof_armature[m.jnt_dofadr[toe]])
+    assert loads["ltoe_y"].stiffness > 0.05 * loads["lankle_y"].stiffness
