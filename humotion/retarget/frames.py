@@ -177,6 +177,9 @@ class Leg:
     knee: int
     ankle: int
     sole_geoms: tuple[int, ...]
+    # (body, (3,) normal in that body's frame) of the underside plane where it is found on one
+    # body: the stand levels that plane, not every lowest point (:func:`standing_pose`).
+    sole_plane: tuple[int, tuple[float, float, float]] | None = None
 
 
 def bottom_points(model: mujoco.MjModel, d: mujoco.MjData, g: int, up: np.ndarray) -> np.ndarray:
@@ -205,6 +208,7 @@ def _corner(k, sk, a, sa, b, sb) -> np.ndarray:
 
 
 SPLAY_DEG = 6.0
+SOLE_PLANE_WEIGHT = 2.0  # of a foot's underside tilt (rad) in the stand's residual, against its CoM's offset / leg
 
 
 def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forward: np.ndarray,
@@ -238,7 +242,7 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
     xpos0 = _pos(model, d, x0, adr).copy()
     reach = max(np.linalg.norm(xpos0[leg.hip] - xpos0[leg.ankle]) for leg in legs)
     foot_up = {leg.ankle: d.xmat[leg.ankle].reshape(3, 3).T @ up for leg in legs  # in the ankle body
-               if not _has_plane(np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or
+               if not spans_area(np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or
                                                 [np.zeros((1, 3))]), up)}
     ankle_hinged = {leg.ankle: any(model.jnt_bodyid[j] == leg.ankle or _is_below(model, int(model.jnt_bodyid[j]), leg.ankle)
                                    for j in _leg_joints(model, leg)) for leg in legs}
@@ -261,8 +265,14 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
             if leg.ankle in foot_up:  # a foot that shows no sole plane (a ball) keeps its zero-pose tilt
                 out += list(np.cross(d.xmat[leg.ankle].reshape(3, 3) @ foot_up[leg.ankle], up))
             pts = np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or [ankle[None]])
-            h = pts @ up
-            out += list((h - h.mean()) / max(horizontal_extent(pts, up), 1e-3))
+            if leg.sole_plane is not None:
+                # The underside level: the H1's heel and toe capsules meet 11 mm above it, and
+                # levelling every capsule end tilted its stand 2 deg onto the heels.
+                body, normal = leg.sole_plane
+                out += list(SOLE_PLANE_WEIGHT * np.cross(d.xmat[body].reshape(3, 3) @ np.asarray(normal), up))
+            else:
+                h = pts @ up
+                out += list((h - h.mean()) / max(horizontal_extent(pts, up), 1e-3))
             soles.append(pts)
         centre = np.concatenate(soles).mean(axis=0)
         com = d.subtree_com[root]
@@ -275,7 +285,7 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
             for j, a, a0, l, h in zip(joints, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3}
 
 
-def _has_plane(pts: np.ndarray, up: np.ndarray, size: float = 0.01) -> bool:
+def spans_area(pts: np.ndarray, up: np.ndarray, size: float = 0.01) -> bool:
     """True when points (k, 3) span a horizontal area (not one point, not one line) of ``size`` (m) across."""
     flat = pts - np.outer(pts @ up, up)
     flat = flat - flat.mean(axis=0)

@@ -327,8 +327,31 @@ def stance_legs(m, d, legs: dict[str, Limb], up, forward) -> list[Leg]:
             above = dict(zip(low, np.split(_above_outline(pts, up, forward), np.cumsum([len(p) for p in low.values()])[:-1])))
             tol = SOLE_HULL * horizontal_extent(pts, up)
             sole = tuple(g for g in low if above[g].min() <= tol)
-        out.append(Leg(hip=leg.top[0], knee=leg.middle[0], ankle=leg.end[0], sole_geoms=sole))
+        plane = _sole_plane(m, d, {g: (low[g], above[g]) for g in sole}, up) if low else None
+        out.append(Leg(hip=leg.top[0], knee=leg.middle[0], ankle=leg.end[0], sole_geoms=sole, sole_plane=plane))
     return out
+
+
+ON_UNDERSIDE_M = 0.002  # a lowest point this close to the underside's plane lies on it
+
+
+def _sole_plane(m, d, sole: dict, up) -> tuple[int, tuple[float, float, float]] | None:
+    """(body, normal in its frame) of the plane through the sole geoms' lowest points that lie on
+    the underside (``sole``: geom -> (points (k, 3), heights above the underside (k,))), where
+    they lie on one body and span an area; else None."""
+    from humotion.retarget.frames import spans_area
+
+    on = [(g, p[h <= ON_UNDERSIDE_M]) for g, (p, h) in sole.items()]
+    on = [(g, p) for g, p in on if len(p)]
+    if not on or len({int(m.geom_bodyid[g]) for g, _ in on}) != 1:
+        return None
+    pts = np.concatenate([p for _, p in on])
+    if not spans_area(pts, up):
+        return None
+    normal = np.linalg.svd(pts - pts.mean(axis=0))[2][-1]
+    normal = normal if normal @ up > 0 else -normal
+    body = int(m.geom_bodyid[on[0][0]])
+    return body, tuple(float(x) for x in d.xmat[body].reshape(3, 3).T @ normal)
 
 
 UNDERSIDE_TILT = np.radians(30.0)  # the most a zero pose tilts a foot's sole from level

@@ -29,7 +29,8 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
 
     ``axes`` picks the model frame (AXES), ``splay`` (rad) spreads the legs sideways in the zero
     pose, ``motors`` adds motor actuators, ``names`` "bones" (femur, tibia, ...) or "plain" (b0..),
-    ``scale`` multiplies every length, ``feet`` "box", "ball" (a sphere: no sole) or "toes" (a heel
+    ``scale`` multiplies every length, ``feet`` "box", "ball" (a sphere: no sole), "arch" (capsules
+    as the Unitree H1's: heel and toe meet above the sole, a toe bar across) or "toes" (a heel
     box and a toe body on a hinge, pitched 0.3 rad toes-down in the zero pose) or "tilted" (as a
     dm_control CMU foot: a heel capsule pitched TILT_DEG toes-down in its body's frame, sphere toes
     on a hinge: flat on the floor, the foot body's frame tilts from the sole), ``horn`` (m) puts
@@ -69,6 +70,10 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
             return (f'{capsule((-0.03, 0, -0.04), (0.09, 0, -0.04 - drop), 0.02)}'
                     f'<body name="{nm(s + "toes")}" pos="{v(0.12, 0, -0.04 - drop)}">{hinge(s + "toe_y", (0, 1, 0))}'
                     f'{sphere((0, 0.025, 0), 0.02)}{sphere((0, -0.025, 0), 0.02)}</body>')
+        if feet == "arch":  # as the Unitree H1's: heel and toe capsules meeting 11 mm above the sole, a toe bar
+            return (f'{capsule((-0.035, 0, -0.056), (0.02, 0, -0.045), 0.014)}'
+                    f'{capsule((0.02, 0, -0.045), (0.115, 0, -0.056), 0.014)}'
+                    f'{capsule((0.14, -0.03, -0.056), (0.14, 0.03, -0.056), 0.014)}')
         if feet == "toes":
             toe = (0.07, 0, -0.05)  # the hinge at the heel's front edge: heel and toes can lie flat
             return (f'{box((0.0, 0, -0.05), (0.07, 0.04, 0.015))}'

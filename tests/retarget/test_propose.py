@@ -410,6 +410,26 @@ def test_a_link_box_above_the_soles_does_not_tilt_the_stand(tmp_path):
     assert max(heights) - min(heights) < 1e-3, heights
 
 
+def test_a_foot_whose_capsules_meet_above_the_sole_stands_level_on_it(tmp_path):
+    """The Unitree H1's heel and toe capsules meet 11 mm above the line their ends stand on:
+    levelling every capsule end, the stand tilted the foot 2 deg onto its heel, physics laid it
+    flat and the robot leant 4 deg forward of its plan and fell bowing. The stand levels the
+    underside's plane."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(feet="arch"))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    m = robot.model
+    d = _world(robot)
+    foot = m.body("lfoot").id
+    ends = [d.geom_xpos[g] + s * m.geom_size[g, 1] * d.geom_xmat[g].reshape(3, 3)[:, 2]
+            for g in range(m.ngeom) if m.geom_bodyid[g] == foot for s in (-1, 1)]
+    heights = sorted(e[2] for e in ends)
+    # heel end, toe end and both ends of the toe bar on one level; the two meeting ends 11 mm up
+    assert heights[3] - heights[0] < 5e-4 and heights[4] - heights[3] > 0.009, heights
+
+
 def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     """Menagerie's Booster T1 gives every joint kp 75 (gains for a learned policy's own feedback)
     while its ankles carry 89 N m/rad of gravity stiffness: on its own servos every still pose fell
