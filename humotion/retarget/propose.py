@@ -193,6 +193,9 @@ def _palm(m, kids, bodies: list[int]) -> int | None:
     return next((i for i, b in enumerate(bodies) if sum(has_geoms(c) for c in kids.get(b, [])) >= 2), None)
 
 
+LINK_MIN = 0.2  # a link shorter than this share of the way to the limb's tip has no direction of its own
+
+
 def _limb(m, d, kids, parent, child, merge: float, hand: bool) -> Limb:
     bodies = _main_chain(m, d, kids, child)
     if hand and (palm := _palm(m, kids, bodies)) is not None:
@@ -201,8 +204,14 @@ def _limb(m, d, kids, parent, child, merge: float, hand: bool) -> Limb:
         bodies = bodies[:palm + 1]
     tip = _far_point(m, d, bodies[-1:], d.xpos[bodies[0]])
     points = []
-    for b in bodies:
+    for k, b in enumerate(bodies):
+        # Across the link the joint moves (to the next body), not toward the limb's far tip: a
+        # bent zero-pose elbow (the H1's, the G1's) puts the tip off the upper arm's line, and
+        # the twist hinge along it read as a second shoulder halfway down the arm.
         direction = tip - d.xpos[b]
+        nxt = d.xpos[bodies[k + 1]] - d.xpos[b] if k + 1 < len(bodies) else direction
+        if np.linalg.norm(nxt) > LINK_MIN * np.linalg.norm(direction):
+            direction = nxt
         if np.linalg.norm(direction) > 1e-6 and _bends(m, d, b, direction / np.linalg.norm(direction)):
             if points and np.linalg.norm(d.xpos[b] - points[-1][1]) < merge:
                 continue  # one joint centre (a 2- or 3-axis shoulder, hip or ankle)
@@ -213,7 +222,10 @@ def _limb(m, d, kids, parent, child, merge: float, hand: bool) -> Limb:
         points.append(points[0])
     ends = points + [(bodies[-1], tip)]
     seg = [np.linalg.norm(ends[i + 1][1] - ends[i][1]) for i in range(len(ends) - 1)]
-    i = int(np.argmax([seg[k] + seg[k + 1] for k in range(len(seg) - 1)])) if len(seg) > 1 else 0
+    # The two longest consecutive segments; an arm with a wrist joint past its elbow ends there
+    # (a long hand after the G1's wrist made its forearm the upper arm).
+    last = len(seg) - 1 - (hand and len(points) >= 3)
+    i = int(np.argmax([seg[k] + seg[k + 1] for k in range(last)])) if last > 0 else 0
     top, middle, end = ends[i], ends[i + 1], ends[min(i + 2, len(ends) - 1)]
     if end[0] == bodies[-1] and np.allclose(end[1], tip):
         # A hand that is a geom of the forearm: a site at its centre; a welded foot: its origin.
@@ -838,9 +850,44 @@ def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     p, axis = zero.xanchor[hinges[0]], zero.xaxis[hinges[0]]
     if abs((mid0 - p) @ axis) > 0.5 * np.linalg.norm(mid0 - p):
         return out  # a twist along the limb (a shoulder yaw): its axis is the limb's line
-    top0 = p + ((mid0 - p) @ axis) * axis
+    twist = _twist_axis(m, zero, lim, top, mid, mid0) if hand else None
+    if twist is not None:
+        # An arm's line is its twist hinge's axis (the H1's and G1's shoulder yaw): the
+        # shoulder is where that line passes the top hinge's axis. Their pitch axes are tilted
+        # 16-25 deg: the point on the pitch axis nearest the elbow sat 84 mm inside the H1's arm.
+        # (A leg keeps its hip above the knee: the G1's hip yaw axis passes 19 mm ahead of it.)
+        top0 = _nearest_on(twist, (p, axis))
+    else:
+        top0 = p + ((mid0 - p) @ axis) * axis
     out["top"] = d.xpos[top] + d.xmat[top].reshape(3, 3) @ _local(zero, top, top0)
     return out
+
+
+def _twist_axis(m, zero, lim: Limb, top: int, mid: int, mid0) -> tuple[np.ndarray, np.ndarray] | None:
+    """(point, unit axis) in the zero pose of a hinge between ``top`` and ``mid`` that turns the
+    limb about its own length (its axis within 25 deg of the way to the middle joint), or None."""
+    b, chain = int(m.body_parentid[mid]), []
+    while b > 0 and b != top:
+        chain.append(b)
+        b = int(m.body_parentid[b])
+    for body in chain:
+        for j in _hinges(m, body):
+            p, axis = zero.xanchor[j], zero.xaxis[j]
+            along = mid0 - p
+            if np.linalg.norm(along) > 1e-6 and abs(axis @ along) > np.cos(np.radians(25.0)) * np.linalg.norm(along):
+                return p, axis
+    return None
+
+
+def _nearest_on(line, other) -> np.ndarray:
+    """(3,) the point on ``line`` (point, unit direction) nearest the line ``other``."""
+    (p, u), (q, v) = line, other
+    w, b = p - q, float(u @ v)
+    den = 1.0 - b * b
+    if den < 1e-9:  # parallel: any point; the one nearest q
+        return p - (w @ u) * u
+    t = (b * (v @ w) - (u @ w)) / den
+    return p + t * u
 
 
 def _local(d, body: int, point) -> np.ndarray:

@@ -218,7 +218,7 @@ class Planned:
         motion: the final RobotMotion.
         validation: its check.
         stretch: its duration / the raw retarget's (1.0: not slowed).
-        repaired: True when the repair re-solved frames (CoM over the feet) to pass.
+        repaired: True when the repair changed the plan (CoM over the feet, slowed where it fell).
         how: one line saying what was done, for the row's note.
     """
 
@@ -258,10 +258,10 @@ def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planne
         return Planned(timed, val, stretch, False, how + "; the repair found nothing better")
     changes = fixed.changes
     total = stretch * changes["duration_after_s"] / changes["duration_before_s"]
-    how += (f"; repaired: {changes['frames_resolved']} frames re-solved with the CoM over the feet "
-            f"(CoM moved up to {changes['max_com_shift_m'] * 1000:.0f} mm), {total:.2f}x the raw duration"
-            f"{': passes' if fixed.repaired else ''}")
-    return Planned(fixed.motion, fixed.after, total, changes["frames_resolved"] > 0, how)
+    moved = (f"{changes['frames_resolved']} frames re-solved with the CoM over the feet (CoM moved up to "
+             f"{changes['max_com_shift_m'] * 1000:.0f} mm), " if changes["frames_resolved"] else "slowed where it failed, ")
+    how += f"; repaired: {moved}{total:.2f}x the raw duration" + (": passes" if fixed.repaired else "")
+    return Planned(fixed.motion, fixed.after, total, True, how)
 
 
 def _judge_upright(row: Row, robot: Robot, res, fps: float) -> None:

@@ -524,11 +524,30 @@ def retime(sim: SimRobot, qpos: np.ndarray, fps: float, limits: Limits | None = 
         if not tightened:
             break
     if best is None:
-        return replace(same, rounds=rounds, note="TOPP-RA found no parameterisation of this path within the limits")
+        note = "TOPP-RA found no parameterisation of this path within the limits"
+        if (cap < 1.0).any():
+            # The caller asked for it slower: at least that, at the cap's own pace (the repair's
+            # slow-down around a fall did nothing where the limits had no solution: the G1's bow).
+            return _at_cap(sim, path, grid, cap_g, qpos, fps, limits, settings, before, rounds,
+                           note + "; slowed to the requested cap only")
+        return replace(same, rounds=rounds, note=note)
     best.note = _static_note(grid, c)
     if not best.segments and len(best.qpos) == T:  # nothing slowed after all
         return replace(same, rounds=best.rounds, note=best.note)
     return best
+
+
+def _at_cap(sim, path, grid, cap_g, qpos, fps, limits, settings, before, rounds, note) -> Retimed:
+    """The path run at exactly the path speed ``cap_g`` (gridpoints), measured; ``note`` says why."""
+    s_out, s_d, t_d = _time_law(grid, cap_g, fps)
+    q_new = _within_ranges(sim, path.qpos_at(s_out))
+    after = measure(sim, q_new, fps, limits, settings)
+    over = _over(after)
+    closeness = np.zeros((len(grid), 1))
+    segments = _segments(grid, cap_g, cap_g, s_d, t_d, closeness, ["cap"])
+    return Retimed(q_new, fps, len(q_new) / len(qpos), segments, s_out, within_limits=not over.any(),
+                   frames_over=int(over.sum()), peak=_peaks(after), peak_before=_peaks(before),
+                   frames_before=len(qpos), rounds=rounds, note=note)
 
 
 def _static_note(grid: np.ndarray, c: _ServoConstraint) -> str:

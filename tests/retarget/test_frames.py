@@ -24,7 +24,7 @@ TILT_DEG = 8.0
 
 
 def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, scale=1.0, feet="box",
-                 horn=0.0, servo_speed=None, roll_link=False, bracket=0.0) -> str:
+                 horn=0.0, servo_speed=None, roll_link=False, bracket=0.0, arms="t") -> str:
     """A small humanoid MJCF: capsule limbs, box feet (toes ahead of the ankle), a sphere head.
 
     ``axes`` picks the model frame (AXES), ``splay`` (rad) spreads the legs sideways in the zero
@@ -38,7 +38,10 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
     ``servo_speed`` (rad/s) adds the custom numeric ``servo_max_velocity``, ``roll_link`` puts the
     ankle's roll hinge and the foot on a link of their own below the pitch (as on the G1);
     ``bracket`` (m) gives each shoulder an OP3's layout: a pitch link (its hinge along the T-posed
-    arm) and below it a roll link whose origin and servo box sit that far forward of the arm's line.
+    arm) and below it a roll link whose origin and servo box sit that far forward of the arm's line;
+    ``arms`` "t" (T-posed) or "g1" (as the Unitree G1's: hanging, a pitch link turned 16 deg
+    about x, a roll link turned back, a yaw (twist) link 10 cm down the upper arm, the elbow
+    bent 90 deg forward, wrist roll and pitch links and a long hand).
     """
     M = AXES[axes]
     count = iter(range(1000))
@@ -96,7 +99,24 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
                    f'{hinge(s + "ankle_y", (0, 1, 0))}{hinge(s + "ankle_x", (1, 0, 0))}{foot(s)}')
                 + '</body></body></body>')
 
+    def g1_arm(s, side):
+        tilt = _quat(M, (0.28 * side, 0, 0))
+        back = _quat(M, (-0.28 * side, 0, 0))
+        hand = (f'<body name="{nm(s + "wrist")}" pos="{v(0.1, 0, -0.01)}">{hinge(s + "wrist_x", (1, 0, 0))}'
+                f'{sphere((0, 0, 0), 0.02)}<body name="{nm(s + "palm")}" pos="{v(0.04, 0, 0)}">'
+                f'{hinge(s + "wrist_y", (0, 1, 0))}{box((0.09, 0, 0), (0.08, 0.02, 0.03))}</body></body>')
+        return (f'<body name="{nm(s + "scapula")}" pos="{v(0, 0.2 * side, 0.4)}" quat="{tilt}">'
+                f'{hinge(s + "sho_y", (0, 1, 0))}{sphere((0, 0, 0), 0.03)}'
+                f'<body name="{nm(s + "clavicle")}" pos="{v(0, 0.038 * side, -0.014)}" quat="{back}">'
+                f'{hinge(s + "sho_x", (1, 0, 0))}{box((0, 0, 0), (0.02, 0.02, 0.02))}'
+                f'<body name="{nm(s + "humerus")}" pos="{v(0, 0.006 * side, -0.1)}">{hinge(s + "sho_z", (0, 0, 1))}'
+                f'{capsule((0, 0, 0), (0, 0, -0.08), 0.03)}'
+                f'<body name="{nm(s + "radius")}" pos="{v(0.016, 0, -0.08)}">{hinge(s + "elbow", (0, 1, 0))}'
+                f'{capsule((0, 0, 0), (0.1, 0, -0.01), 0.025)}{hand}</body></body></body></body>')
+
     def arm(s, side):
+        if arms == "g1":
+            return g1_arm(s, side)
         forearm = (f'<body name="{nm(s + "radius")}" pos="{v(-bracket, 0.25 * side, horn)}">'
                    f'{hinge(s + "elbow", (0, 0, 1))}{capsule((0, 0, -horn), (0, 0.22 * side, -horn), 0.03)}'
                    f'{sphere((0, 0.25 * side, -horn), 0.04)}</body>')

@@ -430,6 +430,33 @@ def test_a_foot_whose_capsules_meet_above_the_sole_stands_level_on_it(tmp_path):
     assert heights[3] - heights[0] < 5e-4 and heights[4] - heights[3] > 0.009, heights
 
 
+def test_an_arm_like_the_g1s_maps_shoulder_elbow_and_wrist_to_its_joints(tmp_path):
+    """The Unitree G1's and H1's arms hang with the elbow bent 90 deg in the zero pose, a twist
+    (yaw) hinge 10 cm down the upper arm and, on the G1, a long hand past the wrist. Judged
+    against the far hand, the twist hinge read as the shoulder, and the forearm and hand as the
+    longest two segments made the wrist the elbow; the arms-up arm was 15-18 deg off. The
+    shoulder is where the twist axis (the upper arm's line) passes the pitch axis, which the
+    G1 tilts 16 deg: the point of that axis nearest the elbow sat inside the arm."""
+    from humotion.retarget.propose import KNEE_BENDS
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(arms="g1"))
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    arm = find_anatomy(m, KNEE_BENDS[0]).arms["l"]
+    assert [m.body(b).name for b in (arm.top[0], arm.middle[0], arm.end[0])] == ["lscapula", "lradius", "lpalm"]
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    d = mujoco.MjData(robot.model)
+    mujoco.mj_kinematics(robot.model, d)
+    site = d.site_xpos[robot.model.site("hm_l_shoulder").id]
+    yaw, pitch = robot.model.joint("lsho_z").id, robot.model.joint("lsho_y").id
+    off = site - d.xanchor[yaw]
+    assert np.linalg.norm(off - (off @ d.xaxis[yaw]) * d.xaxis[yaw]) < 1e-3  # on the upper arm's line
+    gap = site - d.xanchor[pitch]
+    assert np.linalg.norm(gap - (gap @ d.xaxis[pitch]) * d.xaxis[pitch]) < 0.015  # at the pitch axis
+
+
 def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     """Menagerie's Booster T1 gives every joint kp 75 (gains for a learned policy's own feedback)
     while its ankles carry 89 N m/rad of gravity stiffness: on its own servos every still pose fell

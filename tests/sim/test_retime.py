@@ -214,3 +214,20 @@ def test_a_quick_lean_is_slowed_until_its_zmp_stays_over_the_feet(sim):
     assert after.zmp_margin.min() >= settings.zmp_margin_m and r.zmp_frames_over == 0
     assert 1.0 < r.stretch < 2.0
     assert r.segments and all(s["limit"] == "ZMP" for s in r.segments)
+
+
+def test_a_cap_is_kept_where_no_timing_meets_the_limits(sim):
+    """The repair slows a plan around a fall by capping its path speed; where TOPP-RA found no
+    timing within the limits (a proposal for the G1 bowing: its controllable set broke off two
+    gridpoints before the end), the retime returned the plan unchanged and the cap did
+    nothing, round after round, while the robot fell. Asked for a cap, a plan gets at least
+    that, said in the note."""
+    plan = scenarios.gesture(sim, seconds=2.0)
+    q = sim.model_qpos(plan)
+    # A joint moving from the first frame that may not move at all: no timing meets that.
+    j = sim.joint_names.index("l_sho_roll")
+    base = Limits.of_check(sim)
+    limits = replace(base, velocity=np.where(np.arange(len(sim.joint_names)) == j, 0.0, base.velocity))
+    capped = retime(sim, q, plan.fps, limits, cap=np.full(len(q), 0.5))
+    assert capped.stretch == pytest.approx(2.0, abs=0.05) and "slowed to the requested cap only" in capped.note
+    assert not capped.within_limits and capped.segments and capped.segments[0]["limit"] == "cap"
