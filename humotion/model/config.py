@@ -54,6 +54,7 @@ DEFAULTS: dict = {
         "classifier_channels": 16,
         "concat_condition": True,  # decoder input = z and encoder-A features (False: z only; X_i by cross-attention)
         "residual": False,  # decoder output is a correction to the linear interpolation of the given entries
+        "residual_root": "linear",  # linear | constant: root velocities bridged by a constant (a straight pelvis path)
     },
     "loss": {
         "lambda_kl": 20.0,
@@ -69,6 +70,8 @@ DEFAULTS: dict = {
         "lambda_bone": 0.0,  # bone lengths of the composited output against the window's own
         "lambda_floor": 0.0,  # feet below the floor (metres)
         "recon_missing_only": False,  # the reconstructive L1 on the missing entries only (visible ones need no z)
+        "lambda_relabel": None,  # weight of the relabelled windows' -log CL[requested] (None: lambda_c)
+        "lambda_prior": 0.0,  # KL(stop-grad q || p) fitting the prior to the posterior, not under the beta schedule
     },
     "train": {
         "batch_size": 32,
@@ -86,6 +89,7 @@ DEFAULTS: dict = {
         "amp": True,  # mixed precision (bfloat16 autocast) when training on CUDA
         "label_dropout": 0.0,  # share of windows trained without a label (for classifier-free guidance)
         "relabel": 0.0,  # share of windows whose generative path is asked for another label
+        "relabel_max_given": 1.0,  # only windows with at most this share of their entries given are relabelled
         "short_prefix": 0.0,  # share of prediction masks with 0-5 given frames
         "mirror": 0.0,  # share of windows mirrored left/right (labels swapped)
         "bone_scale": 0.0,  # windows scaled by a factor in [1 - bone_scale, 1 + bone_scale]
@@ -94,9 +98,10 @@ DEFAULTS: dict = {
 
 _CHOICES = {"kind": ("cvae", "classifier"), "device": ("cpu", "cuda", "auto"),
             "model.root_representation": ("velocity", "position"), "loss.reduction": ("entry", "sample"),
-            "loss.beta_schedule": ("constant", "linear", "cyclical")}
-_SHARES = ("train.label_dropout", "train.relabel", "train.short_prefix", "train.mirror")
-_NON_NEGATIVE = ("loss.free_bits", "loss.lambda_bone", "loss.lambda_floor")
+            "loss.beta_schedule": ("constant", "linear", "cyclical"),
+            "model.residual_root": ("linear", "constant")}
+_SHARES = ("train.label_dropout", "train.relabel", "train.relabel_max_given", "train.short_prefix", "train.mirror")
+_NON_NEGATIVE = ("loss.free_bits", "loss.lambda_bone", "loss.lambda_floor", "loss.lambda_prior")
 _POSITIVE = {
     "data.fps", "data.window", "data.stride", "model.channels", "model.latent_channels", "model.heads",
     "model.embed_dim", "model.disc_channels", "model.classifier_channels", "train.batch_size", "train.lr",
@@ -170,6 +175,9 @@ def validate(raw: dict | None, path=None) -> dict:
         section, key = name.split(".")
         if cfg[section][key] < 0:
             raise ConfigError("must not be negative", path=path, field=name)
+    w = cfg["loss"]["lambda_relabel"]
+    if w is not None and (isinstance(w, bool) or not isinstance(w, (int, float)) or w < 0):
+        raise ConfigError(f"must be a non-negative number or null, got {w!r}", path=path, field="loss.lambda_relabel")
     if not 0.0 <= cfg["train"]["bone_scale"] < 0.5:
         raise ConfigError("must lie in [0, 0.5)", path=path, field="train.bone_scale")
     speeds = cfg["data"]["speeds"]

@@ -138,10 +138,12 @@ def generator_objective(terms: dict[str, torch.Tensor], lam: dict, kl_weight: fl
     """Eq. (11) with the mu trade-off of Eq. (2) on the two likelihood terms:
 
     L = b l_KL (KL_g + KL_p) + l_ad (ad_r + ad_g) + l_m (2 mu m_r + 2 (1 - mu) m_g) + l_c c
-        [+ l_bone bone + l_floor floor]
+        [+ l_relabel relabel + l_bone bone + l_floor floor + l_prior prior]
 
     (mu = 0.5, b = 1 gives Eq. (11) exactly); ``kl_weight`` is b, the beta schedule's value.
-    The KL terms are ``kl_g_obj`` / ``kl_p_obj`` (free bits applied) where present.
+    The KL terms are ``kl_g_obj`` / ``kl_p_obj`` (free bits applied) where present; ``prior``
+    is KL(stop-grad q || p), which fits the prior to the posterior whatever b is; ``relabel``
+    (the relabelled windows' -log CL[requested]) weighs ``lambda_relabel``, else ``lambda_c``.
     """
     mu = lam["mu"]
     kl = terms.get("kl_g_obj", terms["kl_g"]) + terms.get("kl_p_obj", terms["kl_p"])
@@ -150,7 +152,10 @@ def generator_objective(terms: dict[str, torch.Tensor], lam: dict, kl_weight: fl
     total = total + lam["lambda_m"] * (2.0 * mu * terms["m_r"] + 2.0 * (1.0 - mu) * terms["m_g"])
     if "c" in terms:
         total = total + lam["lambda_c"] * terms["c"]
-    for key in ("bone", "floor"):
+    if "relabel" in terms:  # the relabelled windows' -log CL[requested], lambda_c unless lambda_relabel is set
+        w = lam.get("lambda_relabel")
+        total = total + (lam["lambda_c"] if w is None else w) * terms["relabel"]
+    for key in ("bone", "floor", "prior"):
         if key in terms:
             total = total + lam.get(f"lambda_{key}", 0.0) * terms[key]
     return total

@@ -90,13 +90,19 @@ class MotionCVAE(nn.Module):
             it must use z for what they do not say).
         residual: the decoder output is a correction added to the per-channel linear
             interpolation of the given entries (:func:`interpolate_given`), initialised to 0.
+        hold_channels: with ``residual``, the first this many channels (the root velocity,
+            3) are bridged across a gap by the constant mean of its two edge values instead
+            of a ramp: a constant velocity integrates to the straight pelvis path, so a fresh
+            model is the world-space linear interpolation (a ramp of the edge frames'
+            velocities bends the path, and those two frames' speeds are not the gap's).
     """
 
     def __init__(self, features: int = 63, channels: int = 64, latent_channels: int = 16, levels: int = 3,
                  num_actions: int = 0, embed_dim: int = 32, heads: int = 4, cross_attention: bool = True,
-                 concat_condition: bool = True, residual: bool = False):
+                 concat_condition: bool = True, residual: bool = False, hold_channels: int = 0):
         super().__init__()
         self.features = features
+        self.hold_channels = hold_channels
         self.levels = levels
         self.num_actions = num_actions
         self.residual = residual
@@ -121,7 +127,7 @@ class MotionCVAE(nn.Module):
             out = null + guidance * (cond - null)
         else:
             out = self.decoder(z, feats, action)
-        return out + interpolate_given(x, m) if self.residual else out
+        return out + interpolate_given(x, m, self.hold_channels) if self.residual else out
 
     def prior(self, x: torch.Tensor, m: torch.Tensor):
         """p(z | X_i) from the visible regions: returns (encoder-A features, mu_p, logvar_p)."""
@@ -169,12 +175,14 @@ class MotionCVAE(nn.Module):
         return x_hat if raw else torch.where(m > 0.5, x, x_hat)
 
 
-def interpolate_given(x: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
+def interpolate_given(x: torch.Tensor, m: torch.Tensor, hold_channels: int = 0) -> torch.Tensor:
     """Per-channel linear interpolation along time through the given entries.
 
     x, m: (B, K, T), m {0, 1}. Returns (B, K, T): the given values where m is 1, between two
     given frames the straight line through them, before the first / after the last the
-    nearest given value held, 0 for a channel never given.
+    nearest given value held, 0 for a channel never given. The first ``hold_channels``
+    channels (root velocities) are bridged by the constant mean of the two given values
+    instead of the straight line between them.
     """
     T = x.shape[-1]
     t = torch.arange(T, device=x.device).expand_as(x)
@@ -186,6 +194,10 @@ def interpolate_given(x: torch.Tensor, m: torch.Tensor) -> torch.Tensor:
     vn = x.gather(2, nxt.clamp(0, T - 1))
     w = ((t - prev) / (nxt - prev).clamp_min(1)).to(x.dtype)
     inside = vp + w * (vn - vp)
+    if hold_channels:
+        hold = torch.zeros_like(given)
+        hold[:, :hold_channels] = True
+        inside = torch.where(hold & ~given, 0.5 * (vp + vn), inside)
     return torch.where(has_prev & has_next, inside, torch.where(has_prev, vp, torch.where(has_next, vn, torch.zeros_like(x))))
 
 
@@ -307,6 +319,8 @@ def cvae_from_config(model_cfg: dict, num_actions: int, features: int = 63) -> M
         cross_attention=model_cfg["cross_attention"],
         concat_condition=model_cfg.get("concat_condition", True),
         residual=model_cfg.get("residual", False),
+        hold_channels=3 if (model_cfg.get("residual_root", "linear") == "constant" and model_cfg["root_trajectory"]
+                            and model_cfg.get("root_representation", "position") == "velocity") else 0,
     )
 
 

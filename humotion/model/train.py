@@ -344,8 +344,13 @@ class _CVAETrainer(_Trainer):
         xc = (x * self.cl_scale + self.cl_shift) * valid
         return F.softmax(self.classifier(xc), dim=1)
 
-    def _labels(self, a: torch.Tensor):
+    def _labels(self, a: torch.Tensor, given_share: torch.Tensor | None = None):
         """Label dropout and relabelling of one batch.
+
+        ``given_share`` (B,): the share of each window's valid entries that are visible; only
+        windows at or below ``train.relabel_max_given`` are relabelled (asking for another
+        label where most of the motion is given asks for the impossible: the given frames are
+        the window's own action, so the classifier is only fooled by distorting the gap).
 
         Returns (act: (B, A) the label both paths get, zeros where dropped; gen_act: the label
         the generative path is asked for; relabelled: (B,) 1 where that is another label of the
@@ -360,7 +365,10 @@ class _CVAETrainer(_Trainer):
         if tc["relabel"] > 0:
             sets = self.train_ws.datasets[self.sampler.last_idx] if self.train_ws.datasets is not None else np.zeros(B, int)
             own = a.argmax(1).cpu().numpy()
-            for b in np.flatnonzero(rng.random(B) < tc["relabel"]):
+            pick = rng.random(B) < tc["relabel"]
+            if given_share is not None and tc["relabel_max_given"] < 1.0:
+                pick &= given_share.detach().cpu().numpy() <= tc["relabel_max_given"]
+            for b in np.flatnonzero(pick):
                 others = self.same_set[sets[b]][self.same_set[sets[b]] != own[b]]
                 if others.size:
                     gen_act[b] = F.one_hot(torch.tensor(int(rng.choice(others))), a.shape[1]).float()
@@ -394,11 +402,12 @@ class _CVAETrainer(_Trainer):
         """Every loss term of Eq. (4)-(10) (and the options above) for one batch; returns
         (terms, gen_c, rec_c, act, gen_act, relabelled, extra log values)."""
         lam = self.cfg["loss"]
-        act, gen_act, relabelled = self._labels(a)
+        given_share = m.sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1.0)
+        act, gen_act, relabelled = self._labels(a, given_share)
         out = self.g(x, m, valid, act, gen_act)
         gen_c = valid * (m * x + (1 - m) * out["gen"])
         rec_c = valid * (m * x + (1 - m) * out["rec"])
-        missing = 1.0 - m.sum(dim=(1, 2)) / valid.sum(dim=(1, 2)).clamp_min(1.0)
+        missing = 1.0 - given_share
         sigma = L.sigma_of_missing(missing, lam["sigma_min"])
         w_rec = (1.0 - m) * valid if lam["recon_missing_only"] else valid
         log = {"au": float(L.active_units(out["mu_q"]))}
@@ -409,6 +418,8 @@ class _CVAETrainer(_Trainer):
                 "m_r": L.masked_l1(out["rec"], x, w_rec),
                 "m_g": L.masked_l1(out["gen"], x, m),
             }
+            if lam["lambda_prior"] > 0:
+                terms["prior"] = L.kl_gaussians(out["mu_q"].detach(), out["logvar_q"].detach(), out["mu_p"], out["logvar_p"])
         else:
             per_entry = 1.0 / x[0].numel()  # both sums over K * T, so the lambdas keep their scale
             logvar_s = (2.0 * torch.log(sigma)).view(-1, 1, 1).expand_as(out["mu_q"])
@@ -418,6 +429,9 @@ class _CVAETrainer(_Trainer):
                      "kl_g_obj": kl_g_obj * per_entry, "kl_p_obj": kl_p_obj * per_entry,
                      "m_r": L.summed_l1(out["rec"], x, w_rec), "m_g": L.summed_l1(out["gen"], x, m)}
             log.update(kl_g_nats=kl_g.item(), kl_p_nats=kl_p.item())
+            if lam["lambda_prior"] > 0:
+                terms["prior"] = L.kl_elements(out["mu_q"].detach(), out["logvar_q"].detach(), out["mu_p"],
+                                               out["logvar_p"]).sum(dim=(1, 2)).mean() * per_entry
         for name, out_c in (("gen", gen_c), ("rec", rec_c)):
             for k, v in self._kinematic_terms(out_c, x, valid, self.sampler.height).items():
                 terms[k] = terms.get(k, 0.0) + v
@@ -447,8 +461,9 @@ class _CVAETrainer(_Trainer):
                 own = None if relabelled is None else 1.0 - relabelled
                 terms["c"] = L.classification_l1(self._scores(gen_c, valid), real_scores, own) + \
                     L.classification_l1(self._scores(rec_c, valid), real_scores)
-                if relabelled is not None and relabelled.sum() > 0:
-                    terms["c"] = terms["c"] + L.requested_label_nll(self._scores(gen_c, valid), gen_act, relabelled)
+                if relabelled is not None:  # logged apart from c (0 in a batch with none relabelled)
+                    terms["relabel"] = (L.requested_label_nll(self._scores(gen_c, valid), gen_act, relabelled)
+                                        if relabelled.sum() > 0 else torch.zeros((), device=x.device))
             kl_weight = L.beta(self.step, lam["beta_schedule"], lam["beta_steps"])
             loss = L.generator_objective({k: v.float() if torch.is_tensor(v) else v for k, v in terms.items()}, lam, kl_weight)
         self.opt_g.zero_grad(set_to_none=True)
