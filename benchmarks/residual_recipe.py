@@ -1,8 +1,8 @@
 """Short CPU runs of the issue-12 recipe and its variants, evaluated on completion against
 linear interpolation at each step milestone (issue 12's "worse than interpolation" finding).
 
-    python benchmarks/residual_recipe.py --name base --steps 0,150,300 --out /work/tmp/h12/runs \
-        --classifier /work/tmp/h12/classifier/model.pt [--set loss.lambda_c=0 ...] [--config cvae_v2.yaml]
+    python benchmarks/residual_recipe.py --name base --steps 0,150,300 --out runs/residual_recipe \
+        --classifier runs/bundled/classifier/model.pt [--set loss.lambda_c=0 ...] [--config cvae_v2.yaml]
 
 Each variant is ``configs/cvae_v2.yaml`` (or ``--config``) with the ``--set`` overrides, trained
 with one thread in ``OUT/NAME`` and resumed to each milestone; after each, on ``--windows`` test
@@ -110,7 +110,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--name", required=True)
     ap.add_argument("--steps", default="0,300", help="comma-separated step milestones")
-    ap.add_argument("--out", default="/work/tmp/h12/runs")
+    ap.add_argument("--out", default="runs/residual_recipe")
     ap.add_argument("--config", default="cvae_v2.yaml")
     ap.add_argument("--classifier", default=None, help="loss classifier export (train.classifier)")
     ap.add_argument("--set", action="append", default=[], help="section.field=value override (YAML value)")
