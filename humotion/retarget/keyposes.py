@@ -38,6 +38,7 @@ SEED_DT = 0.2
 # Levenberg-Marquardt damping of the static solves: the tracking IK's 1e-3 lets a near-singular
 # arm (straight elbow, wrist at a range end) swing back and forth by a radian per solve.
 SEED_DAMPING = 0.01
+SEED_HALVINGS = 4  # a step that ends in self-collision is halved up to this many times
 CONVERGED = 1e-4  # relative residual improvement per solve below which a seed has settled
 # Solutions whose residual is this close to the best reach the key equally well (a hand 1 cm
 # off at the wrist weight 3 adds 9e-4): the one nearest the previous key's wins.
@@ -219,7 +220,17 @@ class KeyPoseSolver:
                 v = mink.solve_ik(conf, tasks, SEED_DT, "daqp", damping=SEED_DAMPING, limits=limits)
             except mink.NoSolutionFound:
                 break
+            q0 = conf.q.copy()
             conf.integrate_inplace(v, SEED_DT)
+            for _ in range(SEED_HALVINGS):
+                # A long step crosses a configured pair's gap its linearised limit did not see
+                # coming (the H1's hanging forearms into its hips: every seed of its stand ended
+                # in self-collision and the keys were solved from the least bad): shorter.
+                if not ik._penetrating(conf):
+                    break
+                conf.update(q0)
+                v = v * 0.5
+                conf.integrate_inplace(v, SEED_DT)
             _, err, _ = task.compute_qp_residual(conf)
             previous, residual = residual, float(err @ err)
             if it > 2 and previous - residual < CONVERGED * previous:

@@ -150,3 +150,30 @@ def test_a_key_that_gives_a_wrist_alone_leaves_its_elbow_out():
     assert not _left_out("l_wrist", given)
     assert not _left_out("r_elbow", given)  # the other arm is not given at all: tracked as is
     assert not _left_out("pelvis", given)
+
+
+def test_a_key_solve_whose_long_step_crosses_a_pair_takes_shorter_steps(tmp_path):
+    """A key solve's long steps (dt 0.2) crossed a configured pair's gap its linearised limit
+    did not see coming: on the H1 proposal every seed of the stand key ended with the forearms
+    in the hips, the key was solved from the least bad of them (the right elbow at its limit)
+    and every plan through stand keys fell. A step that ends in self-collision is halved."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.targets import build_targets
+    from humotion.retarget.verify import load_verify_clips
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(arms="g1"))  # hanging arms, bent elbows, a long hand
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    rt = Retargeter(robot, IkOptions(playback=True, path_only=True))
+    p = load_verify_clips(("arms-up",))[0].positions.astype(np.float64)
+    targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, robot)
+    q, residual = rt.key_solver.solve_from(targets, len(p) - 1, rt.solver.posture_q)
+    assert np.isfinite(residual) and residual < 10.0  # reached, and clear of every configured pair
