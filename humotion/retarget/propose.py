@@ -38,6 +38,7 @@ from humotion.retarget.frames import (
     bottom_points,
     detect_frame,
     horizontal_extent,
+    spans_area,
     standing_pose,
 )
 from humotion.retarget.robots import drop_stray_floors, pairs_as_contype
@@ -351,8 +352,6 @@ def _sole_plane(m, d, sole: dict, up) -> tuple[int, tuple[float, float, float]] 
     """(body, normal in its frame) of the plane through the sole geoms' lowest points that lie on
     the underside (``sole``: geom -> (points (k, 3), heights above the underside (k,))), where
     they lie on one body and span an area; else None."""
-    from humotion.retarget.frames import spans_area
-
     on = [(g, p[h <= ON_UNDERSIDE_M]) for g, (p, h) in sole.items()]
     on = [(g, p) for g, p in on if len(p)]
     if not on or len({int(m.geom_bodyid[g]) for g, _ in on}) != 1:
@@ -850,7 +849,7 @@ def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     p, axis = zero.xanchor[hinges[0]], zero.xaxis[hinges[0]]
     if abs((mid0 - p) @ axis) > 0.5 * np.linalg.norm(mid0 - p):
         return out  # a twist along the limb (a shoulder yaw): its axis is the limb's line
-    twist = _twist_axis(m, zero, lim, top, mid, mid0) if hand else None
+    twist = _twist_axis(m, zero, top, mid, mid0) if hand else None
     if twist is not None:
         # An arm's line is its twist hinge's axis (the H1's and G1's shoulder yaw): the
         # shoulder is where that line passes the top hinge's axis. Their pitch axes are tilted
@@ -863,18 +862,20 @@ def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     return out
 
 
-def _twist_axis(m, zero, lim: Limb, top: int, mid: int, mid0) -> tuple[np.ndarray, np.ndarray] | None:
+TWIST_DEG = 25.0  # a hinge whose axis is this close to a limb's length turns it about itself
+
+
+def _twist_axis(m, zero, top: int, mid: int, mid0) -> tuple[np.ndarray, np.ndarray] | None:
     """(point, unit axis) in the zero pose of a hinge between ``top`` and ``mid`` that turns the
-    limb about its own length (its axis within 25 deg of the way to the middle joint), or None."""
-    b, chain = int(m.body_parentid[mid]), []
-    while b > 0 and b != top:
-        chain.append(b)
-        b = int(m.body_parentid[b])
-    for body in chain:
+    limb about its own length (its axis within :data:`TWIST_DEG` of the way to the middle joint
+    ``mid0``), or None."""
+    for body in _path(m, int(m.body_parentid[mid]), top):
+        if body == top:
+            continue
         for j in _hinges(m, body):
             p, axis = zero.xanchor[j], zero.xaxis[j]
             along = mid0 - p
-            if np.linalg.norm(along) > 1e-6 and abs(axis @ along) > np.cos(np.radians(25.0)) * np.linalg.norm(along):
+            if np.linalg.norm(along) > 1e-6 and abs(axis @ along) > np.cos(np.radians(TWIST_DEG)) * np.linalg.norm(along):
                 return p, axis
     return None
 

@@ -158,6 +158,11 @@ def _fmt(x, spec: str) -> str:
 SOLE_AREA_MIN_M2 = 1e-4  # 1 cm^2: a foot with less stands on a point or a line
 
 
+def _on_points(soles: dict[str, float]) -> list[str]:
+    """The sides whose sole (:func:`sole_areas`) is a point or a line."""
+    return [s for s, area in soles.items() if area < SOLE_AREA_MIN_M2]
+
+
 def sole_areas(robot: Robot) -> dict[str, float]:
     """side -> area (m^2) of each foot's sole in the standing reference pose: the convex hull,
     seen from above, of its geoms' lowest points (box faces, capsule ends, sphere bottoms)
@@ -200,8 +205,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_torque(row, sim)
     val = check(res.motion, sim, settings)
     planned = None
-    on_points = min(soles.values(), default=0.0) < SOLE_AREA_MIN_M2  # no plan makes it stand
-    if not val.passed and row.clip not in LOCOMOTION + STILL and not on_points:
+    if not val.passed and row.clip not in LOCOMOTION + STILL and not _on_points(soles):  # no plan makes those stand
         planned = as_planned(res.motion, robot, sim, val, settings)
         row.notes.append(f"the raw retarget failed the physics check ({'; '.join(val.reasons[:2])}); "
                          f"{planned.how}")
@@ -247,7 +251,7 @@ def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planne
 
     timed, info = retime_motion(robot_motion, robot, playback=False, settings=settings)
     val = check(timed, sim, settings)
-    stretch = float(info["stretch"]) if timed is not robot_motion else 1.0
+    stretch = float(info["stretch"])
     binds = sorted({s["limit"] for s in info.get("segments", []) if s.get("limit") != "cap"})
     how = (f"retimed {stretch:.2f}x slower" + (f" where {', '.join(binds[:3])} binds" if binds else "")
            if timed is not robot_motion else "retiming changed nothing")
@@ -379,7 +383,7 @@ def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, flo
         return
     what = ("physics check failed: " if planned is None else f"physics check failed as planned ({planned.label}): ") \
         + "; ".join(val.reasons[:2])
-    points = [s for s, area in soles.items() if area < SOLE_AREA_MIN_M2]
+    points = _on_points(soles)
     if row.clip in LOCOMOTION:
         row.notes.append(what + " (a raw retarget of a walk; `humotion plan` repairs and retimes it: not judged)")
     elif points:
