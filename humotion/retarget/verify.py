@@ -17,7 +17,9 @@ judges each clip on:
   A gesture whose raw retarget fails is then planned the way ``humotion plan`` plans a motion
   (:func:`as_planned`: retimed to the servos' speed and torque limits, repaired where it still
   fails) and judged on that; the physics cell says so ("passed, retimed 1.07x") and a note gives
-  the raw retarget's failure. The stand is judged as it is: it is the config's own reference
+  the raw retarget's failure. A repair moves the pose (the CoM over the feet, a pose eased to what
+  the motors hold): the trunk and the arms of a repaired gesture are judged on the plan, frame by
+  asked frame, and where only the plan's figure fails the row says what moved it. The stand is judged as it is: it is the config's own reference
   pose, and a stand that needs a repair is a config to fix.
   Where the feet touch the floor at points only (balls: no sole area, :func:`sole_areas`), a
   failing still pose says so in one line: no config makes such a model stand still on servos;
@@ -198,11 +200,6 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     res = retargeter(motion)
     row = Row(motion.action or Path(motion.source).stem)
     metrics = res.metrics.to_dict()
-    _judge_upright(row, robot, res, motion.fps)
-    _judge_feet(row, metrics)
-    _judge_arms(row, robot, res)
-    _judge_self_collision(row, robot, metrics)
-    _judge_torque(row, sim)
     val = check(res.motion, sim, settings)
     planned = None
     if not val.passed and row.clip not in LOCOMOTION + STILL and not _on_points(soles):  # no plan makes those stand
@@ -210,8 +207,27 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
         row.notes.append(f"the raw retarget failed the physics check ({'; '.join(val.reasons[:2])}); "
                          f"{planned.how}")
         val = planned.validation
+    # A repair moves the pose (the CoM over the feet, a pose eased to what the motors hold):
+    # the trunk and the arms are judged on what the robot would do, asked frame by asked frame.
+    moved = planned if planned is not None and planned.repaired else None
+    qpos = res.motion.qpos if moved is None else at_asked_frames(planned.motion, sim, len(res.motion.qpos), motion.fps)
+    _judge_upright(row, robot, res.motion.qpos, res.targets, motion.fps, qpos, moved)
+    _judge_feet(row, metrics)
+    _judge_arms(row, robot, res.motion.qpos, res.targets, qpos, moved)
+    _judge_self_collision(row, robot, metrics)
+    _judge_torque(row, sim)
     _judge_physics(row, val, soles, motors, sim, planned)
     return row
+
+
+def at_asked_frames(robot_motion, sim, T: int, fps: float) -> np.ndarray:
+    """(T, nq) model qpos of the frames of ``robot_motion`` (a plan, maybe retimed: its
+    ``meta["source_time_s"]``) that play each of the T asked frames at ``fps``."""
+    from humotion.sim.fidelity import asked_times
+
+    times = asked_times(robot_motion)
+    idx = np.argmin(np.abs(times[None, :] - (np.arange(T) / fps)[:, None]), axis=1)
+    return sim.model_qpos(robot_motion)[idx]
 
 
 @dataclass
@@ -222,8 +238,11 @@ class Planned:
         motion: the final RobotMotion.
         validation: its check.
         stretch: its duration / the raw retarget's (1.0: not slowed).
-        repaired: True when the repair changed the plan (CoM over the feet, slowed where it fell).
+        repaired: True when the repair changed the plan (CoM over the feet, a pose eased to what
+            the motors hold, slowed where it fell).
         how: one line saying what was done, for the row's note.
+        eased: the repair's ``changes["eased"]`` (joint -> needed / holds / limit N m); empty
+            where no pose was eased.
     """
 
     motion: object
@@ -231,6 +250,20 @@ class Planned:
     stretch: float
     repaired: bool
     how: str
+    eased: dict = field(default_factory=dict)
+
+    def moved(self, robot: Robot | None = None, frame: str | None = None) -> tuple[str, str]:
+        """(what moved the pose, what to change) for a figure the plan made fail; of the eased
+        joints, one that moves robot ``frame`` (the failing limb's end) is named first."""
+        if self.eased:
+            on_limb = [j for j in self.eased if robot is not None and frame is not None and _moves(robot, j, frame)]
+            j = max(on_limb or self.eased, key=lambda k: self.eased[k]["needed_nm"] / self.eased[k]["limit_nm"])
+            e = self.eased[j]
+            return (f"the plan eased the pose to what {j}'s {e['limit_nm']:.3g} N m holds (it needed {e['needed_nm']:.3g})",
+                    f"no config change: give the MJCF a stronger {j} motor, or ask for less of the gesture")
+        return ("the repair moved the pose to keep the CoM over the feet",
+                "check the reference pose and the feet (feet.*.frame, geoms): a robot that must lean away "
+                "from the human's pose to balance it stands on less foot than it looks")
 
     @property
     def label(self) -> str:
@@ -240,13 +273,24 @@ class Planned:
         return f"retimed {self.stretch:.2f}x" if self.stretch > 1.0 else "unrepaired"
 
 
+def _moves(robot: Robot, joint: str, frame: str) -> bool:
+    """Whether ``joint`` of ``robot`` lies on the path from the root to its frame ``frame``."""
+    m = robot.model
+    kind = frame_type_of(m, frame, None)
+    b = int(m.site_bodyid[m.site(frame).id]) if kind == "site" else int(m.body(frame).id)
+    body = int(m.jnt_bodyid[m.joint(joint).id])
+    while b > 0 and b != body:
+        b = int(m.body_parentid[b])
+    return b == body
+
+
 def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planned:
     """``robot_motion`` (a raw retarget failing the check ``before``) retimed along its path to
     the servos' speed and torque limits (:func:`humotion.sim.retime.retime_motion`) and, where
     that still fails, repaired (:func:`humotion.sim.repair.repair`: the CoM pulled over the feet,
     slowed where the ZMP leaves them): the steps ``humotion plan`` takes."""
     from humotion.sim.check import check
-    from humotion.sim.repair import repair
+    from humotion.sim.repair import eased_text, repair
     from humotion.sim.retime import retime_motion
 
     timed, info = retime_motion(robot_motion, robot, playback=False, settings=settings)
@@ -257,25 +301,36 @@ def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planne
            if timed is not robot_motion else "retiming changed nothing")
     if val.passed:
         return Planned(timed, val, stretch, False, how + ": passes")
-    fixed = repair(timed, robot, settings, before=val)
+    fixed = repair(timed, sim, settings, before=val)
     if fixed.motion is timed:
         return Planned(timed, val, stretch, False, how + "; the repair found nothing better")
     changes = fixed.changes
     total = stretch * changes["duration_after_s"] / changes["duration_before_s"]
-    moved = (f"{changes['frames_resolved']} frames re-solved with the CoM over the feet (CoM moved up to "
-             f"{changes['max_com_shift_m'] * 1000:.0f} mm), " if changes["frames_resolved"] else "slowed where it failed, ")
+    shift = changes["max_com_shift_m"] * 1000
+    moved = (f"{changes['frames_resolved']} frames re-solved"
+             + (f" with the CoM over the feet (CoM moved up to {shift:.0f} mm)" if shift >= 1 else "") + ", "
+             if changes["frames_resolved"] else "slowed where it failed, ")
+    if changes.get("eased"):
+        moved += eased_text(changes["eased"]) + ", "
     how += f"; repaired: {moved}{total:.2f}x the raw duration" + (": passes" if fixed.repaired else "")
-    return Planned(fixed.motion, fixed.after, total, True, how)
+    return Planned(fixed.motion, fixed.after, total, True, how, changes.get("eased") or {})
 
 
-def _judge_upright(row: Row, robot: Robot, res, fps: float) -> None:
-    tilt, human = trunk_tilt(robot, res.motion.qpos, res.targets)
+def _judge_upright(row: Row, robot: Robot, raw: np.ndarray, targets, fps: float, planned: np.ndarray,
+                   moved: Planned | None) -> None:
+    """Trunk of the plan ``planned`` (T, nq), the retarget ``raw`` where no repair ``moved`` it."""
+    tilt, human = trunk_tilt(robot, planned, targets)
     row.figures.update(tilt_deg=float(tilt.max()), human_tilt_deg=float(human.max()))
-    if tilt.max() > UPRIGHT_DEG:
-        row.failures.append((
-            f"trunk {tilt.max():.0f} deg off the human's (at {int(tilt.argmax()) / fps:.1f} s)",
-            ("check `frame:` (which way is up and forward) and the pelvis target's site `quat`; "
-            "a robot lying on its side has the wrong up axis")))
+    if tilt.max() <= UPRIGHT_DEG:
+        return
+    what = f"trunk {tilt.max():.0f} deg off the human's (at {int(tilt.argmax()) / fps:.1f} s)"
+    retargeted = trunk_tilt(robot, raw, targets)[0].max() if moved is not None else None
+    if retargeted is not None and retargeted <= UPRIGHT_DEG:
+        why, change = moved.moved()
+        row.failures.append((f"{what} as planned ({retargeted:.0f} as retargeted): {why}", change))
+        return
+    row.failures.append((what, ("check `frame:` (which way is up and forward) and the pelvis target's site `quat`; "
+                                "a robot lying on its side has the wrong up axis")))
 
 
 def _judge_feet(row: Row, metrics: dict) -> None:
@@ -292,13 +347,22 @@ def _judge_feet(row: Row, metrics: dict) -> None:
                              "the sole site must sit on the foot's lowest face: move feet.*.frame's site down"))
 
 
-def _judge_arms(row: Row, robot: Robot, res) -> None:
-    arms = {s: v for s, v in arm_error(robot, res.motion.qpos, res.targets).items() if v is not None}
+def _judge_arms(row: Row, robot: Robot, raw: np.ndarray, targets, planned: np.ndarray,
+                moved: Planned | None) -> None:
+    """Arms of the plan ``planned`` (T, nq), the retarget ``raw`` where no repair ``moved`` it."""
+    arms = {s: v for s, v in arm_error(robot, planned, targets).items() if v is not None}
     worst = max(arms, key=lambda s: arms[s].max(), default=None)
     row.figures["arm_deg"] = None if worst is None else float(arms[worst].max())
+    retargeted = None
+    if moved is not None and worst is not None and arms[worst].max() > ARM_DEG:
+        retargeted = float(arm_error(robot, raw, targets)[worst].max())
     if worst is None:
         row.failures.append(("no arm mapped (shoulder and wrist)",
                              "map targets.l_shoulder / l_wrist and r_shoulder / r_wrist"))
+    elif retargeted is not None and retargeted <= ARM_DEG:
+        why, change = moved.moved(robot, robot.config.target(ARMS[worst][1]).frame)
+        row.failures.append((f"{worst} arm {arms[worst].max():.0f} deg off the human's as planned "
+                             f"({retargeted:.0f} as retargeted): {why}", change))
     elif arms[worst].max() > ARM_DEG:
         row.failures.append((
             f"{worst} arm {arms[worst].max():.0f} deg off the human's",
@@ -415,25 +479,15 @@ def _judge_physics(row: Row, val, soles: dict[str, float], motors: dict[str, flo
                              "reference pose (balance)")))
 
 
-def _leg_joints(sim) -> list[int]:
-    """Columns of ``sim.joint_names`` whose joint lies on the path from the root to a foot."""
-    m = sim.model
-    bodies = set()
-    for g in sim.all_foot_geoms:
-        b = int(m.geom_bodyid[g])
-        while b > 0 and b not in bodies:
-            bodies.add(b)
-            b = int(m.body_parentid[b])
-    return [k for k, name in enumerate(sim.joint_names) if int(m.jnt_bodyid[m.joint(name).id]) in bodies]
-
-
 def servo_lag(val, sim) -> tuple[str, float, float] | None:
     """(joint, error rad, time s) of the largest physics-minus-plan error of a leg joint (on the
     path from the root to a foot: what holds the robot up) until a fall, where the plan itself
     balances (its CoM and ZMP inside the feet throughout): a fall the plan does not explain.
     None otherwise. ``sim``: the SimRobot the check ran on."""
     pb = val.playback
-    legs = _leg_joints(sim)
+    from humotion.sim.holding import leg_joints
+
+    legs = leg_joints(sim)
     if val.fell_at_s is None or pb is None or not len(pb.joint_error) or not legs or not (
             val.min_margin_m >= 0 and val.min_zmp_margin_m >= 0):
         return None

@@ -40,6 +40,8 @@ repair:
   stretch_factor: 1.5          # each round slows offending segments by this factor more
   max_stretch: 4.0             # ... up to this many times slower than planned
   stretch_pad_s: 0.25          # segments widen by this much on each side
+  hold_fraction: 0.85          # a pose a joint cannot hold (spine, arms) is eased until it needs this much of its limit
+  hold_cost: 10.0              # weight of that holding-torque task (its error: the excess, in units of the limit)
 
 # Fidelity: does the plan do what its keys ask? (humotion.sim.fidelity)
 fidelity:

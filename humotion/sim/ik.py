@@ -1,8 +1,8 @@
 """Whole-body IK for balance with mink: a CoM task, foot frame tasks and a posture task.
 
 One solve moves the robot (free joint included) so that its centre of mass projects onto a
-target point, the named feet keep given poses, and the rest stays near a reference posture,
-all within joint limits. The repair and the constructed test motions both use it.
+target point, the named feet keep given poses, the rest stays near a reference posture and,
+when asked, no joint needs more holding torque than it has, all within joint limits. The repair and the constructed test motions both use it.
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ class BalanceIK:
         return self.configuration.data.subtree_com[0].copy()
 
     def solve(self, q_start: np.ndarray, q_posture: np.ndarray, com_xy=None,
-              feet: dict[str, mink.SE3] | None = None, iterations: int | None = None) -> np.ndarray:
+              feet: dict[str, mink.SE3] | None = None, iterations: int | None = None,
+              hold: mink.Task | None = None) -> np.ndarray:
         """(nq,) configuration solving the tasks, starting from ``q_start``.
 
         Args:
@@ -51,6 +52,8 @@ class BalanceIK:
             com_xy: (2,) target of the CoM projection, metres; no CoM task when None.
             feet: side -> target pose of that foot body; feet not named are free.
             iterations: IK iterations (settings.ik_iterations when None).
+            hold: a task keeping joints' holding torques under their limits
+                (:class:`humotion.sim.holding.HoldingTorqueTask`); none when None.
         """
         cfg = self.configuration
         q0 = np.asarray(q_start, float).copy()
@@ -70,6 +73,8 @@ class BalanceIK:
         for side, pose in (feet or {}).items():
             self.foot_tasks[side].set_target(pose)
             tasks.append(self.foot_tasks[side])
+        if hold is not None:
+            tasks.append(hold)
         dt = self.settings.ik_dt
         for _ in range(iterations or self.settings.ik_iterations):
             vel = mink.solve_ik(cfg, tasks, dt, "daqp", damping=1e-3, limits=self.limits)

@@ -2,11 +2,15 @@
 
 Two moves, repeated for a few rounds while the plan still fails:
 
-1. **Rebalance** (balance failures: CoM or ZMP outside the support polygon, a fall): re-solve
-   the IK frame by frame with mink (:class:`~humotion.sim.ik.BalanceIK`): a CoM task pulling the
-   CoM projection ``support_shrink_m`` inside the support polygon (shifted further where the ZMP
-   is outside), frame tasks pinning the stance feet where the plan puts them, a posture task
-   toward the original frame, joint limits.
+1. **Rebalance** (balance failures: CoM or ZMP outside the support polygon, a fall) and **ease**
+   (a joint that carries no foot, a spine or a shoulder, over its torque limit in a pose it
+   holds): re-solve the IK frame by frame with mink (:class:`~humotion.sim.ik.BalanceIK`): a CoM
+   task pulling the CoM projection ``support_shrink_m`` inside the support polygon (shifted
+   further where the ZMP is outside), frame tasks pinning the stance feet where the plan puts
+   them, a posture task toward the original frame, joint limits and, where a pose needs more
+   holding torque than a joint has (:mod:`humotion.sim.holding`), a task easing it until the
+   joint holds it with ``hold_fraction`` of its limit: a bow too deep for the lower back's
+   motor bows less, and the outcome says by how much.
 2. **Retime** (:func:`humotion.sim.retime.retime`): keep the path, slow it only where the
    check's speed and torque limits force it (time-optimal path parameterisation under the
    servos' limits). Where the ZMP stays outside or the robot falls, the next round caps the
@@ -26,6 +30,7 @@ import numpy as np
 from humotion.progress import bar
 from humotion.sim.check import Validation, check_qpos
 from humotion.sim.derivatives import smooth
+from humotion.sim.holding import HoldingTorqueTask, held_joints, holding_torques
 from humotion.sim.ik import BalanceIK
 from humotion.sim.retime import Limits, retime, source_times_of
 from humotion.sim.scene import SIDES, SimRobot, build_sim_robot
@@ -73,6 +78,8 @@ class Repair:
         if c.get("frames_resolved"):
             parts.append(f"re-solved {c['frames_resolved']} frames (joint change max {c['max_joint_change_rad']:.3f} rad, "
                          f"CoM shift max {c['max_com_shift_m'] * 1000:.1f} mm)")
+        if c.get("eased"):
+            parts.append(eased_text(c["eased"]))
         if c.get("duration_after_s", 0) > c.get("duration_before_s", 0) + 1e-9:
             parts.append(f"slowed {len(c['stretched_segments'])} segment(s): "
                          f"{c['duration_before_s']:.2f}s -> {c['duration_after_s']:.2f}s")
@@ -91,10 +98,62 @@ def _has(reasons, *prefixes) -> bool:
     return any(r.startswith(prefixes) for r in reasons)
 
 
+def eased_text(eased: dict) -> str:
+    """One line for :func:`rebalance`'s ``eased`` figures: which joint's pose was eased, and how."""
+    j, e = max(eased.items(), key=lambda kv: kv[1]["needed_nm"] / kv[1]["limit_nm"])
+    more = f" ({len(eased) - 1} more joint(s) eased)" if len(eased) > 1 else ""
+    return (f"eased {e['frames']} frames the robot cannot hold: {j} needed {e['needed_nm']:.3g} N m of its "
+            f"{e['limit_nm']:.3g} N m, now {e['holds_nm']:.3g}{more}")
+
+
+def overloaded_holds(sim: SimRobot, qpos: np.ndarray, v: Validation, settings: Settings) -> dict[int, float]:
+    """Column of ``sim.joint_names`` -> holding-torque target (N m) for each joint that carries
+    no foot, went over its torque limit in the check ``v`` and needs, in some pose of ``qpos``
+    (T, nq), more than ``hold_fraction`` of its limit just to hold it (not only to move)."""
+    over = _held_over_limit(sim, v, settings)
+    if not over:
+        return {}
+    target = settings.repair.hold_fraction * sim.force_limits[over]
+    need = np.abs(holding_torques(sim, qpos, over)).max(0)
+    return {k: float(t) for k, t, n in zip(over, target, need) if n > t}
+
+
+def _held_over_limit(sim: SimRobot, v: Validation, settings: Settings) -> list[int]:
+    """Columns of the joints that carry no foot and went over their torque limit in ``v``: in
+    the plan's inverse dynamics, or in physics, where a servo ran at its limit in a playback that fell."""
+    ratio = v.feasibility.torque_ratio
+    limited = [k for k in held_joints(sim) if np.isfinite(sim.force_limits[k])]
+    over = [k for k in limited if np.nanmax(ratio[:, k], initial=0.0) > settings.torque_ratio_max * (1 + 1e-3)]
+    pb = v.playback
+    if v.fell_at_s is not None and pb is not None and len(pb.actuator_force):
+        force = np.abs(pb.actuator_force).max(0)
+        over += [k for k in limited if k not in over and force[k] >= sim.force_limits[k] * (1 - 1e-3)]
+    return over
+
+
+def tighten_holds(sim: SimRobot, hold: dict[int, float], base: np.ndarray, v: Validation, settings: Settings) -> None:
+    """After a round whose plan ``base`` (T, nq) still failed ``v``: a joint eased already and
+    still over its limit (the motion's own torque, or a servo's sag under its load in physics,
+    on top of holding) holds 10 % less next round; one newly over (the CoM moved) joins at
+    ``hold_fraction`` of its limit. In place."""
+    over = _held_over_limit(sim, v, settings)
+    if not over:
+        return
+    now = np.abs(holding_torques(sim, base, over)).max(0)
+    for k, n in zip(over, now):
+        target = settings.repair.hold_fraction * float(sim.force_limits[k])
+        if k in hold:
+            hold[k] = min(hold[k], 0.9 * float(n))
+        elif n > target:
+            hold[k] = target
+
+
 def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validation, inset: float,
-              ik: BalanceIK) -> tuple[np.ndarray, dict]:
+              ik: BalanceIK, hold: dict[int, float] | None = None) -> tuple[np.ndarray, dict]:
     """(T, nq) plan with the CoM pulled ``inset`` inside the support polygon on every frame
-    (and further where the ZMP is outside), stance feet pinned, posture kept near the plan."""
+    (and further where the ZMP is outside), stance feet pinned, posture kept near the plan;
+    ``hold``: column of ``sim.joint_names`` -> holding torque (N m) not to exceed
+    (:func:`overloaded_holds`): the frames that need more are eased."""
     b = validation.balance
     T = len(qpos)
     # Where the plan leaves the floor (a hop), hold the feet where they last stood: the robot
@@ -123,14 +182,30 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
     shift = smooth(shift, fps, 0.3)
     airborne = np.array([not s.feet and feet_at[t] is not None for t, s in enumerate(b.supports)])
     todo = (np.linalg.norm(shift, axis=1) > 1e-4) | airborne
+    cols = sorted(hold or {})
+    task, heavy = None, np.zeros(T, bool)
+    if cols:
+        limits = np.array([hold[k] for k in cols])
+        task = HoldingTorqueTask(sim.model, [sim.model.joint(sim.joint_names[k]).id for k in cols], limits,
+                                 ik.settings.hold_cost)
+        needed = holding_torques(sim, qpos, cols)
+        heavy = np.array([task.aim(n) for n in needed])
+        todo |= heavy
     out = qpos.copy()
     solved = 0
     for t in range(T):
         if not todo[t]:
             continue
-        # Start from the plan's own frame: no lag behind a fast plan, only the CoM moves.
+        # Start from the plan's own frame: no lag behind a fast plan, only the CoM moves. An
+        # eased frame after an eased frame starts from its solution: the same way down.
         feet = feet_at[t] or {side: ik.foot_pose(qpos[t], side) for side in SIDES}
-        out[t] = ik.solve(qpos[t], qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet)
+        start = qpos[t]
+        if heavy[t]:
+            task.aim(needed[t])
+            if t > 0 and heavy[t - 1]:
+                start = out[t - 1]
+        out[t] = ik.solve(start, qpos[t], com_xy=b.com[t, :2] + shift[t], feet=feet,
+                          hold=task if heavy[t] else None)
         solved += 1
     # Frames are solved one by one; smooth the correction (not the plan) so the solves'
     # frame-to-frame jitter adds no speed or acceleration of its own.
@@ -140,9 +215,15 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
     joint_change = np.abs(out[:, sim.qpos_adr] - qpos[:, sim.qpos_adr])
     com_new = np.array([ik.com(q)[:2] for q in out[todo]]) if solved else np.zeros((0, 2))
     com_shift = np.linalg.norm(com_new - b.com[todo, :2], axis=1) if solved else np.zeros(0)
-    return out, {"frames": solved, "max_joint_change_rad": float(joint_change.max(initial=0.0)),
-                 "mean_joint_change_rad": float(joint_change.mean()) if joint_change.size else 0.0,
-                 "max_com_shift_m": float(com_shift.max(initial=0.0))}
+    info = {"frames": solved, "max_joint_change_rad": float(joint_change.max(initial=0.0)),
+            "mean_joint_change_rad": float(joint_change.mean()) if joint_change.size else 0.0,
+            "max_com_shift_m": float(com_shift.max(initial=0.0))}
+    if cols:
+        after = np.abs(holding_torques(sim, out, cols)).max(0)
+        info["eased"] = {sim.joint_names[k]: {"needed_nm": float(n), "holds_nm": float(a),
+                                              "limit_nm": float(sim.force_limits[k]), "frames": int(heavy.sum())}
+                         for k, n, a in zip(cols, np.abs(needed).max(0), after)}
+    return out, info
 
 
 def _offending_frames(v: Validation, fps: float, settings: Settings) -> np.ndarray:
@@ -174,6 +255,7 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     T = len(original)
     cap = np.ones(T)
     balance_issue = _has(before.reasons, "CoM", "ZMP", "fell", "no foot")
+    hold = overloaded_holds(sim, original, before, settings)
     best = (_score(before), original, before, dict(changes))
     with bar(rs.max_rounds, "repair", "round", enabled=progress) as rounds:
         for rnd in range(rs.max_rounds):
@@ -182,10 +264,11 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
             # Every round starts from the original plan (stance feet where it puts them), with a
             # wider inset than the last, and caps the path speed (more) where it still failed.
             base = original
-            if balance_issue:
-                base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik)
+            if balance_issue or hold:
+                base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik, hold)
                 changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
-                               mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"])
+                               mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"],
+                               eased=info.get("eased", {}))
             timed = retime(sim, base, fps, limits, cap=cap, settings=settings, zmp_margin=0.0)
             current = timed.qpos
             v = check_qpos(sim, current, fps, settings)
@@ -197,6 +280,7 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
             # Slowing can expose a balance problem (resampled frames between a foot's lift-off
             # and touch-down): rebalance from the next round on.
             balance_issue = balance_issue or _has(v.reasons, "CoM", "ZMP", "fell", "no foot")
+            tighten_holds(sim, hold, base, v, settings)
             mask_new = _offending_frames(v, fps, settings)
             if not mask_new.any():
                 continue

@@ -110,3 +110,20 @@ def lift_foot_leaning(robot, side: str = "left", lift: float = 0.04, lean_m: flo
     toward /= np.linalg.norm(toward)
     q = _com_path(sim, ik, q0, seconds, fps, lean_m * toward, foot_lift=(side, lift))
     return sim.robot_motion(q, fps, meta={"scenario": "lift_foot_leaning", "side": side})
+
+
+def weakened(sim: SimRobot, joints, force: float) -> SimRobot:
+    """``sim`` with the servos of ``joints`` limited to ``force`` N m, in physics and in the
+    check alike (a robot whose motors cannot do what the plan asks)."""
+    import copy
+    from dataclasses import replace
+
+    model = copy.deepcopy(sim.model)
+    limits = sim.force_limits.copy()
+    for j in joints:
+        k = sim.joint_names.index(j)
+        a = sim.joint_actuator[k]
+        model.actuator_forcelimited[a] = 1
+        model.actuator_forcerange[a] = [-force, force]
+        limits[k] = force
+    return replace(sim, model=model, force_limits=limits)

@@ -30,6 +30,8 @@ class RepairSettings:
     stretch_factor: float
     max_stretch: float
     stretch_pad_s: float
+    hold_fraction: float
+    hold_cost: float
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,8 @@ def load_settings(path=None) -> Settings:
     settings = _parse(Settings, raw, path)
     if not 0 < settings.fall_height_fraction < 1:
         raise ConfigError("must be between 0 and 1", path=path, field="fall_height_fraction")
+    if not 0 < settings.repair.hold_fraction <= 1:
+        raise ConfigError("must be in (0, 1]", path=path, field="repair.hold_fraction")
     if settings.repair.stretch_factor <= 1:
         raise ConfigError("must be above 1", path=path, field="repair.stretch_factor")
     return settings

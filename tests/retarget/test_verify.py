@@ -173,3 +173,35 @@ def test_a_gesture_too_fast_for_the_servos_passes_as_planned_and_says_so():
     stand = load_verify_clips(("stand",))[0]
     still = verify_clip(robot, rt, replace(stand, fps=stand.fps * 4), sim)
     assert still.figures["stretch"] is None and still.figures["physics"] in ("passed", "failed")
+
+
+def test_a_pose_eased_to_what_weak_shoulders_hold_is_judged_on_the_plan(tmp_path):
+    """A motor-driven test humanoid whose shoulders get 70 % of what holding a T-pose takes: the
+    plan eases the arms down until they hold them, and the row judges the arms of that plan (not
+    of the raw retarget, which met the human's): they fail, saying the plan eased them for the
+    shoulder's torque and that no config change helps."""
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import verify_clip
+    from humotion.sim import scenarios
+    from humotion.sim.holding import holding_torques
+    from humotion.sim.scene import build_sim_robot
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup", motors=True))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    rt, sim = Retargeter(robot), build_sim_robot(robot)
+    tpose = load_verify_clips(("t-pose",))[0]
+    raw = rt(tpose)
+    shoulders = [j for j in sim.joint_names if j.endswith("sho_x")]
+    cols = [sim.joint_names.index(j) for j in shoulders]
+    need = np.abs(holding_torques(sim, sim.model_qpos(raw.motion)[-1:], cols)).min()
+    weak = scenarios.weakened(sim, shoulders, 0.7 * need)
+    row = verify_clip(robot, rt, tpose, weak)
+    (note,) = [n for n in row.notes if n.startswith("the raw retarget failed")]
+    assert "eased" in note and "sho_x needed" in note, note
+    (what, change), = [f for f in row.failures if " arm " in f[0]]
+    assert "as planned" in what and "as retargeted" in what and "sho_x" in what, what
+    assert change.startswith("no config change") and "stronger" in change
+    assert row.figures["arm_deg"] > 15.0

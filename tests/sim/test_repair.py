@@ -84,3 +84,35 @@ def test_slow_down_ramps_back_to_one():
     assert f[17:24].tolist() == [2.0] * 7 and f[:15].tolist() == [1.0] * 15 and f[26:].tolist() == [1.0] * 14
     assert np.all(np.diff(f[14:18]) > 0) and np.all(np.diff(f[23:27]) < 0)
     assert slow_down(5, 10.0, np.zeros(5, bool), 2.0, 0.3).tolist() == [1.0] * 5
+
+
+def test_a_pose_a_joint_cannot_hold_is_eased_and_said(sim):
+    """Arms held out ahead, on shoulders too weak to hold them there: the check fails on the
+    shoulders' torque; the repair lowers the arms until the shoulders hold them with
+    ``hold_fraction`` of their limit, passes, and says which joint it eased and by how much."""
+    from humotion.sim.check import check_qpos
+    from humotion.sim.holding import holding_torques
+    from humotion.sim.settings import default_settings
+
+    q = scenarios.standing_qpos(sim)
+    cols = [sim.joint_names.index(n) for n in ("l_sho_pitch", "r_sho_pitch")]
+    for c, sign in zip(cols, (1.0, -1.0)):
+        q[sim.qpos_adr[c]] = sign * 1.4
+    fps = 30.0
+    plan = np.tile(q, (60, 1))
+    need = np.abs(holding_torques(sim, plan[-1:], cols)[0]).min()
+    weak = scenarios.weakened(sim, ["l_sho_pitch", "r_sho_pitch"], 0.7 * need)
+    motion = weak.robot_motion(plan, fps)
+    r = repair(motion, weak)
+    assert any("sho_pitch torque" in x for x in r.before.reasons), r.before.reasons
+    assert r.repaired and r.after.passed, r.after.reasons
+    eased = r.changes["eased"]
+    assert set(eased) == {"l_sho_pitch", "r_sho_pitch"}
+    fraction = default_settings().repair.hold_fraction
+    q1 = weak.model_qpos(r.motion)
+    held = np.abs(holding_torques(weak, q1, cols)).max(0)
+    assert np.all(held <= fraction * 0.7 * need * 1.05)
+    assert np.abs(q1[-1, weak.qpos_adr[cols]]).max() < 1.4 - 0.1  # the arms came down
+    assert "eased" in r.summary() and "sho_pitch needed" in r.summary()
+    # Judged honestly afterwards: the eased plan is the one checked.
+    assert check_qpos(weak, q1, r.motion.fps).passed
