@@ -10,7 +10,11 @@ ancestor:
   human ancestor), k = robot segment / human segment (median over the clip) when the limb's
   scale is ``auto``, else the configured number;
 * the root (pelvis) moves by the leg ratio (robot leg / human leg), so steps keep their length
-  relative to the robot's legs.
+  relative to the robot's legs;
+* the body above the ankles is carried ahead of the feet by as much as the robot's standing
+  reference pose carries its pelvis ahead of its ankles (:func:`stance_offset`; 0 for a robot
+  that stands with them aligned, as a human does) while the human stands
+  (:func:`standing_weight`; eased out as it steps): its CoM stays over its own feet.
 
 Ground alignment: all targets are shifted vertically so the robot's sole frames sit at z = 0 in
 the frames where the human feet are in contact (median), no fixed offset.
@@ -220,6 +224,53 @@ def frame_from_axes(y: np.ndarray, z: np.ndarray) -> np.ndarray:
     x = _unit(np.cross(y, z))
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=-1)
+
+
+FOOT_JOINTS = ("l_ankle", "l_toe", "r_ankle", "r_toe")  # stay where the human's feet are (the stance offset)
+
+
+def _forward(lateral: np.ndarray) -> np.ndarray:
+    """(T, 3) horizontal unit forward of a body whose left-pointing axis is ``lateral`` (T, 3)."""
+    f = np.cross(lateral, [0.0, 0.0, 1.0])
+    f[:, 2] = 0.0
+    return _unit(f)
+
+
+STILL_SPEED, STEP_SPEED = 0.1, 0.4  # m/s of the pelvis: standing below the first, stepping above the second
+STANCE_EASE_S = 0.5
+
+
+def standing_weight(pelvis: np.ndarray, fps: float) -> np.ndarray:
+    """(T,) 1 where the human stands (pelvis ``pelvis`` (T, 3) slower than STILL_SPEED over the
+    ground), 0 where it steps (faster than STEP_SPEED), eased between over STANCE_EASE_S: the
+    stance offset is a standing robot's; a walking one keeps the human's pelvis over its feet
+    (carried ahead, the trailing leg of the H1's walk reached past full stretch and tilted its
+    pelvis 10 deg)."""
+    T = len(pelvis)
+    if T < 2:
+        return np.ones(T)
+    speed = np.linalg.norm(np.gradient(pelvis[:, :2], axis=0), axis=1) * fps
+    w = np.clip((STEP_SPEED - speed) / (STEP_SPEED - STILL_SPEED), 0.0, 1.0)
+    n = max(1, int(round(STANCE_EASE_S * fps)))
+    kernel = np.ones(n) / n
+    return np.convolve(np.pad(w, (n // 2, n - 1 - n // 2), mode="edge"), kernel, mode="valid")
+
+
+def stance_offset(robot: Robot, zero: dict | None = None) -> float:
+    """How far (m) the robot's standing reference pose carries its pelvis ahead of its ankles
+    (0 without feet): the retarget carries the body that much further ahead of the feet than the
+    human's. A human stands with the pelvis over the ankles and the CoM over the middle of the
+    foot; a robot whose foot reaches far ahead of its ankle (dm_control's CMU humanoid, the H1,
+    the GR1T2: 36-53 mm in their proposed stands) stood that way with its CoM at or behind the
+    heel, and the playback IK bent its neck 29 cm to bring the CoM over the feet.
+    ``zero``: :func:`zero_pose_frames` when already computed."""
+    cfg = robot.config
+    pelvis = cfg.target("pelvis")
+    ankles = [cfg.target(f.ankle) for f in cfg.feet]
+    if pelvis is None or not ankles or any(a is None for a in ankles):
+        return 0.0
+    zero = zero_pose_frames(robot) if zero is None else zero
+    return float(zero[pelvis.frame][0][0] - np.mean([zero[a.frame][0][0] for a in ankles]))
 
 
 def _first_present(p, present, names):
@@ -444,6 +495,13 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             pos[j] = pos[a] + stretch[:, None] * (turn @ offset0)
         else:
             pos[j] = pos[a] + k * bone
+    stance = stance_offset(robot, zero)
+    if stance:
+        ahead = (stance * standing_weight(p[:, J["pelvis"]], fps))[:, None] * _forward(_lateral(p, present, HIPS))
+        for j in pos:
+            if j not in FOOT_JOINTS:
+                pos[j] = pos[j] + ahead
+    scale_info["stance_offset_m"] = stance
 
     if key_joints is not None:
         for arm in ARMS:

@@ -122,3 +122,53 @@ def test_a_slanted_trunk_keeps_its_own_slant_turned_as_the_human_faces(tmp_path,
     turned = Rotation.from_rotvec([0, 0, facing]).apply(slant)
     cos = offset @ turned / (np.linalg.norm(offset) * np.linalg.norm(turned))
     assert np.degrees(np.arccos(min(cos, 1.0))) < 2.0, (offset, turned)
+
+
+def test_the_body_is_carried_ahead_of_the_feet_as_the_reference_stand_carries_it(tmp_path, humo20):
+    """A robot whose standing reference pose carries its pelvis ahead of its ankles (its foot
+    reaches far ahead of the ankle: dm_control's CMU, the H1, the GR1T2) stood as a human does,
+    pelvis over ankles, with its CoM at its heels. The body above the legs is carried ahead of
+    the feet by the reference stand's offset; a robot that stands with them aligned keeps the
+    human's."""
+    from humotion.motion.poses import pose
+    from humotion.retarget.robots import load_robot, robot_config_path
+    from humotion.retarget.targets import stance_offset
+
+    assert abs(stance_offset(humo20)) < 1e-3
+    src = robot_config_path("humo20")
+    text = src.read_text().replace("mjcf: humo20.xml", f"mjcf: {src.parent / 'humo20.xml'}")
+    for side in "lr":  # the ankles as targets, to measure the pelvis against
+        text = text.replace(f"{side}_ankle:    {{frame: {side}_ankle_c, type: site, position_weight: 0.0}}",
+                            f"{side}_ankle:    {{frame: {side}_ankle_c, type: site, position_weight: 0.1}}")
+    (tmp_path / "upright.yaml").write_text(text)
+    (tmp_path / "leaning.yaml").write_text(text.replace(
+        "posture_keyframe: stand\n", "posture_keyframe: stand\nreference_pose: {l_hip_pitch: 0.15, r_hip_pitch: -0.15}\n"))
+    upright, leaning = (load_robot(src.parent / "humo20.xml", tmp_path / f"{n}.yaml") for n in ("upright", "leaning"))
+    offset = stance_offset(leaning)
+    assert abs(offset) > 0.02 and abs(stance_offset(upright)) < 1e-3, offset
+
+    def pelvis_ahead(robot):
+        p = pose("stand")[None].repeat(3, axis=0).astype(np.float64)
+        tg = build_targets(p, np.ones(p.shape[:2], bool), 25.0, robot)
+        at = {f.joint: f.pose[0, 4] for f in tg.frames if f.joint}
+        return at["pelvis"] - 0.5 * (at["l_ankle"] + at["r_ankle"]), tg.scale_info["stance_offset_m"]
+
+    base, zero = pelvis_ahead(upright)
+    moved, told = pelvis_ahead(leaning)
+    assert zero == pytest.approx(0.0, abs=1e-3) and told == pytest.approx(offset)
+    assert moved - base == pytest.approx(offset, abs=2e-3)
+
+
+def test_the_stance_offset_is_a_standing_robots_and_eases_out_as_the_human_steps():
+    """Carried ahead while walking, the H1's trailing leg reached past full stretch and its
+    pelvis tilted 10 deg: the offset holds while the pelvis is still and eases out as it moves."""
+    from humotion.retarget.targets import STEP_SPEED, standing_weight
+
+    fps = 30.0
+    t = np.arange(150) / fps
+    x = np.where(t < 2.0, 0.0, 1.0 * (t - 2.0))  # stands 2 s, then walks at 1 m/s
+    pelvis = np.stack([x, np.zeros_like(x), np.full_like(x, 0.9)], axis=1)
+    w = standing_weight(pelvis, fps)
+    assert np.allclose(w[: int(1.5 * fps)], 1.0) and np.allclose(w[int(2.6 * fps):], 0.0)
+    assert np.all(np.abs(np.diff(w)) <= 1.0 / (0.5 * fps) + 1e-9)  # eased, not switched
+    assert STEP_SPEED < 1.0
