@@ -762,6 +762,7 @@ def _leg_reach(m, d, a: Anatomy) -> float:
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
 
+UNREAL_FORCE = 1000.0  # N m: a motor range this large is a placeholder (robosuite's GR1T2: +-20000), not a motor
 SOFT_RATIO = 2.0  # an MJCF servo's kp under this many times its load's gravity stiffness m g r is replaced
 
 
@@ -804,6 +805,11 @@ def _actuator_lines(servos: dict, soft: dict, loads: dict) -> list[str]:
         lines += [f"# {len(soft)} joints' MJCF servos are too soft to stand (kp under {SOFT_RATIO:g}x the gravity stiffness",
                   f"# m g r of their load: {worst} kp {soft[worst].kp:.4g} against {loads[worst].stiffness:.4g} N m/rad);",
                   "# the check uses these in their place, the MJCF's force limits kept, gains as above."]
+    unreal = {j: sv.force for j, sv in servos.items() if sv.force >= UNREAL_FORCE}
+    if unreal:
+        worst = max(unreal, key=unreal.get)
+        lines += [f"# {len(unreal)} joints' motor ranges are beyond any humanoid's motor ({worst}: {unreal[worst]:.4g} N m):",
+                  "# the torque check compares against them, which checks nothing; put your motors' peak torques in force."]
     merged = stance_servos({**servos, **soft}, loads, armature=armature)
     return [*lines, "actuators:", "  joints:", *(f"    {j}: {entry(sv)}" for j, sv in merged.items())]
 

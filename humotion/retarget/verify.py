@@ -404,6 +404,14 @@ def _judge_torque(row: Row, sim) -> None:
     limits = sim.torque_limits
     missing = [j for j, v in limits.items() if v["limit_nm"] is None]
     row.figures.update(torque_compared=f"{len(limits) - len(missing)}/{len(limits)}", all_torques_compared=not missing)
+    from humotion.retarget.propose import UNREAL_FORCE
+
+    unreal = {j: v["limit_nm"] for j, v in limits.items() if v["limit_nm"] is not None and v["limit_nm"] >= UNREAL_FORCE}
+    if unreal and row.clip == CLIPS[0]:  # said once, on the first clip: it holds for every clip
+        worst = max(unreal, key=unreal.get)
+        row.notes.append(f"torque compared on {len(unreal)} joints against limits beyond any humanoid's motor ({worst}: "
+                         f"{unreal[worst]:.4g} N m, {limits[worst]['source']}): the check passes them whatever they carry; "
+                         "put your motors' peak torques in actuators.joints.*.force")
     if missing:
         row.failures.append((
             (f"torque not compared on {len(missing)} joints ({', '.join(missing[:4])}"

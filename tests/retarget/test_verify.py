@@ -205,3 +205,19 @@ def test_a_pose_eased_to_what_weak_shoulders_hold_is_judged_on_the_plan(tmp_path
     assert "as planned" in what and "as retargeted" in what and "sho_x" in what, what
     assert change.startswith("no config change") and "stronger" in change
     assert row.figures["arm_deg"] > 15.0
+
+
+def test_motor_ranges_beyond_any_motor_are_said_to_check_nothing(tmp_path):
+    """robosuite's GR1T2 gives its motors +-20000 N m: the torque check read 0.00 of the limits,
+    a pass for nothing. The proposal and `--verify` say the limits check nothing."""
+    from humotion.retarget.propose import UNREAL_FORCE
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml("zup", motors=True).replace('gear="50"', 'gear="20000"'))
+    text = propose_config(xml)
+    assert "beyond any humanoid's motor" in text and "checks nothing" in text
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(text)
+    (stand,) = verify_robot(load_robot(xml, cfg), clips=("stand",))
+    (note,) = [n for n in stand.notes if "beyond any humanoid's motor" in n]
+    assert f"{20000:.4g} N m" in note and UNREAL_FORCE < 20000
