@@ -238,6 +238,7 @@ def _forward(lateral: np.ndarray) -> np.ndarray:
 
 STILL_SPEED, STEP_SPEED = 0.1, 0.4  # m/s of the pelvis: standing below the first, stepping above the second
 STANCE_EASE_S = 0.5
+STANCE_MIN_M = 0.002  # less is where the config put the frames, not a stance: the bundled robots' 0.0-0.3 mm
 
 
 def standing_weight(pelvis: np.ndarray, fps: float) -> np.ndarray:
@@ -270,7 +271,8 @@ def stance_offset(robot: Robot, zero: dict | None = None) -> float:
     if pelvis is None or not ankles or any(a is None for a in ankles):
         return 0.0
     zero = zero_pose_frames(robot) if zero is None else zero
-    return float(zero[pelvis.frame][0][0] - np.mean([zero[a.frame][0][0] for a in ankles]))
+    ahead = float(zero[pelvis.frame][0][0] - np.mean([zero[a.frame][0][0] for a in ankles]))
+    return ahead if abs(ahead) >= STANCE_MIN_M else 0.0
 
 
 def _first_present(p, present, names):

@@ -134,7 +134,7 @@ def test_the_body_is_carried_ahead_of_the_feet_as_the_reference_stand_carries_it
     from humotion.retarget.robots import load_robot, robot_config_path
     from humotion.retarget.targets import stance_offset
 
-    assert abs(stance_offset(humo20)) < 1e-3
+    assert stance_offset(humo20) == 0.0
     src = robot_config_path("humo20")
     text = src.read_text().replace("mjcf: humo20.xml", f"mjcf: {src.parent / 'humo20.xml'}")
     for side in "lr":  # the ankles as targets, to measure the pelvis against
