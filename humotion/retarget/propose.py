@@ -556,6 +556,15 @@ def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]
     can = bodies(apart) - bodies(touching)  # no geom of the two touching at rest
     plan = [("l_leg", "r_leg"), ("l_arm", "trunk"), ("r_arm", "trunk"), ("l_arm", "r_arm")]
     pairs = [(b1, b2) for ga, gb in plan for b1 in groups[ga] for b2 in groups[gb] if tuple(sorted((b1, b2))) in can]
+    # Within an arm too: a thumb into its own fingers (dm_control's CMU, hands on hips), a hand
+    # into its own upper arm; parent and child, and what touches at rest, are left out by
+    # ``can``. The chain from the shoulder to the arm's end joint and the first body of each
+    # branch off it (a finger's, a thumb's) only: every segment of the G1's Dex3 fingers added 156
+    # pairs and cost a third of its speed.
+    for lim in anatomy.arms.values():
+        chain = _path(m, lim.end[0], lim.root)
+        core = chain + [c for b in chain for c in kids[b] if c not in chain]
+        pairs += [(b1, b2) for i, b1 in enumerate(core) for b2 in core[i + 1:] if tuple(sorted((b1, b2))) in can]
     # One entry per (limb-body, group) keeps the YAML short and the pair set exact.
     merged: dict[tuple[int, str], list[int]] = {}
     for b1, b2 in pairs:

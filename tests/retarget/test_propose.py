@@ -88,6 +88,19 @@ def test_collision_pairs_skip_bodies_touching_at_rest(tmp_path):
     assert frozenset(("lhumerus", "spine")) not in pairs
 
 
+def test_an_arm_is_paired_with_itself_past_its_next_joint(tmp_path):
+    """dm_control's CMU put its thumb into its own fingers on hands-on-hips, a pair the proposal
+    never had (it paired limbs only with other limbs and the trunk). Within an arm, bodies that
+    are not parent and child and do not touch at rest are paired too."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml(arms="g1"))
+    raw = yaml.safe_load(propose_config(xml))
+    pairs = {frozenset((a, b)) for x, y in raw["collision_pairs"] for a in x for b in y}
+    assert frozenset(("lscapula", "lpalm")) in pairs and frozenset(("lhumerus", "lpalm")) in pairs
+    assert frozenset(("rscapula", "rwrist")) in pairs
+    assert frozenset(("lhumerus", "lradius")) not in pairs and frozenset(("lwrist", "lpalm")) not in pairs  # parent, child
+
+
 def test_anatomy_finds_limbs_by_structure_not_names(tmp_path):
     m = mujoco.MjModel.from_xml_string(humanoid_xml(names="plain"))
     a = find_anatomy(m)
