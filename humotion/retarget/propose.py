@@ -771,7 +771,6 @@ def _leg_reach(m, d, a: Anatomy) -> float:
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
 
-UNREAL_FORCE = 1000.0  # N m: a motor range this large is a placeholder (robosuite's GR1T2: +-20000), not a motor
 SOFT_RATIO = 2.0  # an MJCF servo's kp under this many times its load's gravity stiffness m g r is replaced
 
 
@@ -797,7 +796,7 @@ def _actuator_lines(servos: dict, soft: dict, loads: dict) -> list[str]:
     from the mass (:func:`humotion.sim.actuators.default_servos`), and for the joints whose MJCF
     servo is too soft (``soft``, :func:`_soft_servos`: force kept); kp and damping from what the
     joint carries standing (:func:`humotion.sim.actuators.stance_servos`)."""
-    from humotion.sim.actuators import stance_servos
+    from humotion.sim.actuators import UNREAL_FORCE, stance_servos
     from humotion.sim.settings import default_settings
 
     if not servos and not soft:

@@ -40,7 +40,7 @@ import numpy as np
 
 from humotion.motion.canonical import CANONICAL_INDEX
 from humotion.motion.rotations import matrix_from_quat
-from humotion.retarget.robots import Robot, frame_type_of
+from humotion.retarget.robots import Robot, body_of, frame_type_of
 
 VERIFY_DIR = Path(__file__).resolve().parents[1] / "assets" / "verify"
 CLIPS = ("stand", "t-pose", "arms-up", "bow", "walk")
@@ -256,8 +256,10 @@ class Planned:
         """(what moved the pose, what to change) for a figure the plan made fail; of the eased
         joints, one that moves robot ``frame`` (the failing limb's end) is named first."""
         if self.eased:
+            from humotion.sim.repair import most_eased
+
             on_limb = [j for j in self.eased if robot is not None and frame is not None and _moves(robot, j, frame)]
-            j = max(on_limb or self.eased, key=lambda k: self.eased[k]["needed_nm"] / self.eased[k]["limit_nm"])
+            j = most_eased(self.eased, on_limb)
             e = self.eased[j]
             return (f"the plan eased the pose to what {j}'s {e['limit_nm']:.3g} N m holds (it needed {e['needed_nm']:.3g})",
                     f"no config change: give the MJCF a stronger {j} motor, or ask for less of the gesture")
@@ -276,8 +278,7 @@ class Planned:
 def _moves(robot: Robot, joint: str, frame: str) -> bool:
     """Whether ``joint`` of ``robot`` lies on the path from the root to its frame ``frame``."""
     m = robot.model
-    kind = frame_type_of(m, frame, None)
-    b = int(m.site_bodyid[m.site(frame).id]) if kind == "site" else int(m.body(frame).id)
+    b = body_of(m, frame, None)
     body = int(m.jnt_bodyid[m.joint(joint).id])
     while b > 0 and b != body:
         b = int(m.body_parentid[b])
@@ -404,7 +405,7 @@ def _judge_torque(row: Row, sim) -> None:
     limits = sim.torque_limits
     missing = [j for j, v in limits.items() if v["limit_nm"] is None]
     row.figures.update(torque_compared=f"{len(limits) - len(missing)}/{len(limits)}", all_torques_compared=not missing)
-    from humotion.retarget.propose import UNREAL_FORCE
+    from humotion.sim.actuators import UNREAL_FORCE
 
     unreal = {j: v["limit_nm"] for j, v in limits.items() if v["limit_nm"] is not None and v["limit_nm"] >= UNREAL_FORCE}
     if unreal and row.clip == CLIPS[0]:  # said once, on the first clip: it holds for every clip

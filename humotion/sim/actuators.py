@@ -27,6 +27,7 @@ import numpy as np
 from humotion.errors import ConfigError
 
 _DRIVEN = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+UNREAL_FORCE = 1000.0  # N m: a motor range this large is a placeholder (robosuite's GR1T2: +-20000), not a motor
 _TRUE = mujoco.mjtLimited.mjLIMITED_TRUE
 _AUTO = mujoco.mjtLimited.mjLIMITED_AUTO
 

@@ -98,9 +98,17 @@ def _has(reasons, *prefixes) -> bool:
     return any(r.startswith(prefixes) for r in reasons)
 
 
+def most_eased(eased: dict, among=None) -> str:
+    """The joint of :func:`rebalance`'s ``eased`` figures whose pose needed the most of its limit
+    (of the joints ``among``, where any of them was eased)."""
+    names = [j for j in (among or ()) if j in eased] or list(eased)
+    return max(names, key=lambda k: eased[k]["needed_nm"] / eased[k]["limit_nm"])
+
+
 def eased_text(eased: dict) -> str:
     """One line for :func:`rebalance`'s ``eased`` figures: which joint's pose was eased, and how."""
-    j, e = max(eased.items(), key=lambda kv: kv[1]["needed_nm"] / kv[1]["limit_nm"])
+    j = most_eased(eased)
+    e = eased[j]
     more = f" ({len(eased) - 1} more joint(s) eased)" if len(eased) > 1 else ""
     return (f"eased {e['frames']} frames the robot cannot hold: {j} needed {e['needed_nm']:.3g} N m of its "
             f"{e['limit_nm']:.3g} N m, now {e['holds_nm']:.3g}{more}")

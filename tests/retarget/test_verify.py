@@ -210,7 +210,7 @@ def test_a_pose_eased_to_what_weak_shoulders_hold_is_judged_on_the_plan(tmp_path
 def test_motor_ranges_beyond_any_motor_are_said_to_check_nothing(tmp_path):
     """robosuite's GR1T2 gives its motors +-20000 N m: the torque check read 0.00 of the limits,
     a pass for nothing. The proposal and `--verify` say the limits check nothing."""
-    from humotion.retarget.propose import UNREAL_FORCE
+    from humotion.sim.actuators import UNREAL_FORCE
 
     xml = tmp_path / "bot.xml"
     xml.write_text(humanoid_xml("zup", motors=True).replace('gear="50"', 'gear="20000"'))
