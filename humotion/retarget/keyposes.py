@@ -33,11 +33,14 @@ import numpy as np
 from humotion.motion.canonical import CANONICAL_INDEX
 from humotion.retarget.robots import body_of
 
-SEED_ITERATIONS = 40
+SEED_ITERATIONS = 80  # most seeds settle in far fewer (CONVERGED)
 SEED_DT = 0.2
 # Levenberg-Marquardt damping of the static solves: the tracking IK's 1e-3 lets a near-singular
 # arm (straight elbow, wrist at a range end) swing back and forth by a radian per solve.
 SEED_DAMPING = 0.01
+# The largest hinge change of one step (rad): halved after a step that raised the objective
+# (taken back), grown 1.5x after one that lowered it; below MIN the seed has settled.
+SEED_STEP_MAX, SEED_STEP_MIN = 0.5, 1e-3
 SEED_HALVINGS = 4  # a step that ends in self-collision is halved up to this many times
 CONVERGED = 1e-4  # relative residual improvement per solve below which a seed has settled
 # Solutions whose residual is this close to the best reach the key equally well (a hand 1 cm
@@ -214,13 +217,22 @@ class KeyPoseSolver:
         ik.centre_task.target = None  # the centre of those feet
         tasks = ik.tasks(task)
         limits = ik.base_limits + ([ik._support] if ik.options.playback else [])
-        residual = np.inf
+        residual, reach, objective = np.inf, SEED_STEP_MAX, _objective(conf, tasks)
+        hinges = slice(6, None) if ik.robot.has_free_joint else slice(None)
         for it in range(SEED_ITERATIONS):
+            q0 = conf.q.copy()
             try:
                 v = mink.solve_ik(conf, tasks, SEED_DT, "daqp", damping=SEED_DAMPING, limits=limits)
             except mink.NoSolutionFound:
                 break
-            q0 = conf.q.copy()
+            # A full Gauss-Newton step from far off the key (an arm from overhead to the hips;
+            # the H1's bent zero-pose elbows; its 1-DoF ankles that cannot put the soles both
+            # flat and where a narrower human stood) overshoots: uncapped, the H1's residual
+            # went 148 -> 881 -> 10743 with its soles 20 cm off. No joint turns more than
+            # ``reach`` a step; a step that raises the objective is taken back, ``reach`` halved.
+            largest = float(np.abs(v[hinges]).max(initial=0.0)) * SEED_DT
+            if largest > reach:
+                v = v * (reach / largest)
             conf.integrate_inplace(v, SEED_DT)
             for _ in range(SEED_HALVINGS):
                 # A long step crosses a configured pair's gap its linearised limit did not see
@@ -231,6 +243,14 @@ class KeyPoseSolver:
                 conf.update(q0)
                 v = v * 0.5
                 conf.integrate_inplace(v, SEED_DT)
+            stepped = _objective(conf, tasks)
+            if stepped > objective:
+                conf.update(q0)
+                reach *= 0.5
+                if reach < SEED_STEP_MIN:
+                    break
+                continue
+            objective, reach = stepped, min(reach * 1.5, SEED_STEP_MAX)
             _, err, _ = task.compute_qp_residual(conf)
             previous, residual = residual, float(err @ err)
             if it > 2 and previous - residual < CONVERGED * previous:
@@ -382,6 +402,18 @@ class KeyPoseSolver:
         if self.ik.robot.has_free_joint:
             q[:7] = self.ik.initial_q(_one_frame(targets, t))[:7]
         return q
+
+
+def _objective(conf, tasks: list) -> float:
+    """The summed squared weighted residual of ``tasks`` at ``conf`` (what each solve lowers)."""
+    total = 0.0
+    for task in tasks:
+        if hasattr(task, "compute_qp_residual"):
+            _, err, _ = task.compute_qp_residual(conf)
+        else:
+            err = task.cost * task.compute_error(conf)
+        total += float(err @ err)
+    return total
 
 
 def _left_out(joint: str, given: np.ndarray) -> bool:

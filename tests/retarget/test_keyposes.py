@@ -1,5 +1,6 @@
-"""Key poses: mirrored arms by forward kinematics, the reference between keys, and an
-arms-up -> stand -> arms-up motion that never leaves a shoulder at its limit."""
+"""Key poses: mirrored arms by forward kinematics, the reference between keys, a static solve
+from a seed far off its key, and an arms-up -> stand -> arms-up motion that comes back to the
+stand's own shoulder branch."""
 
 import mujoco
 import numpy as np
@@ -13,7 +14,7 @@ from humotion.retarget.keyposes import (KeyPoses, mirror_map, reference_com, ref
                                         _mirror_name)
 from humotion.retarget.retarget import Retargeter
 from humotion.retarget.robots import frame_type_of, load_robot
-from humotion.retarget.targets import frame_pose
+from humotion.retarget.targets import build_targets, frame_pose
 
 
 def test_mirror_names():
@@ -57,6 +58,20 @@ def test_reference_eases_between_key_solutions():
     assert ref[1, 1] < 0.1 * 2.0  # at rest at the key
 
 
+@pytest.mark.parametrize("name,seed,key", [("g1", "bow", "hands-on-hips"), ("humo20", "stand", "arms-up")])
+def test_a_key_far_from_its_seed_is_reached_not_overshot(name, seed, key):
+    """From a bow to hands on hips the full Gauss-Newton steps overshot and ended with a
+    residual 12,700x the one from the key's own library solution (arms up from a stand: 1,000x);
+    capped steps reach the key from either."""
+    robot = load_robot(name)
+    ks = Retargeter(robot, IkOptions(playback=True, path_only=True)).key_solver
+    p = pose(key)[None].astype(np.float64)
+    targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, robot)
+    near = ks.solve_from(targets, 0, ks.library_solution(key))[1]
+    far = ks.solve_from(targets, 0, ks.library_solution(seed))[1]
+    assert far <= 10 * near + 1e-3, (far, near)
+
+
 def test_the_com_path_eases_from_one_key_solutions_com_to_the_next():
     """A free body of one mass: its CoM is its position; two keys 0.3 m apart in x."""
     model = mujoco.MjModel.from_xml_string(
@@ -70,7 +85,7 @@ def test_the_com_path_eases_from_one_key_solutions_com_to_the_next():
     assert np.linalg.norm(com[1]) < 0.1 * 0.3  # at rest at the key
 
 
-def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
+def test_arms_up_stand_arms_up_comes_back_to_the_stands_own_branch():
     robot = load_robot("humo20")
     fps = 25.0
     up, stand = pose("arms-up").astype(np.float64), pose("stand").astype(np.float64)
@@ -89,10 +104,11 @@ def test_arms_up_stand_arms_up_never_leaves_a_shoulder_at_its_limit():
         q = r.motion.qpos[f]
         np.testing.assert_allclose(q[7:], r.keys.qpos[k, 7:], atol=0.1)
         if key_poses[k] is stand:
+            # Back on the stand's own branch: the shoulders as the first stand has them (after
+            # an arm over the top, the far branch had pitch near +-pi and the roll flipped).
             for j in shoulders:
-                lo, hi = m.jnt_range[j]
-                v = q[m.jnt_qposadr[j]]
-                assert lo + 0.05 < v < hi - 0.05, (m.joint(j).name, v, lo, hi)
+                a = m.jnt_qposadr[j]
+                assert abs(q[a] - r.keys.qpos[0, a]) < 0.1, (m.joint(j).name, q[a], r.keys.qpos[0, a])
     assert np.abs(r.motion.qpos[-1, 7:] - r.keys.qpos[-1, 7:]).max() <= 0.1
 
 
