@@ -615,7 +615,7 @@ def propose_config(mjcf) -> str:
     canon = {"arms": ("shoulder", "elbow", "wrist"), "legs": ("hip", "knee", "ankle")}
     for kind, limbs in (("arms", a.arms), ("legs", a.legs)):
         for side, lim in limbs.items():
-            centres = _limb_centres(m, d, zero, lim, hand=kind == "arms")
+            centres = _limb_centres(m, d, zero, lim, hand=kind == "arms", left=fr.left)
             for part, name in zip(("top", "middle", "end"), canon[kind]):
                 add(f"{side}_{name}", getattr(lim, part)[0], centres[part], _weights(part) if kind == "arms" or part != "end"
                     else "position_weight: 0.0")
@@ -766,7 +766,7 @@ def _leg_reach(m, d, a: Anatomy) -> float:
     zero = _standing_data(m, a, zero=True)
 
     def reach(leg):
-        hip, knee, ankle = (_limb_centres(m, d, zero, leg, hand=False)[k] for k in ("top", "middle", "end"))
+        hip, knee, ankle = (_limb_centres(m, d, zero, leg, hand=False, left=a.frame.left)[k] for k in ("top", "middle", "end"))
         return np.linalg.norm(ankle - hip) / (np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
@@ -841,7 +841,14 @@ def _toward(m, d, lim: Limb, body: int) -> np.ndarray:
     return d.xpos[path[-2]].copy() if len(path) > 1 and path[-1] == body else lim.tip
 
 
-def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
+def _limb_centres(m, d, zero, lim: Limb, hand: bool, left: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """:func:`_limb_points`; a leg's hip (``left``: the model's left direction) then straight
+    above its ankle across the body in the pose of ``d`` (:func:`_over_the_ankle`)."""
+    out = _limb_points(m, d, zero, lim, hand)
+    return out if hand or left is None else _over_the_ankle(out, left)
+
+
+def _limb_points(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     """part ("top", "middle", "end") -> (3,) the limb's target point in the pose of ``d``: joint
     centres (:func:`_joint_centre`), the hand's tip for an arm's end (``hand``), and the top
     (shoulder, hip) on its hinge's axis where that axis passes nearest the middle joint's centre
@@ -862,7 +869,8 @@ def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     mid0 = zero.xpos[mid] + zero.xmat[mid].reshape(3, 3) @ _local(d, mid, out["middle"])
     p, axis = zero.xanchor[hinges[0]], zero.xaxis[hinges[0]]
     if abs((mid0 - p) @ axis) > 0.5 * np.linalg.norm(mid0 - p):
-        return out  # a twist along the limb (a shoulder yaw): its axis is the limb's line
+        # a twist along the limb (a shoulder yaw): its axis is the limb's line
+        return out
     twist = _twist_axis(m, zero, top, mid, mid0) if hand else None
     if twist is not None:
         # An arm's line is its twist hinge's axis (the H1's and G1's shoulder yaw): the
@@ -873,6 +881,18 @@ def _limb_centres(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     else:
         top0 = p + ((mid0 - p) @ axis) * axis
     out["top"] = d.xpos[top] + d.xmat[top].reshape(3, 3) @ _local(zero, top, top0)
+    return out
+
+
+def _over_the_ankle(centres: dict[str, np.ndarray], left: np.ndarray) -> dict[str, np.ndarray]:
+    """``centres`` with the hip ("top") moved across the body (along ``left``) to straight above
+    the ankle ("end"): the targets hang the human's leg from the hip target, and the human
+    stands with the ankles under the hips. The H1's hip roll joint is 115 mm inboard of the
+    pitch joint its thigh hangs from: its knee and sole targets came 115 mm inside its feet,
+    which its 1-DoF ankles cannot reach flat (its static key solves diverged from its stand)."""
+    left = np.asarray(left, float) / np.linalg.norm(left)
+    out = dict(centres)
+    out["top"] = centres["top"] + float((centres["end"] - centres["top"]) @ left) * left
     return out
 
 

@@ -24,7 +24,7 @@ TILT_DEG = 8.0
 
 
 def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, scale=1.0, feet="box",
-                 horn=0.0, servo_speed=None, roll_link=False, bracket=0.0, arms="t") -> str:
+                 horn=0.0, servo_speed=None, roll_link=False, bracket=0.0, arms="t", hip_link=0.0) -> str:
     """A small humanoid MJCF: capsule limbs, box feet (toes ahead of the ankle), a sphere head.
 
     ``axes`` picks the model frame (AXES), ``splay`` (rad) spreads the legs sideways in the zero
@@ -41,7 +41,9 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
     arm) and below it a roll link whose origin and servo box sit that far forward of the arm's line;
     ``arms`` "t" (T-posed) or "g1" (as the Unitree G1's: hanging, a pitch link turned 16 deg
     about x, a roll link turned back, a yaw (twist) link 10 cm down the upper arm, the elbow
-    bent 90 deg forward, wrist roll and pitch links and a long hand).
+    bent 90 deg forward, wrist roll and pitch links and a long hand); ``hip_link`` (m) puts each
+    hip's roll hinge on a link of its own and the pitch hinge and thigh that far outboard of it
+    (as on the Unitree H1, 115 mm).
     """
     M = AXES[axes]
     count = iter(range(1000))
@@ -88,8 +90,13 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
     def leg(s, side):
         dy = 0.6 * np.sin(splay) * side
         dz = 0.6 * np.cos(splay) - 0.6
-        return (f'<body name="{nm(s + "femur")}" pos="{v(0, 0.1 * side, -0.1)}">'
-                f'{hinge(s + "hip_x", (1, 0, 0))}{hinge(s + "hip_y", (0, 1, 0))}'
+        hips = (f'<body name="{nm(s + "femur")}" pos="{v(0, 0.1 * side, -0.1)}">'
+                f'{hinge(s + "hip_x", (1, 0, 0))}{hinge(s + "hip_y", (0, 1, 0))}')
+        if hip_link:
+            hips = (f'<body name="{nm(s + "pelvisroll")}" pos="{v(0, 0.1 * side, -0.1)}">{hinge(s + "hip_x", (1, 0, 0))}'
+                    f'{sphere((0, 0, 0), 0.03)}<body name="{nm(s + "femur")}" pos="{v(0, hip_link * side, 0)}">'
+                    f'{hinge(s + "hip_y", (0, 1, 0))}')
+        return (hips +
                 f'{capsule((0, 0, 0), (0, dy * 0.5, -0.3 - dz * 0.5), 0.05)}'
                 f'<body name="{nm(s + "tibia")}" pos="{v(0, dy * 0.5, -0.3 - dz * 0.5)}">{hinge(s + "knee", (0, 1, 0))}'
                 f'{capsule((0, 0, 0), (0, dy * 0.5, -0.3 - dz * 0.5), 0.04)}'
@@ -97,7 +104,7 @@ def humanoid_xml(axes="zup", splay=0.0, motors=False, names="bones", free=True, 
                 + (f'<inertial pos="0 0 0" mass="0.1" diaginertia="1e-4 1e-4 1e-4"/>{hinge(s + "ankle_y", (0, 1, 0))}'
                    f'<body name="{nm(s + "roll")}">{hinge(s + "ankle_x", (1, 0, 0))}{foot(s)}</body>' if roll_link else
                    f'{hinge(s + "ankle_y", (0, 1, 0))}{hinge(s + "ankle_x", (1, 0, 0))}{foot(s)}')
-                + '</body></body></body>')
+                + '</body></body></body>' + ('</body>' if hip_link else ''))
 
     def g1_arm(s, side):
         tilt = _quat(M, (0.28 * side, 0, 0))

@@ -69,6 +69,26 @@ def test_splayed_zero_pose_gets_a_standing_reference_pose(tmp_path):
     assert np.allclose(spec_model.key("humotion_reference").qpos, robot.reference_qpos)
 
 
+@pytest.mark.parametrize("axes", ["zup", "yup"])
+def test_a_thigh_hung_outboard_of_its_hip_roll_gets_its_hip_over_the_ankle(tmp_path, axes):
+    """As on the Unitree H1 (its thighs hang from pitch joints 115 mm outboard of the roll
+    joints): the hip target sits over the ankle, so a human's stand asks for the robot's own
+    stance width; at the roll joint, the sole targets came 60 mm inside each foot."""
+    from humotion.motion.poses import pose
+    from humotion.retarget.targets import build_targets
+
+    xml, cfg, _ = _propose(tmp_path, axes=axes, hip_link=0.06)
+    robot = load_robot(xml, cfg)
+    d = _world(robot)
+    for s in "lr":
+        assert abs(d.site(f"hm_{s}_hip").xpos[1] - d.site(f"hm_{s}_ankle").xpos[1]) < 0.005
+    p = pose("stand")[None].astype(np.float64)
+    targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, robot)
+    width = [f.pose[0, 5] for f in targets.frames if f.name in ("hm_l_sole", "hm_r_sole")]
+    stands = d.site("hm_l_sole").xpos[1] - d.site("hm_r_sole").xpos[1]
+    assert abs((width[0] - width[1]) - stands) < 0.01, (width, stands)
+
+
 def test_collision_pairs_skip_bodies_touching_at_rest(tmp_path):
     xml, cfg, text = _propose(tmp_path)
     raw = yaml.safe_load(text)
