@@ -46,6 +46,9 @@ VERIFY_DIR = Path(__file__).resolve().parents[1] / "assets" / "verify"
 CLIPS = ("stand", "t-pose", "arms-up", "bow", "walk")
 UPRIGHT_DEG = 10.0
 ARM_DEG = 15.0
+# An arm whose best static pose is within this of the retarget's is as near as its ranges allow.
+REACH_TOLERANCE_DEG = 5.0
+AT_LIMIT_RAD = 0.02
 COVERAGE_MIN = 0.8
 FOOT_HEIGHT_MM = 20.0
 ARMS = {"l": ("l_shoulder", "l_wrist"), "r": ("r_shoulder", "r_wrist")}
@@ -120,9 +123,10 @@ def trunk_tilt(robot: Robot, qpos: np.ndarray, targets) -> tuple[np.ndarray, np.
     return _angle_deg(robot_axis, human_axis), _angle_deg(human_axis, np.tile(z, (len(human_axis), 1)))
 
 
-def arm_error(robot: Robot, qpos: np.ndarray, targets) -> dict[str, np.ndarray | None]:
-    """side -> (T,) degrees between the robot's shoulder -> wrist direction and the human's;
-    None where the config maps no shoulder and wrist on that side."""
+def arm_error(robot: Robot, qpos: np.ndarray, human: np.ndarray) -> dict[str, np.ndarray | None]:
+    """side -> (T,) degrees between the robot's shoulder -> wrist direction in ``qpos`` (T, nq)
+    and the human's in ``human`` (T, 21, 3); None where the config maps no shoulder and wrist on
+    that side."""
     out: dict[str, np.ndarray | None] = {}
     for side, (a, b) in ARMS.items():
         ta, tb = robot.config.target(a), robot.config.target(b)
@@ -131,8 +135,7 @@ def arm_error(robot: Robot, qpos: np.ndarray, targets) -> dict[str, np.ndarray |
             continue
         pa, _ = _frame_rotations(robot, qpos, ta.frame, ta.frame_type)
         pb, _ = _frame_rotations(robot, qpos, tb.frame, tb.frame_type)
-        h = targets.human
-        out[side] = _angle_deg(pb - pa, h[:, CANONICAL_INDEX[b]] - h[:, CANONICAL_INDEX[a]])
+        out[side] = _angle_deg(pb - pa, human[:, CANONICAL_INDEX[b]] - human[:, CANONICAL_INDEX[a]])
     return out
 
 
@@ -213,7 +216,7 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     qpos = res.motion.qpos if moved is None else at_asked_frames(planned.motion, sim, len(res.motion.qpos), motion.fps)
     _judge_upright(row, robot, res.motion.qpos, res.targets, motion.fps, qpos, moved)
     _judge_feet(row, metrics)
-    _judge_arms(row, robot, res.motion.qpos, res.targets, qpos, moved)
+    _judge_arms(row, robot, res.motion.qpos, res.targets, qpos, moved, getattr(retargeter, "key_solver", None))
     _judge_self_collision(row, robot, metrics)
     _judge_torque(row, sim)
     _judge_physics(row, val, soles, motors, sim, planned)
@@ -349,14 +352,16 @@ def _judge_feet(row: Row, metrics: dict) -> None:
 
 
 def _judge_arms(row: Row, robot: Robot, raw: np.ndarray, targets, planned: np.ndarray,
-                moved: Planned | None) -> None:
-    """Arms of the plan ``planned`` (T, nq), the retarget ``raw`` where no repair ``moved`` it."""
-    arms = {s: v for s, v in arm_error(robot, planned, targets).items() if v is not None}
+                moved: Planned | None, key_solver=None) -> None:
+    """Arms of the plan ``planned`` (T, nq), the retarget ``raw`` where no repair ``moved`` it. An
+    arm off the human's as far as its best static pose (``key_solver``'s) is out of the MJCF's
+    joint ranges, and the row says so instead of pointing at the frames."""
+    arms = {s: v for s, v in arm_error(robot, planned, targets.human).items() if v is not None}
     worst = max(arms, key=lambda s: arms[s].max(), default=None)
     row.figures["arm_deg"] = None if worst is None else float(arms[worst].max())
     retargeted = None
     if moved is not None and worst is not None and arms[worst].max() > ARM_DEG:
-        retargeted = float(arm_error(robot, raw, targets)[worst].max())
+        retargeted = float(arm_error(robot, raw, targets.human)[worst].max())
     if worst is None:
         row.failures.append(("no arm mapped (shoulder and wrist)",
                              "map targets.l_shoulder / l_wrist and r_shoulder / r_wrist"))
@@ -365,10 +370,41 @@ def _judge_arms(row: Row, robot: Robot, raw: np.ndarray, targets, planned: np.nd
         row.failures.append((f"{worst} arm {arms[worst].max():.0f} deg off the human's as planned "
                              f"({retargeted:.0f} as retargeted): {why}", change))
     elif arms[worst].max() > ARM_DEG:
-        row.failures.append((
-            f"{worst} arm {arms[worst].max():.0f} deg off the human's",
-            (f"check targets.{worst}_shoulder / {worst}_wrist frames (left and right swapped? then `frame:` "
-            "faces backwards) and the arm joints' ranges")))
+        t = int(np.argmax(arms[worst]))
+        stops = [] if key_solver is None else arm_stops(robot, key_solver, planned[t], worst)
+        nearest = None if not stops else reachable_arm_deg(robot, key_solver, targets, t, worst)
+        if nearest is not None and nearest >= arms[worst][t] - REACH_TOLERANCE_DEG:
+            row.failures.append((
+                f"{worst} arm {arms[worst].max():.0f} deg off the human's: out of the arm's reach ("
+                + ", ".join(f"{j} at its {v:+.2f} rad limit" for j, v in stops)
+                + f" at frame {t}; a static solve of that frame from every seed comes no nearer: {nearest:.0f} deg)",
+                "no config change: the MJCF's joint ranges stop the arm there; widen them if the real robot "
+                "reaches further"))
+        else:
+            row.failures.append((
+                f"{worst} arm {arms[worst].max():.0f} deg off the human's",
+                (f"check targets.{worst}_shoulder / {worst}_wrist frames (left and right swapped? then `frame:` "
+                 "faces backwards) and the arm joints' ranges")))
+
+
+def reachable_arm_deg(robot: Robot, key_solver, targets, t: int, side: str) -> float:
+    """Degrees between the human's ``side`` shoulder -> wrist direction at frame ``t`` of
+    ``targets`` and the robot's in the best static IK solution of that frame from every seed of
+    ``key_solver`` (a :class:`humotion.retarget.keyposes.KeyPoseSolver`)."""
+    keys = key_solver.solve(targets, np.array([t]), human=targets.human)
+    return float(arm_error(robot, keys.qpos, targets.human[t:t + 1])[side][0])
+
+
+def arm_stops(robot: Robot, key_solver, q: np.ndarray, side: str) -> list[tuple[str, float]]:
+    """[(joint, value)] of the ``side`` arm's hinges (``key_solver.arms``) within
+    :data:`AT_LIMIT_RAD` of a range end in ``q`` (nq,)."""
+    m, arm = robot.model, set(key_solver.arms.get(side, np.zeros(0, int)).tolist())
+    out = []
+    for j in range(m.njnt):
+        adr = int(m.jnt_qposadr[j])
+        if adr in arm and m.jnt_limited[j] and min(q[adr] - m.jnt_range[j][0], m.jnt_range[j][1] - q[adr]) < AT_LIMIT_RAD:
+            out.append((m.joint(j).name, float(q[adr])))
+    return out
 
 
 def configured_pair(robot: Robot, a: str, b: str) -> bool:

@@ -221,3 +221,22 @@ def test_motor_ranges_beyond_any_motor_are_said_to_check_nothing(tmp_path):
     (stand,) = verify_robot(load_robot(xml, cfg), clips=("stand",))
     (note,) = [n for n in stand.notes if "beyond any humanoid's motor" in n]
     assert f"{20000:.4g} N m" in note and UNREAL_FORCE < 20000
+
+
+def test_an_arm_its_joint_ranges_stop_short_of_the_clip_is_out_of_reach(tmp_path):
+    """T-posed shoulders that lower the arms but cannot raise them above the horizontal: arms up
+    stops about 30 deg short of the human's (the elbows bend up as far as they reach). The row
+    fails, names the shoulder at its range end and says no config change helps (not "check the
+    frames")."""
+    import re
+
+    text = re.sub(r'(name="lsho_x" axis="[^"]*") range="-2 2"', r'\1 range="-2 0"', humanoid_xml("zup"))
+    xml = tmp_path / "bot.xml"
+    xml.write_text(re.sub(r'(name="rsho_x" axis="[^"]*") range="-2 2"', r'\1 range="0 2"', text))
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    (up,) = verify_robot(load_robot(xml, cfg), clips=("arms-up",))
+    assert up.figures["arm_deg"] > 15.0
+    (what, change), = [f for f in up.failures if " arm " in f[0]]
+    assert "out of the arm's reach" in what and "sho_x at its" in what, what
+    assert change.startswith("no config change"), change
