@@ -580,6 +580,29 @@ def _weights(part: str) -> str:
             "end": "position_weight: 3.0"}[part]
 
 
+def scenes_including(path: Path) -> list[Path]:
+    """The MJCF files beside ``path`` that ``<include>`` it (Menagerie's and MuJoCo Playground's
+    scene files: a floor, lights and the contact pairs around a robot file)."""
+    pattern = re.compile(r"<include\s+file\s*=\s*[\"']([^\"']+)[\"']")
+    out = []
+    for other in sorted(path.parent.glob("*.xml")):
+        if other == path:
+            continue
+        try:
+            text = other.read_text(errors="replace")
+        except OSError:
+            continue
+        if any(Path(f).name == path.name for f in pattern.findall(text)):
+            out.append(other)
+    return out
+
+
+def _scene_hint(path: Path) -> str:
+    """"; pass X (it includes this file)" for the scenes that include ``path``, else ""."""
+    scenes = scenes_including(path)
+    return f"; pass {' or '.join(s.name for s in scenes)} beside it (it includes this file)" if scenes else ""
+
+
 def propose_config(mjcf) -> str:
     """YAML text of a proposed config for the humanoid in ``mjcf`` (loads with no edits)."""
     path = Path(mjcf)
@@ -590,12 +613,16 @@ def propose_config(mjcf) -> str:
     except ConfigError:
         raise
     except Exception as e:
-        raise ConfigError(f"cannot load MJCF: {e}", path=path) from None
+        raise ConfigError(f"cannot load MJCF: {e}{_scene_hint(path)}", path=path) from None
     try:
         a = find_anatomy(m, KNEE_BENDS[0])
+        servos, loads, limits = _fit_stance(m, a, spec)
     except ConfigError as e:
+        if e.field and e.field.startswith("feet.") and not any(_colliding(m, g) for g in range(m.ngeom)):
+            raise ConfigError("no geom of the MJCF collides with anything (contype = conaffinity = 0 on every "
+                              f"geom, no <pair>s): its contacts come from a scene{_scene_hint(path)}",
+                              path=path, field=e.field) from None
         raise ConfigError(e.reason, path=path, field=e.field) from None
-    servos, loads, limits = _fit_stance(m, a, spec)
     soft = _soft_servos(spec, loads, limits)
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame

@@ -238,19 +238,24 @@ def drop_stray_floors(spec: mujoco.MjSpec) -> list[str]:
 
 
 def pairs_as_contype(spec: mujoco.MjSpec, path: Path | None = None) -> int:
-    """Turn an MJCF's explicit ``<pair>`` contacts between geoms that collide with nothing else
-    (contype = conaffinity = 0: Menagerie's Apptronik Apollo) into contype/conaffinity bits that
-    let exactly those pairs collide, in place: each such geom gets a bit of its own as contype
-    and its partners' bits as conaffinity, and the pair's condim, friction and solref. Every stage
-    reads collisions from those bits (the proposal's feet and pairs, the IK's limits, the
-    metric, the check). Returns how many pairs were turned; ConfigError where the free bits do
-    not suffice."""
+    """Turn an MJCF's explicit ``<pair>`` contacts of geoms that collide with nothing else
+    (contype = conaffinity = 0: Menagerie's Apptronik Apollo; the MJX G1 scene, whose feet touch
+    the floor through pairs only) into contype/conaffinity bits that let exactly those pairs
+    collide, in place: each such geom gets a bit of its own as contype, its partners get that bit
+    in their conaffinity (and it theirs, where they too are such geoms), and it takes the pair's
+    condim, friction and solref. Every stage reads collisions from those bits (the proposal's
+    feet and pairs, the IK's limits, the metric, the check). Returns how many pairs were turned;
+    ConfigError where the free bits do not suffice."""
     geoms = {g.name: g for g in spec.geoms if g.name}
+
+    def pair_only(n: str) -> bool:
+        return not (geoms[n].contype or geoms[n].conaffinity)
+
     pairs = [p for p in spec.pairs if p.geomname1 in geoms and p.geomname2 in geoms
-             and not any(geoms[n].contype or geoms[n].conaffinity for n in (p.geomname1, p.geomname2))]
+             and (pair_only(p.geomname1) or pair_only(p.geomname2))]
     if not pairs:
         return 0
-    names = sorted({n for p in pairs for n in (p.geomname1, p.geomname2)})
+    names = sorted({n for p in pairs for n in (p.geomname1, p.geomname2) if pair_only(n)})
     used = 0
     for g in spec.geoms:
         used |= int(g.contype) | int(g.conaffinity)
@@ -262,13 +267,14 @@ def pairs_as_contype(spec: mujoco.MjSpec, path: Path | None = None) -> int:
     for n in names:
         geoms[n].contype = bit[n]
     for p in pairs:
-        a, b = geoms[p.geomname1], geoms[p.geomname2]
-        a.conaffinity |= bit[p.geomname2]
-        b.conaffinity |= bit[p.geomname1]
-        for g in (a, b):
-            g.condim = max(int(g.condim), int(p.condim))
-            g.friction = np.maximum(g.friction, p.friction[:3])
-            g.solref = p.solref
+        ends = (p.geomname1, p.geomname2)
+        for n, other in (ends, ends[::-1]):
+            if n in bit:
+                geoms[other].conaffinity |= bit[n]
+                g = geoms[n]
+                g.condim = max(int(g.condim), int(p.condim))
+                g.friction = np.maximum(g.friction, p.friction[:3])
+                g.solref = p.solref
         spec.delete(p)
     return len(pairs)
 

@@ -552,12 +552,15 @@ def test_a_foot_the_zero_pose_rolls_keeps_both_of_its_sole_geoms(tmp_path):
     assert min(sole_areas(load_robot(xml, cfg)).values()) > 1e-3  # 10 cm^2 and more: a sole, not a line
 
 
-def test_geoms_that_collide_only_through_explicit_pairs_collide_as_the_pairs_say(tmp_path):
+@pytest.mark.parametrize("floor", ["pairs only", "collides"])
+def test_geoms_that_collide_only_through_explicit_pairs_collide_as_the_pairs_say(tmp_path, floor):
     """Menagerie's Apptronik Apollo sets contype = conaffinity = 0 on every geom and lists its
     contacts as <pair>s (soles with the floor, thigh with thigh): robot-config stopped at "the l
     foot has no colliding geom". On load the pairs become contype/conaffinity bits that let
     exactly those pairs collide: the feet are found, the stand holds in physics on the floor
-    pairs, and the all-pairs metric counts the MJCF's own self pair, not one it did not list."""
+    pairs, and the all-pairs metric counts the MJCF's own self pair, not one it did not list.
+    Menagerie's MJX G1 scene pairs its feet with a floor that collides with everything: its pairs
+    were left as pairs, and the check read a foot capsule on the floor as a fall."""
     from humotion.retarget.metrics import collidable_pairs
     from humotion.retarget.verify import verify_robot
 
@@ -567,7 +570,8 @@ def test_geoms_that_collide_only_through_explicit_pairs_collide_as_the_pairs_say
     text = left + box.replace("<geom ", '<geom name="lsole" ') + rest.replace(box, box.replace("<geom ", '<geom name="rsole" '))
     text = text.replace('<compiler angle="radian"/>',
                         '<compiler angle="radian"/><default><geom contype="0" conaffinity="0"/></default>')
-    text = text.replace("<worldbody>", '<worldbody><geom name="floor" type="plane" size="0 0 0.05"/>')
+    bits = ' contype="1" conaffinity="1"' if floor == "collides" else ""
+    text = text.replace("<worldbody>", f'<worldbody><geom name="floor" type="plane" size="0 0 0.05"{bits}/>')
     thigh = re.search(r'<body name="lfemur"[^>]*>(?:<joint[^>]*/>)*<geom ', text)
     text = text[:thigh.end()] + 'name="lthigh" ' + text[thigh.end():]
     thigh = re.search(r'<body name="rfemur"[^>]*>(?:<joint[^>]*/>)*<geom ', text)
@@ -589,3 +593,25 @@ def test_geoms_that_collide_only_through_explicit_pairs_collide_as_the_pairs_say
     assert names == {("lthigh", "rthigh")}
     (row,) = verify_robot(robot, clips=("stand",))
     assert row.figures["physics"] == "passed", row.failures
+
+
+def test_a_robot_file_whose_contacts_come_from_its_scene_names_the_scene(tmp_path):
+    """Menagerie's MJX G1 (g1_mjx.xml) turns every contact off and its scene_mjx.xml gives the
+    <pair>s: robot-config on the robot file said only "the l foot has no colliding geom". It now
+    says why and names the scene beside it that includes the file; the scene itself proposes."""
+    from humotion.errors import ConfigError
+
+    box = '<geom type="box" pos="0.0500 0.0000 -0.0500" size="0.1000 0.0400 0.0150"/>'
+    left, rest = humanoid_xml().split(box, 1)
+    text = left + box.replace("<geom ", '<geom name="lsole" ') + rest.replace(box, box.replace("<geom ", '<geom name="rsole" '))
+    text = text.replace('<compiler angle="radian"/>',
+                        '<compiler angle="radian"/><default><geom contype="0" conaffinity="0"/></default>')
+    (tmp_path / "bot.xml").write_text(text)
+    (tmp_path / "scene.xml").write_text(
+        '<mujoco><include file="bot.xml"/><worldbody><geom name="floor" type="plane" size="0 0 0.05"/></worldbody>'
+        '<contact><pair geom1="lsole" geom2="floor"/><pair geom1="rsole" geom2="floor"/></contact></mujoco>')
+    with pytest.raises(ConfigError) as e:
+        propose_config(tmp_path / "bot.xml")
+    assert "collides with anything" in str(e.value) and "pass scene.xml" in str(e.value), str(e.value)
+    raw = yaml.safe_load(propose_config(tmp_path / "scene.xml"))
+    assert raw["feet"]["left"]["geoms"] == ["lsole"]
