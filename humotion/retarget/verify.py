@@ -417,9 +417,16 @@ def _judge_self_collision(row: Row, robot: Robot, metrics: dict) -> None:
     row.figures["self_collision_frames"] = frames
     if frames is not None and frames == 0:
         return
+    if frames is None:
+        why = (metrics.get("not_measured") or {}).get("self_collision_frames", "no value")
+        row.failures.append((f"self-collision not measured: {why}",
+                             "no config change checks it: the MJCF's limbs have no geoms that collide (an MJX "
+                             "'feet only' model collides its feet with the floor and nothing else); verify the "
+                             "MJCF whose limbs have collision geoms (the same robot's full model), or add them"))
+        return
     worst = metrics.get("self_collision_worst") or []
     if not worst:
-        row.failures.append((f"self-collision in {_fmt(frames, 'd')} frames", "see retarget_metrics.json"))
+        row.failures.append((f"self-collision in {frames:d} frames", "see retarget_metrics.json"))
         return
     # A worst pair's names are "body/geom"; the config pairs bodies (or geoms).
     known = [w for w in worst if configured_pair(robot, *(g.split("/")[0] for g in w["geoms"]))

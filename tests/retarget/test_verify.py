@@ -240,3 +240,22 @@ def test_an_arm_its_joint_ranges_stop_short_of_the_clip_is_out_of_reach(tmp_path
     (what, change), = [f for f in up.failures if " arm " in f[0]]
     assert "out of the arm's reach" in what and "sho_x at its" in what, what
     assert change.startswith("no config change"), change
+
+
+def test_a_model_whose_limbs_cannot_collide_says_self_collision_was_not_measured(tmp_path):
+    """MuJoCo Playground's 'feet only' H1 collides its feet with the floor and nothing else: the
+    row read "self-collision in n/a frames -> see retarget_metrics.json". It says the figure was
+    not measured, why, and what would measure it."""
+    box = '<geom type="box" pos="0.0500 0.0000 -0.0500" size="0.1000 0.0400 0.0150"/>'
+    text = humanoid_xml().replace(box, box.replace("<geom ", '<geom contype="1" conaffinity="0" '))
+    text = text.replace('<compiler angle="radian"/>',
+                        '<compiler angle="radian"/><default><geom contype="0" conaffinity="0"/></default>')
+    xml = tmp_path / "bot.xml"
+    xml.write_text(text)
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    (row,) = verify_robot(load_robot(xml, cfg), clips=("stand",))
+    assert row.figures["self_collision_frames"] is None and not row.passed
+    (what, change), = [f for f in row.failures if "self-collision" in f[0]]
+    assert what == "self-collision not measured: no two geoms can collide", what
+    assert "collision geoms" in change
