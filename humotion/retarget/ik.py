@@ -39,6 +39,7 @@ from humotion.retarget.tasks import StackedFrameTask
 
 SOLVER = "daqp"
 FIRST_DT = 0.2
+FIRST_DT_MIN = FIRST_DT / 64  # the first frame's step, halved where it overshoots into a collision, ends here
 
 
 @dataclass
@@ -349,25 +350,33 @@ class IkSolver:
             if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
             apart = False  # the first frame's previous iterate had every configured pair apart
+            first_dt = FIRST_DT
             for it in range(o.first_frame_iterations if t == 0 else o.iterations):
                 q_before = conf.q.copy()
                 if t == 0:
                     # Settling into the first frame: large steps (the collision and floor bounds do
                     # not depend on dt), no speed limit from a previous frame yet.
-                    v = self._step(conf, task, FIRST_DT, damping, limits, active, pinned[t], feet, pinned_cost)
-                    conf.integrate_inplace(v, FIRST_DT)
+                    v = self._step(conf, task, first_dt, damping, limits, active, pinned[t], feet, pinned_cost)
+                    conf.integrate_inplace(v, first_dt)
                     overlap = self._penetrating(conf)
                     if overlap:
                         # The large step overshot the linearised collision bound: redo it in sub-steps.
                         conf.update(q_before)
-                        v = self._substeps(conf, task, FIRST_DT, o.max_substeps, damping, limits, active,
+                        v = self._substeps(conf, task, first_dt, o.max_substeps, damping, limits, active,
                                            pinned[t], feet, pinned_cost)
                         overlap = self._penetrating(conf)
                         if overlap and apart:
-                            conf.update(q_before)  # the last pose the pairs were apart in
-                            break
+                            # Back to the last pose the pairs were apart in, and shorter steps: a
+                            # hand that has to pass a thigh to hang (the MJX G1's, from elbows bent
+                            # forward) stopped there after one solve, 0.5 m off its target, and
+                            # the next frames swung it at the speed limit.
+                            conf.update(q_before)
+                            first_dt *= 0.5
+                            if first_dt < FIRST_DT_MIN:
+                                break
+                            continue
                     apart = not overlap
-                    if it > 2 and np.abs(v).max() * FIRST_DT < 2e-4:
+                    if it > 2 and np.abs(v).max() * first_dt < 2e-4:
                         break
                     continue
                 v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)

@@ -201,3 +201,29 @@ def test_a_landing_foot_is_held_from_the_frame_it_comes_down_in(humo20):
                 assert pinned[t, s], (t, s, z)
     assert landed >= 2  # the walk's steps land
     assert res.metrics.contact_coverage >= 0.95
+
+
+def test_a_first_frame_whose_long_steps_overshoot_into_a_pair_settles_in_shorter_ones(tmp_path):
+    """Arms hanging with the elbows bent forward, the shoulders close enough that the hands
+    must pass the thighs to hang (as MuJoCo Playground's MJX G1 from its reference pose): the
+    first frame's 0.2 s steps overshot into the hand-thigh pair and it stopped after one solve,
+    and the next frames swung the arms at the speed limit (0.33 rad a frame). Halving the step
+    instead, the clip starts where the human stands."""
+    import re
+
+    from test_frames import humanoid_xml
+
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+    from humotion.retarget.verify import load_verify_clips
+
+    text = humanoid_xml(arms="g1")
+    for side, y in (("l", 0.12), ("r", -0.12)):
+        text = re.sub(rf'(<body name="{side}scapula" pos=")([-\d.]+) [-\d.]+ ', rf'\g<1>\g<2> {y:.4f} ', text)
+    xml = tmp_path / "bot.xml"
+    xml.write_text(text)
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    res = Retargeter(load_robot(xml, cfg))(load_verify_clips(("stand",))[0])
+    steps = np.abs(np.diff(res.motion.qpos[:8, 7:], axis=0)).max(axis=1)
+    assert steps.max() < 0.1, steps
