@@ -10,7 +10,8 @@ ancestor:
   human ancestor), k = robot segment / human segment (median over the clip) when the limb's
   scale is ``auto``, else the configured number;
 * the root (pelvis) moves by the leg ratio (robot leg / human leg), so steps keep their length
-  relative to the robot's legs;
+  relative to the robot's legs; the feet do not swing with the hips as the pelvis turns
+  (:func:`hip_swing`): a bow leaves them where the human's stand;
 * the body above the ankles is carried ahead of the feet by as much as the robot's standing
   reference pose carries its pelvis ahead of its ankles (:func:`stance_offset`; 0 for a robot
   that stands with them aligned, as a human does) while the human stands
@@ -275,6 +276,24 @@ def stance_offset(robot: Robot, zero: dict | None = None) -> float:
     return ahead if abs(ahead) >= STANCE_MIN_M else 0.0
 
 
+def hip_swing(present, mapped, zero, rule) -> np.ndarray | None:
+    """(T, 3) how far the hip targets swing as the pelvis turns about its frame: the robot's
+    zero-pose offset from its pelvis frame to its hips' midpoint, turned by the pelvis rule minus
+    itself; None where the hips are not both mapped.
+
+    A robot whose pelvis frame sits high above its hip joints (the H1's 17 cm, the G1's 10 cm)
+    swung its hip targets, and the knee, ankle and sole targets hanging from them, back by that
+    lever times the tilt in a bow: the soles' targets went 11 cm behind the human's unmoving feet
+    on the H1 (6 cm on the G1), and the tracking, its feet pinned where they stood, leant its
+    legs 0.16 rad to follow. The feet are taken back by the swing (:data:`FOOT_JOINTS` whole,
+    the knees half). The hips keep it: a bow with the hips back, as a person bows, balances;
+    the upper body turned about the hips instead (tried) put the CoM ahead of the feet."""
+    if not all(h in mapped and present[J[h]] for h in ("pelvis", "l_hip", "r_hip")):
+        return None
+    off = 0.5 * (zero[mapped["l_hip"].frame][0] + zero[mapped["r_hip"].frame][0]) - zero[mapped["pelvis"].frame][0]
+    return rule(mapped["pelvis"].orientation or "trunk") @ off - off
+
+
 def _first_present(p, present, names):
     for n in names:
         if present[J[n]]:
@@ -497,6 +516,11 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             pos[j] = pos[a] + stretch[:, None] * (turn @ offset0)
         else:
             pos[j] = pos[a] + k * bone
+    swing = hip_swing(present, mapped, zero, rule)
+    if swing is not None:
+        for j in pos:
+            if j in FOOT_JOINTS or LIMB_OF.get(j) == "legs" and j.endswith("_knee"):
+                pos[j] = pos[j] - (1.0 if j in FOOT_JOINTS else 0.5) * swing
     stance = stance_offset(robot, zero)
     if stance:
         ahead = (stance * standing_weight(p[:, J["pelvis"]], fps))[:, None] * _forward(_lateral(p, present, HIPS))

@@ -172,3 +172,20 @@ def test_the_stance_offset_is_a_standing_robots_and_eases_out_as_the_human_steps
     assert np.allclose(w[: int(1.5 * fps)], 1.0) and np.allclose(w[int(2.6 * fps):], 0.0)
     assert np.all(np.abs(np.diff(w)) <= 1.0 / (0.5 * fps) + 1e-9)  # eased, not switched
     assert STEP_SPEED < 1.0
+
+
+@pytest.mark.parametrize("name", ["g1", "humo20"])
+def test_a_bow_leaves_the_sole_targets_where_the_feet_stand(name):
+    """Stand -> bow -> stand with the human's feet still: the G1's pelvis frame sits 10 cm above
+    its hip joints, and turning the hips about it with the bowing pelvis slid the sole targets
+    6 cm back (humo20 1.6 cm). Turned about the hips, the soles' targets stay put."""
+    from humotion.motion.poses import pose
+    from humotion.retarget.robots import load_robot
+
+    stand, bow = pose("stand").astype(np.float64), pose("bow").astype(np.float64)
+    u = np.concatenate([np.linspace(0, 1, 25), np.ones(10), np.linspace(1, 0, 25)])[:, None, None]
+    p = stand + u * (bow - stand)
+    robot = load_robot(name)
+    targets = build_targets(p, np.ones(p.shape[:2], bool), 25.0, robot)
+    for sole in targets.frames[-2:]:
+        assert np.ptp(sole.pose[:, 4:6], axis=0).max() < 0.005, (sole.name, np.ptp(sole.pose[:, 4:6], axis=0))
