@@ -217,7 +217,7 @@ class KeyPoseSolver:
         ik.centre_task.target = None  # the centre of those feet
         tasks = ik.tasks(task)
         limits = ik.base_limits + ([ik._support] if ik.options.playback else [])
-        residual, reach, objective = np.inf, SEED_STEP_MAX, _objective(conf, tasks)
+        residual, reach, objective = np.inf, SEED_STEP_MAX, _objective(conf, tasks)[0]
         hinges = slice(6, None) if ik.robot.has_free_joint else slice(None)
         for it in range(SEED_ITERATIONS):
             q0 = conf.q.copy()
@@ -243,7 +243,7 @@ class KeyPoseSolver:
                 conf.update(q0)
                 v = v * 0.5
                 conf.integrate_inplace(v, SEED_DT)
-            stepped = _objective(conf, tasks)
+            stepped, own = _objective(conf, tasks)
             if stepped > objective:
                 conf.update(q0)
                 reach *= 0.5
@@ -251,8 +251,7 @@ class KeyPoseSolver:
                     break
                 continue
             objective, reach = stepped, min(reach * 1.5, SEED_STEP_MAX)
-            _, err, _ = task.compute_qp_residual(conf)
-            previous, residual = residual, float(err @ err)
+            previous, residual = residual, own
             if it > 2 and previous - residual < CONVERGED * previous:
                 break
         return conf.q.copy(), self._residual(conf, task, len(targets.frames))
@@ -404,16 +403,13 @@ class KeyPoseSolver:
         return q
 
 
-def _objective(conf, tasks: list) -> float:
-    """The summed squared weighted residual of ``tasks`` at ``conf`` (what each solve lowers)."""
-    total = 0.0
-    for task in tasks:
-        if hasattr(task, "compute_qp_residual"):
-            _, err, _ = task.compute_qp_residual(conf)
-        else:
-            err = task.cost * task.compute_error(conf)
-        total += float(err @ err)
-    return total
+def _objective(conf, tasks: list) -> tuple[float, float]:
+    """(the summed squared weighted residual of ``tasks`` at ``conf``, what each solve lowers;
+    that of ``tasks[0]``, the stacked frame task, alone). The others are mink tasks (the CoM
+    centring)."""
+    _, err, _ = tasks[0].compute_qp_residual(conf)
+    own = float(err @ err)
+    return own + sum(float(e @ e) for e in (t.cost * t.compute_error(conf) for t in tasks[1:])), own
 
 
 def _left_out(joint: str, given: np.ndarray) -> bool:

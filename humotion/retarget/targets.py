@@ -276,6 +276,9 @@ def stance_offset(robot: Robot, zero: dict | None = None) -> float:
     return ahead if abs(ahead) >= STANCE_MIN_M else 0.0
 
 
+SWING_TAKEN_BACK = {**{j: 1.0 for j in FOOT_JOINTS}, "l_knee": 0.5, "r_knee": 0.5}  # share of the hips' swing (hip_swing)
+
+
 def hip_swing(present, mapped, zero, rule) -> np.ndarray | None:
     """(T, 3) how far the hip targets swing as the pelvis turns about its frame: the robot's
     zero-pose offset from its pelvis frame to its hips' midpoint, turned by the pelvis rule minus
@@ -285,8 +288,8 @@ def hip_swing(present, mapped, zero, rule) -> np.ndarray | None:
     swung its hip targets, and the knee, ankle and sole targets hanging from them, back by that
     lever times the tilt in a bow: the soles' targets went 11 cm behind the human's unmoving feet
     on the H1 (6 cm on the G1), and the tracking, its feet pinned where they stood, leant its
-    legs 0.16 rad to follow. The feet are taken back by the swing (:data:`FOOT_JOINTS` whole,
-    the knees half). The hips keep it: a bow with the hips back, as a person bows, balances;
+    legs 0.16 rad to follow. The feet are taken back by the swing (:data:`SWING_TAKEN_BACK`:
+    ankles and toes whole, the knees half). The hips keep it: a bow with the hips back, as a person bows, balances;
     the upper body turned about the hips instead (tried) put the CoM ahead of the feet."""
     if not all(h in mapped and present[J[h]] for h in ("pelvis", "l_hip", "r_hip")):
         return None
@@ -518,9 +521,9 @@ def build_targets(positions: np.ndarray, mask: np.ndarray, fps: float, robot: Ro
             pos[j] = pos[a] + k * bone
     swing = hip_swing(present, mapped, zero, rule)
     if swing is not None:
-        for j in pos:
-            if j in FOOT_JOINTS or LIMB_OF.get(j) == "legs" and j.endswith("_knee"):
-                pos[j] = pos[j] - (1.0 if j in FOOT_JOINTS else 0.5) * swing
+        for j, share in SWING_TAKEN_BACK.items():
+            if j in pos:
+                pos[j] = pos[j] - share * swing
     stance = stance_offset(robot, zero)
     if stance:
         ahead = (stance * standing_weight(p[:, J["pelvis"]], fps))[:, None] * _forward(_lateral(p, present, HIPS))
