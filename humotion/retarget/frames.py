@@ -212,7 +212,7 @@ SOLE_PLANE_WEIGHT = 2.0  # of a foot's underside tilt (rad) in the stand's resid
 
 
 def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forward: np.ndarray,
-                  knee_bend: float = 0.0) -> dict[str, float]:
+                  knee_bend: float = 0.0, com_ahead: float = 0.0, base: dict[str, float] | None = None) -> dict[str, float]:
     """Joint angles (rad) of the leg joints that make the robot stand (see the module docstring).
 
     The root stays where ``model.qpos0`` puts it (level); both legs are solved together.
@@ -224,6 +224,9 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
         knee_bend: the knees' bend (rad): the angle between thigh (hip -> knee) and shin
             (knee -> ankle), the knee ahead of the hip-ankle line; not asked of a leg whose foot
             has no joint of its own (it would tilt the foot).
+        com_ahead: how far (m) ahead of the soles' centre the CoM stands (negative: behind; a
+            robot whose ankles cannot hold its weight at the middle of its feet stands nearer them).
+        base: ``{joint: angle}`` of other joints held so meanwhile (the arms, :func:`hanging_arms`).
     Returns:
         ``{joint: angle}`` for the joints that move from ``model.qpos0``; empty when it stands so.
     """
@@ -235,11 +238,13 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
     d = mujoco.MjData(model)
     joints = [j for leg in legs for j in _leg_joints(model, leg)]
     adr = np.array([int(model.jnt_qposadr[j]) for j in joints], int)
+    held = {int(model.joint(n).qposadr[0]): a for n, a in (base or {}).items()}
+    pos = lambda x: _pos(model, d, x, adr, held)
     lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in joints])
     hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in joints])
     x0 = np.clip(model.qpos0[adr], lo, hi)
     root = int(model.body_rootid[legs[0].hip])
-    xpos0 = _pos(model, d, x0, adr).copy()
+    xpos0 = pos(x0).copy()
     reach = max(np.linalg.norm(xpos0[leg.hip] - xpos0[leg.ankle]) for leg in legs)
     foot_up = {leg.ankle: d.xmat[leg.ankle].reshape(3, 3).T @ up for leg in legs  # in the ankle body
                if not spans_area(np.concatenate([bottom_points(model, d, g, up) for g in leg.sole_geoms] or
@@ -252,7 +257,7 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
                   for leg in legs)
 
     def residual(x):
-        xpos = _pos(model, d, x, adr)
+        xpos = pos(x)
         out = []
         soles = []
         for leg in legs:
@@ -274,7 +279,7 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
                 h = pts @ up
                 out += list((h - h.mean()) / max(horizontal_extent(pts, up), 1e-3))
             soles.append(pts)
-        centre = np.concatenate(soles).mean(axis=0)
+        centre = np.concatenate(soles).mean(axis=0) + com_ahead * forward
         com = d.subtree_com[root]
         out += [forward @ (com - centre) / reach, left @ (com - centre) / reach]
         return np.concatenate([out, 0.05 * (x - x0)])
@@ -285,6 +290,73 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
             for j, a, a0, l, h in zip(joints, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3}
 
 
+@dataclass(frozen=True)
+class Arm:
+    """One arm for :func:`hanging_arms`: body ids of its shoulder, elbow and wrist, the hinge
+    joints that move the elbow and wrist (shoulder to forearm), and the side (+1 left, -1 right)."""
+
+    shoulder: int
+    elbow: int
+    wrist: int
+    joints: tuple[int, ...]
+    side: int
+
+
+# An upper arm further than this from hanging in the zero pose (a T-pose: within 30 deg of
+# level) is let down. dm_control's humanoid holds its arms 55 deg out and forward with the elbows
+# bent, on 2-DoF shoulders: let down, its posture fought every raised hand (wave 43 -> 74 mm).
+HANG_DEG = 60.0
+HANG_OUT_DEG = 8.0  # how far out from straight down the let-down arms hang
+
+
+def hanging_arms(model: mujoco.MjModel, arms: list[Arm], up: np.ndarray, left: np.ndarray,
+                 bounds: dict[str, tuple[float, float]] | None = None) -> dict[str, float]:
+    """Joint angles (rad) that let the arms hang at the sides, upper arm and forearm
+    :data:`HANG_OUT_DEG` out from straight down, for a model whose zero pose holds an upper arm
+    more than :data:`HANG_DEG` from hanging (a T-pose: dm_control's CMU humanoids, humo20, the
+    OP3, the T1); empty for one whose arms already hang or are only half raised.
+
+    A standing reference pose with the arms out made the IK's posture pull a person's hanging
+    arms up in every frame, and the self-collision pairs were judged apart with the arms out:
+    the CMU's upper arms, which touch its chest when they hang, were pushed off it, and its spine
+    twisted at 5 rad/s to make room. ``bounds``: joint -> (lo, hi) rad the arms stay within
+    besides the joint ranges (a spring its motor cannot hold far from its rest).
+    """
+    from scipy.optimize import least_squares
+
+    up, left = np.asarray(up, float), np.asarray(left, float)
+    d = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, d)
+    down = lambda arm: _unit_vec(d.xpos[arm.elbow] - d.xpos[arm.shoulder]) @ -up
+    if all(down(arm) >= np.cos(np.radians(HANG_DEG)) for arm in arms):
+        return {}
+    out = {}
+    for arm in arms:
+        js = list(arm.joints)
+        adr = np.array([int(model.jnt_qposadr[j]) for j in js], int)
+        lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in js])
+        hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in js])
+        for k, j in enumerate(js):
+            b_lo, b_hi = (bounds or {}).get(model.joint(j).name, (-np.inf, np.inf))
+            lo[k], hi[k] = max(lo[k], b_lo), min(hi[k], b_hi)
+            if lo[k] > hi[k]:
+                lo[k] = hi[k] = float(np.clip(model.qpos0[adr[k]], lo[k], hi[k]))
+        x0 = np.clip(model.qpos0[adr], lo, hi)
+        out_rad = np.radians(HANG_OUT_DEG)
+        hang = -np.cos(out_rad) * up + np.sin(out_rad) * arm.side * left
+
+        def residual(x):
+            xpos = _pos(model, d, x, adr)
+            upper = _unit_vec(xpos[arm.elbow] - xpos[arm.shoulder])
+            fore = _unit_vec(xpos[arm.wrist] - xpos[arm.elbow])
+            return np.concatenate([upper - hang, fore - hang, 0.05 * (x - x0)])
+
+        sol = least_squares(residual, x0, bounds=(lo - 1e-9, hi + 1e-9))
+        out.update({model.joint(j).name: float(np.clip(round(float(a), 4), l, h))
+                    for j, a, a0, l, h in zip(js, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3})
+    return out
+
+
 def spans_area(pts: np.ndarray, up: np.ndarray, size: float = 0.01) -> bool:
     """True when points (k, 3) span a horizontal area (not one point, not one line) of ``size`` (m) across."""
     flat = pts - np.outer(pts @ up, up)
@@ -292,9 +364,12 @@ def spans_area(pts: np.ndarray, up: np.ndarray, size: float = 0.01) -> bool:
     return len(pts) >= 3 and np.linalg.svd(flat, compute_uv=False)[1] / np.sqrt(len(pts)) > size / 4
 
 
-def _pos(model, d, x, adr) -> np.ndarray:
-    """(nbody, 3) body positions with the leg joints at ``x`` (and the CoM in ``d.subtree_com``)."""
+def _pos(model, d, x, adr, held: dict[int, float] | None = None) -> np.ndarray:
+    """(nbody, 3) body positions with the leg joints at ``x``, the qpos addresses in ``held`` at
+    their angles (and the CoM in ``d.subtree_com``)."""
     d.qpos[:] = model.qpos0
+    for i, a in (held or {}).items():
+        d.qpos[i] = a
     d.qpos[adr] = x
     mujoco.mj_kinematics(model, d)
     mujoco.mj_comPos(model, d)

@@ -46,7 +46,7 @@ class RetargetMetrics:
 
     A figure is None where there was nothing to measure; ``not_measured`` maps its name to the
     reason. ``self_collision_worst``: the pairs that penetrate, most frames first, each
-    ``{"geoms": [a, b], "frames": n, "depth_mm": deepest}``. ``min_self_distance_mm`` is over
+    ``{"geoms": [a, b], "bodies": [body of a, of b], "frames": n, "depth_mm": deepest}``. ``min_self_distance_mm`` is over
     the configured pairs (what the IK keeps apart)."""
 
     frames: int
@@ -333,7 +333,9 @@ def _worst_pairs(model: mujoco.MjModel, hits: list) -> list[dict]:
         per[(a, b)] = (frames, max(deepest, depth))
     name = lambda g: model.geom(g).name or f"{model.body(model.geom_bodyid[g]).name}/geom{g}"  # noqa: E731
     rows = sorted(per.items(), key=lambda kv: (-len(kv[1][0]), -kv[1][1]))[:WORST_PAIRS]
-    return [{"geoms": [name(a), name(b)], "frames": len(f), "depth_mm": round(_mm(x), 3)} for (a, b), (f, x) in rows]
+    body = lambda g: model.body(model.geom_bodyid[g]).name  # noqa: E731
+    return [{"geoms": [name(a), name(b)], "bodies": [body(a), body(b)], "frames": len(f), "depth_mm": round(_mm(x), 3)}
+            for (a, b), (f, x) in rows]
 
 
 def _positions(model: mujoco.MjModel, frames, poses: dict) -> np.ndarray:

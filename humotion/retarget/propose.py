@@ -33,11 +33,13 @@ import numpy as np
 
 from humotion.errors import ConfigError
 from humotion.retarget.frames import (
+    Arm,
     Frame,
     Leg,
     bottom_points,
     detect_frame,
     horizontal_extent,
+    hanging_arms,
     spans_area,
     standing_pose,
 )
@@ -75,6 +77,7 @@ class Anatomy:
     frame: Frame
     reference_pose: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    arms_down: dict[str, float] = field(default_factory=dict)  # the reference pose's arm angles (frames.hanging_arms)
 
 
 # -- the tree ----------------------------------------------------------------------------------
@@ -311,9 +314,25 @@ def find_anatomy(m: mujoco.MjModel, knee_bend: float = 0.0) -> Anatomy:
     if None not in hints.values() and hints != {"l": "l", "r": "r"}:
         notes.append("left/right from geometry disagrees with the body names; geometry kept")
     spine_top = ap
-    reference = standing_pose(m, stance_legs(m, d, legs_s, frame.up, frame.forward), frame.up, frame.forward, knee_bend)
-    return Anatomy(root=root, pelvis=lp, torso=spine_top, head=head_body, head_point=head_point,
-                   arms=arms_s, legs=legs_s, frame=frame, reference_pose=reference, notes=notes)
+    a = Anatomy(root=root, pelvis=lp, torso=spine_top, head=head_body, head_point=head_point,
+                arms=arms_s, legs=legs_s, frame=frame, notes=notes)
+    _stand(m, a, stance_legs(m, d, legs_s, frame.up, frame.forward), knee_bend)
+    return a
+
+
+def _hanging(m, lim: Limb, side: str) -> Arm:
+    """``lim`` as :func:`humotion.retarget.frames.hanging_arms` takes it."""
+    bodies = [b for b in _path(m, lim.end[0], lim.root) if b != lim.end[0]]
+    joints = tuple(j for b in bodies for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
+                   if int(m.jnt_type[j]) == _HINGE)
+    return Arm(shoulder=lim.top[0], elbow=lim.middle[0], wrist=lim.end[0], joints=joints, side=1 if side == "l" else -1)
+
+
+def _stand(m, a: Anatomy, legs: list[Leg], knee_bend: float, com_ahead: float = 0.0) -> None:
+    """Solve ``a``'s reference pose: its hanging arms and the legs' stand
+    (:func:`humotion.retarget.frames.standing_pose`) with them."""
+    legs_pose = standing_pose(m, legs, a.frame.up, a.frame.forward, knee_bend, com_ahead=com_ahead, base=a.arms_down)
+    a.reference_pose = {**a.arms_down, **legs_pose}
 
 
 def _foot_geoms(m, leg: Limb) -> list[int]:
@@ -705,13 +724,17 @@ def _fit_stance(m, a: Anatomy, spec: mujoco.MjSpec):
     st = default_settings()
     servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
     limits = _force_limits(spec, servos)
+    a.arms_down = hanging_arms(m, [_hanging(m, lim, s) for s, lim in a.arms.items()], a.frame.up, a.frame.left,
+                               _spring_bounds(m, limits))
+    if a.arms_down:
+        a.notes.append("the zero pose holds the arms out: the reference pose lets them hang")
     knees = {m.joint(j).name for lim in a.legs.values() for j in range(m.body_jntadr[lim.middle[0]],
                                                                       m.body_jntadr[lim.middle[0]] + m.body_jntnum[lim.middle[0]])}
     legs = None
     for bend in KNEE_BENDS:
-        if bend != KNEE_BENDS[0]:
+        if bend != KNEE_BENDS[0] or a.arms_down:
             legs = legs or stance_legs(m, _standing_data(m, a, zero=True), a.legs, a.frame.up, a.frame.forward)
-            a.reference_pose = standing_pose(m, legs, a.frame.up, a.frame.forward, bend)
+            _stand(m, a, legs, bend)
         loads = _loads(m, a)
         held = all(abs(loads[j].torque) <= LOAD_MAX * limits[j] for j in knees if j in limits and j in loads)
         if held:
@@ -720,7 +743,64 @@ def _fit_stance(m, a: Anatomy, spec: mujoco.MjSpec):
                    f"loads no knee past {LOAD_MAX:g} of its force limit" if held else
                    f"knees bent {bend:g} rad standing, the least tried: a knee carries over {LOAD_MAX:g} of its "
                    "force limit even so")
+    loads = _shift_stance(m, a, legs, bend, loads, limits)
     return servos, loads, limits
+
+
+SOLE_KEEP = 0.25  # of its length, the CoM stays this far inside each sole's heel and toe (_shift_stance)
+SHIFT_PROBE_M = 0.01
+
+
+def _shift_stance(m, a: Anatomy, legs, bend: float, loads: dict, limits: dict) -> dict:
+    """Move the reference pose's CoM along the feet, toward the joints that carry it, where the
+    stand loads a leg joint past :data:`LOAD_MAX` of its force limit with the CoM over the middle
+    of the soles: the least shift that loads none past it, within :data:`SOLE_KEEP` of either end
+    of the soles, else the one that loads the worst joint least. Returns the loads of the pose kept.
+
+    dm_control's CMU 2020 humanoid (67 kg on 20 N m ankle motors, its soles' middle 5 cm ahead of
+    its ankles) needed 1.08x its ankle motors to stand over the middle of its feet, and fell; a
+    person, too, stands with the CoM a few cm ahead of the ankles. The torques are linear in the
+    shift (the floor's push moves with the CoM), so one probe finds it; the solved pose is checked.
+    """
+    names = {m.joint(j).name for lim in a.legs.values() for b in lim.bodies
+             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])}
+    joints = sorted(j for j in names if j in loads and limits.get(j, 0.0) > 0)
+    ratio = lambda L: np.array([abs(L[j].torque) / limits[j] for j in joints])
+    if not joints or ratio(loads).max() <= LOAD_MAX:
+        return loads
+    legs = legs or stance_legs(m, _standing_data(m, a, zero=True), a.legs, a.frame.up, a.frame.forward)
+    fw = a.frame.forward
+    d = _standing_data(m, a)
+    soles = _soles(m, d, a)
+    room = []
+    for c, geoms, _ in soles.values():
+        ahead = np.concatenate([bottom_points(m, d, g, a.frame.up) for g in geoms]) @ fw - c @ fw
+        keep = SOLE_KEEP * (ahead.max() - ahead.min())
+        room.append((ahead.min() + keep, ahead.max() - keep))
+    lo, hi = max(r[0] for r in room), min(r[1] for r in room)
+    if lo >= hi:
+        return loads
+
+    def solve(shift):
+        _stand(m, a, legs, bend, shift)
+        return _loads(m, a, shift)
+
+    base, base_pose = np.array([loads[j].torque for j in joints]), dict(a.reference_pose)
+    probe = solve(SHIFT_PROBE_M)
+    slope = (np.array([probe[j].torque for j in joints]) - base) / SHIFT_PROBE_M
+    cap = np.array([LOAD_MAX * limits[j] for j in joints])
+    shifts = np.linspace(lo, hi, 201)
+    worst = (np.abs(base[None] + shifts[:, None] * slope[None]) / (cap[None] / LOAD_MAX)).max(axis=1)
+    fits = worst <= LOAD_MAX
+    shift = float(shifts[fits][np.argmin(np.abs(shifts[fits]))] if fits.any() else shifts[np.argmin(worst)])
+    shifted = solve(shift)
+    if ratio(shifted).max() >= ratio(loads).max():
+        a.reference_pose = base_pose
+        return loads
+    top = joints[int(np.argmax(ratio(loads)))]
+    a.notes.append(f"the CoM stands {abs(shift) * 1000:.0f} mm {'ahead of' if shift > 0 else 'behind'} the soles' middle: "
+                   f"there {top} carries {ratio(loads).max():.2f} of its force limit, here {ratio(shifted).max():.2f}")
+    return shifted
 
 
 def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
@@ -731,6 +811,19 @@ def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
 
 
 SPRING_SHARE = 0.5  # of a sprung joint's torque left after its standing load, the spring may take
+
+
+def _spring_bounds(m, limits: dict) -> dict[str, tuple[float, float]]:
+    """joint -> (lo, hi) rad around its spring's rest where the spring takes at most
+    :data:`SPRING_SHARE` of the joint's torque limit, for the sprung joints (the arms let down
+    stay there; :func:`_spring_ranges` then counts the standing load too)."""
+    out = {}
+    for j in range(m.njnt):
+        name, k = m.joint(j).name, float(m.jnt_stiffness[j])
+        if k > 0 and name in limits:
+            rest, half = float(m.qpos_spring[m.jnt_qposadr[j]]), SPRING_SHARE * limits[name] / k
+            out[name] = (rest - half, rest + half)
+    return out
 
 
 def _spring_ranges(m, limits: dict, loads: dict, reference: dict) -> dict[str, tuple[float, float]]:
@@ -763,14 +856,15 @@ def _spring_ranges(m, limits: dict, loads: dict, reference: dict) -> dict[str, t
     return out
 
 
-def _loads(m, a: Anatomy) -> dict:
+def _loads(m, a: Anatomy, ahead: float = 0.0) -> dict:
     """Per joint :class:`~humotion.sim.actuators.Load` in ``a``'s reference pose, on both soles
-    (keyed by the sole's body: an ankle roll below the anatomy's ankle body holds the weight too)."""
+    (keyed by the sole's body: an ankle roll below the anatomy's ankle body holds the weight too),
+    the floor pushing ``ahead`` (m) forward of each sole's middle."""
     from humotion.sim.actuators import gravity_loads
 
     d = _standing_data(m, a)
     soles = _soles(m, d, a)
-    return gravity_loads(m, d, a.frame.up, {soles[s][2]: soles[s][0] for s in ("l", "r")})
+    return gravity_loads(m, d, a.frame.up, {soles[s][2]: soles[s][0] + ahead * a.frame.forward for s in ("l", "r")})
 
 
 MARGIN_PER_M = 0.016  # collision margin per metre of standing height (the G1's own config: 20 mm at 1.3 m)
@@ -862,10 +956,19 @@ def _velocity_line(m) -> str:
     return f"velocity_limits: {{default: {DEFAULT_SPEED:g}}}   # rad/s: put your motors' no-load speed here"
 
 
-def _toward(m, d, lim: Limb, body: int) -> np.ndarray:
-    """(3,) where the limb goes on from ``body``: its next body toward the limb's end, else the tip."""
+def _toward(m, d, zero, lim: Limb, body: int) -> np.ndarray:
+    """(3,) where the limb goes on from ``body`` in the pose of ``d``: its next body toward the
+    limb's end, else the tip (:func:`_tip`)."""
     path = _path(m, lim.end[0], body)
-    return d.xpos[path[-2]].copy() if len(path) > 1 and path[-1] == body else lim.tip
+    return d.xpos[path[-2]].copy() if len(path) > 1 and path[-1] == body else _tip(d, zero, lim)
+
+
+def _tip(d, zero, lim: Limb) -> np.ndarray:
+    """(3,) the limb's tip (found in the zero pose ``zero``) where it is in the pose of ``d``: a
+    reference pose that lets T-pose arms hang carries the hands down with them."""
+    b = lim.bodies[-1]
+    local = zero.xmat[b].reshape(3, 3).T @ (lim.tip - zero.xpos[b])
+    return d.xpos[b] + d.xmat[b].reshape(3, 3) @ local
 
 
 def _limb_centres(m, d, zero, lim: Limb, hand: bool, left: np.ndarray | None = None) -> dict[str, np.ndarray]:
@@ -885,10 +988,10 @@ def _limb_points(m, d, zero, lim: Limb, hand: bool) -> dict[str, np.ndarray]:
     pitch, which at the T-pose (arm along the pitch axis) swings freely and flips; hip targets
     inside the thighs' line (the G1's hip pitch origins, 53 mm) put the knee targets inside the
     knees, and at a straight knee the IK alternated between two solutions frame by frame."""
-    out = {part: _joint_centre(m, d, getattr(lim, part)[0], _toward(m, d, lim, getattr(lim, part)[0]))
+    out = {part: _joint_centre(m, d, getattr(lim, part)[0], _toward(m, d, zero, lim, getattr(lim, part)[0]))
            for part in ("top", "middle", "end")}
     if hand:
-        out["end"] = lim.tip
+        out["end"] = _tip(d, zero, lim)
     top, mid = lim.top[0], lim.middle[0]
     hinges = _hinges(m, top)
     if top == mid or len(hinges) != 1:

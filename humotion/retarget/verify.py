@@ -428,9 +428,8 @@ def _judge_self_collision(row: Row, robot: Robot, metrics: dict) -> None:
     if not worst:
         row.failures.append((f"self-collision in {frames:d} frames", "see retarget_metrics.json"))
         return
-    # A worst pair's names are "body/geom"; the config pairs bodies (or geoms).
-    known = [w for w in worst if configured_pair(robot, *(g.split("/")[0] for g in w["geoms"]))
-             or configured_pair(robot, *(g.split("/")[-1] for g in w["geoms"]))]
+    # The config pairs bodies (or geoms).
+    known = [w for w in worst if configured_pair(robot, *w["bodies"]) or configured_pair(robot, *w["geoms"])]
     new = [w for w in worst if w not in known]
     what = f"self-collision in {_fmt(frames, 'd')} frames"
     if new:

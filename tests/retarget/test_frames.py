@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from humotion.errors import ConfigError
-from humotion.retarget.frames import apply_frame, detect_frame, frame_from_axes, snap_axis, standing_pose
+from humotion.retarget.frames import apply_frame, detect_frame, frame_from_axes, hanging_arms, snap_axis, standing_pose
 
 
 def _axes(forward, left, up) -> np.ndarray:
@@ -295,6 +295,62 @@ def test_standing_pose_bends_the_knees_forward_and_keeps_the_com_over_the_soles(
     centre = np.concatenate(soles).mean(axis=0)
     com = d.subtree_com[m.body("hips").id]
     assert np.linalg.norm((com - centre)[:2]) < 0.005
+
+
+def test_standing_pose_stands_the_com_where_it_is_asked_with_the_arms_held():
+    """``com_ahead`` moves the CoM along the feet (a robot whose ankles cannot hold it over the
+    middle of its soles stands nearer them); ``base`` holds other joints (hanging arms) while the
+    legs are solved, and the CoM counts them."""
+    m = mujoco.MjModel.from_xml_string(humanoid_xml("zup"))
+    legs = _legs(m)
+    arms = {"lsho_x": -1.4, "rsho_x": 1.4}
+    for ahead in (0.0, -0.03):
+        pose = standing_pose(m, legs, UP, FORWARD, knee_bend=0.4, com_ahead=ahead, base=arms)
+        assert not set(arms) & set(pose)
+        d = _posed(m, {**arms, **pose})
+        centre = np.concatenate([_sole_heights(m, d, leg) for leg in legs]).mean(axis=0)
+        com = d.subtree_com[m.body("hips").id]
+        assert abs(com[0] - centre[0] - ahead) < 0.005 and abs(com[1] - centre[1]) < 0.005
+
+
+def _arms(m, names=("humerus", "radius", "radius")):
+    from humotion.retarget.frames import Arm
+
+    out = []
+    for s, side in (("l", 1), ("r", -1)):
+        shoulder, elbow, wrist = (m.body(s + n).id for n in names)
+        joints = tuple(j for j in range(m.njnt) if m.jnt_bodyid[j] in (shoulder, elbow) and m.jnt_type[j] == 3)
+        out.append(Arm(shoulder, elbow, wrist, joints, side))
+    return out
+
+
+@pytest.mark.parametrize("axes", ["zup", "yup"])
+def test_t_posed_arms_are_let_down_to_hang_and_hanging_arms_are_left(axes):
+    """dm_control's CMU 2020 humanoid stands in a T-pose at zero: a reference pose with the arms
+    out pulled a person's hanging arms up in every frame, and self-collision was judged with them
+    out (its spine twisted at 5 rad/s to keep its arms off its chest). The arms hang
+    HANG_OUT_DEG out from straight down; a bound (a spring the motor cannot hold) is kept; arms
+    that hang already (the G1's) are left."""
+    from humotion.retarget.frames import HANG_OUT_DEG, _pos
+
+    m = mujoco.MjModel.from_xml_string(humanoid_xml(axes))
+    M = AXES[axes]
+    up, left = M @ [0, 0, 1.0], M @ [0, 1.0, 0]
+    arms = _arms(m)
+    pose = hanging_arms(m, arms, up, left)
+    assert pose and all(j.startswith(("lsho", "rsho")) for j in pose)
+    d = mujoco.MjData(m)
+    adr = np.array([m.joint(j).qposadr[0] for j in pose])
+    xpos = _pos(m, d, np.array(list(pose.values())), adr)
+    for arm in arms:
+        hand = xpos[arm.elbow] - xpos[arm.shoulder]
+        hand /= np.linalg.norm(hand)
+        assert abs(np.degrees(np.arccos(hand @ -up)) - HANG_OUT_DEG) < 3.0
+        assert (hand @ left) * arm.side > 0  # out to its own side
+    bounded = hanging_arms(m, arms, up, left, {"lsho_x": (-0.5, 0.5)})
+    assert abs(bounded["lsho_x"]) <= 0.5 + 1e-6
+    g1 = mujoco.MjModel.from_xml_string(humanoid_xml(axes, arms="g1"))
+    assert hanging_arms(g1, _arms(g1, ("humerus", "radius", "wrist")), up, left) == {}
 
 
 def test_standing_pose_lays_a_toes_down_foot_flat_heel_and_toes():

@@ -40,7 +40,10 @@ def test_proposal_loads_unedited_and_stands_z_up_facing_x(tmp_path, axes, names)
     d = _world(robot)
     site = lambda n: d.site(n).xpos
     assert site("hm_head")[2] > site("hm_l_sole")[2] + 1.0
-    assert site("hm_l_wrist")[1] > 0.3 and site("hm_r_wrist")[1] < -0.3  # left is +y
+    assert site("hm_l_wrist")[1] > 0.15 and site("hm_r_wrist")[1] < -0.15  # left is +y
+    # the T-posed arms hang in the reference pose, the hands' targets with them
+    for s in "lr":
+        assert site(f"hm_{s}_wrist")[2] < site(f"hm_{s}_elbow")[2] - 0.15 < site(f"hm_{s}_shoulder")[2] - 0.3
     assert site("hm_l_knee")[2] > site("hm_l_ankle")[2] and site("hm_l_hip")[1] > 0 > site("hm_r_hip")[1]
     # every target site (the root body's too: it is the one the frame turns) is level, facing +x
     m = robot.model
@@ -215,7 +218,7 @@ def test_an_elbow_target_sits_on_the_forearm_line_not_on_the_servo_horn(tmp_path
     2.4x). The target is where the elbow's axis passes the middle of the forearm."""
     xml, cfg, _ = _propose(tmp_path, horn=0.02)
     robot = load_robot(xml, cfg)
-    d = _world(robot)
+    d = _world(robot, robot.model.qpos0)  # zero pose: the arms straight out
     m = robot.model
     for s in "lr":
         origin = d.xpos[m.body(f"{s}radius").id]
@@ -286,7 +289,9 @@ def test_a_shoulder_target_on_a_bracket_link_sits_on_the_arms_line(tmp_path):
         assert np.linalg.norm(off) < 1e-4
     res = Retargeter(robot)(load_verify_clips(("arms-up",))[0])
     pitch = res.motion.qpos[:, robot.model.joint("rsho_y").qposadr[0]]
-    assert np.ptp(pitch) < 0.02
+    # No flip: at the T-pose the posture's pull (its hanging arms' pitch) turns the arm about
+    # its own line, smoothly and back.
+    assert np.abs(np.diff(pitch)).max() < 0.05 and np.ptp(pitch) < 0.1 and abs(pitch[-1] - pitch[0]) < 0.02
 
 
 @pytest.mark.parametrize("mjcf, clip", [("robotis_op3/op3.xml", "arms-up"), ("unitree_g1/g1.xml", "bow")])
@@ -335,6 +340,37 @@ def test_a_floor_off_z0_in_the_mjcf_is_said_in_the_proposal(tmp_path):
     cfg.write_text(text)
     robot = load_robot(xml, cfg)
     assert mujoco.mjtGeom.mjGEOM_PLANE not in robot.model.geom_type
+
+
+def test_weak_ankles_stand_with_the_com_nearer_them(tmp_path):
+    """dm_control's CMU 2020 humanoid (67 kg on 20 N m ankle motors) stood with its CoM over the
+    middle of its feet, 8 cm ahead of its ankles: 1.08x the motors, and it fell. A stand that
+    loads a leg joint past LOAD_MAX of its limit moves the CoM toward the ankles (here 3.4 cm:
+    1.72x -> 0.5) and stands; strong ankles keep it over the middle."""
+    import re
+
+    from humotion.retarget.propose import LOAD_MAX
+    from humotion.retarget.verify import verify_robot
+
+    def ahead_of_ankles(gear):
+        xml = tmp_path / f"bot{gear}.xml"
+        xml.write_text(re.sub(r'<motor joint="([lr])ankle_y" gear="50"', rf'<motor joint="\1ankle_y" gear="{gear}"',
+                              humanoid_xml(motors=True)))
+        cfg = tmp_path / f"bot{gear}.yaml"
+        cfg.write_text(text := propose_config(xml))
+        robot = load_robot(xml, cfg)
+        d = _world(robot)
+        mujoco.mj_comPos(robot.model, d)
+        return robot, text, d.subtree_com[1][0] - d.xpos[robot.model.body("lfoot").id][0]
+
+    strong, text, strong_ahead = ahead_of_ankles(50)
+    assert "CoM stands" not in text
+    weak, text, weak_ahead = ahead_of_ankles(5)
+    ratios = re.search(r"behind the soles' middle: there lankle_y carries ([\d.]+) of its force limit, here ([\d.]+)", text)
+    assert ratios and float(ratios[1]) > 1.5 and float(ratios[2]) <= LOAD_MAX + 0.01
+    assert 0.0 < weak_ahead < strong_ahead - 0.02
+    (row,) = verify_robot(weak, clips=("stand",))
+    assert row.passed, row.failures
 
 
 def test_a_joint_spring_its_motor_cannot_hold_narrows_the_joints_range(tmp_path):
@@ -394,7 +430,7 @@ def test_a_robot_without_toes_or_side_names_faces_the_way_its_knees_bend(tmp_pat
     d.qpos[knee.qposadr[0]] += 1.0  # flexed
     mujoco.mj_kinematics(m, d)
     assert d.geom_xpos[foot, 0] < before[0] - 0.1  # the shin swings back: the robot faces +x
-    assert d.site("hm_l_wrist").xpos[1] > 0.3 > -0.3 > d.site("hm_r_wrist").xpos[1]
+    assert d.site("hm_l_wrist").xpos[1] > 0.15 > -0.15 > d.site("hm_r_wrist").xpos[1]
 
 
 def test_an_arm_with_fingers_ends_at_its_palm(tmp_path):

@@ -100,29 +100,22 @@ def test_flat_feet_have_their_sole_area(tmp_path):
 def test_a_motor_too_weak_for_a_clip_fails_it_in_one_line_with_both_torques(tmp_path):
     """dm_control's humanoid drives its ankles with 20 N m motors; its bow needs 26 N m there,
     and the row said only "raise actuators kp / force", which the config cannot do past the
-    MJCF's motor. The row names the joint, the torque it needs and the one its motor gives; a
-    retarget whose CoM leaves the feet is a balance failure, not the motor's (the bow's raw
-    retarget), and is repaired before the motor is judged."""
-    from humotion.retarget.retarget import Retargeter
-    from humotion.retarget.verify import mjcf_motor_torques, over_motor_limit
-    from humotion.sim.check import check
-
+    MJCF's motor. The row names the joint, the torque it needs and the one its motor gives, after
+    the repair (which pulls the CoM over the feet) has been tried. A 1 N m ankle still stands:
+    the proposal stands its CoM over it (``propose._shift_stance``)."""
     xml = tmp_path / "bot.xml"
     xml.write_text(humanoid_xml("zup", motors=True).replace('joint="lankle_y" gear="50"', 'joint="lankle_y" gear="1"'))
     cfg = tmp_path / "bot.yaml"
     cfg.write_text(propose_config(xml))
     robot = load_robot(xml, cfg)
     stand, bow = verify_robot(robot, clips=("stand", "bow"))
-    assert not stand.passed
-    (what, change), = [f for f in stand.failures if f[0].startswith("the MJCF's own motors cannot do it")]
+    assert stand.passed, stand.failures
+    (what, change), = [f for f in bow.failures if f[0].startswith("the MJCF's own motors cannot do it")]
     need = float(what.split("lankle_y needs ")[1].split(" N m")[0])
     assert need > 1.0 and "its motor gives 1.0 N m" in what and "no config change" in change
-    raw = check(Retargeter(robot)(load_verify_clips(("bow",))[0]).motion, robot)
-    assert raw.min_margin_m < 0 and over_motor_limit(raw, mjcf_motor_torques(robot)) == []
     (note,) = [n for n in bow.notes if n.startswith("the raw retarget failed")]
-    assert "CoM outside the support polygon" in note and "repaired:" in note
+    assert "repaired:" in note
     assert not bow.passed and bow.figures["physics"].startswith("failed, repaired")
-    assert any(w.startswith("the MJCF's own motors cannot do it: lankle_y") for w, _ in bow.failures)
 
 
 def test_a_configured_pair_that_touches_is_not_proposed_again():
@@ -134,14 +127,17 @@ def test_a_configured_pair_that_touches_is_not_proposed_again():
     robot = load_robot("humo20")
     assert configured_pair(robot, "l_forearm", "torso") and configured_pair(robot, "torso", "l_forearm")
     assert not configured_pair(robot, "l_forearm", "r_thigh")
-    worst = [{"geoms": ["l_forearm/geom7", "torso/geom2"], "frames": 3, "depth_mm": 4.0},
-             {"geoms": ["l_forearm/geom7", "r_thigh/geom30"], "frames": 1, "depth_mm": 2.0}]
+    # Named geoms (dm_control's CMU: lfemur_upper on body lfemur) are matched by their bodies.
+    worst = [{"geoms": ["l_forearm/geom7", "torso/geom2"], "bodies": ["l_forearm", "torso"], "frames": 3, "depth_mm": 4.0},
+             {"geoms": ["l_forearm/geom7", "r_thigh/geom30"], "bodies": ["l_forearm", "r_thigh"], "frames": 1, "depth_mm": 2.0},
+             {"geoms": ["l_forearm_capsule", "chest_box"], "bodies": ["l_forearm", "torso"], "frames": 1, "depth_mm": 1.0}]
     row = Row("stand")
     _judge_self_collision(row, robot, {"self_collision_frames": 3, "self_collision_worst": worst})
     hints = " ".join(h for _, h in row.failures)
     assert "add these pairs to collision_pairs: l_forearm/geom7-r_thigh/geom30" in hints
-    assert "torso/geom2 (4 mm deep) is in collision_pairs already" in hints
+    assert "torso/geom2 (4 mm deep), l_forearm_capsule-chest_box (1 mm deep) are in collision_pairs already" in hints
     assert "add these pairs to collision_pairs: l_forearm/geom7-torso" not in hints
+    assert "l_forearm_capsule-chest_box (1 mm deep)" in hints and "chest_box," not in hints
     clean = Row("stand")
     _judge_self_collision(clean, robot, {"self_collision_frames": 0, "self_collision_worst": []})
     assert not clean.failures
