@@ -155,12 +155,15 @@ def run_robot_config(args) -> int:
         check_writable_file(args.out, field="--out")
     config = args.config
     if config is None:
-        from humotion.retarget.propose import propose_config
+        from humotion.retarget.propose import WARNING, propose_config
 
         text = propose_config(args.mjcf)
         if args.out:
             write_text(args.out, text)
             print(f"wrote {args.out}; review it, then: humotion retarget CLIP --robot {args.mjcf} --config {args.out} --out DIR")
+            for line in text.splitlines():
+                if line.startswith(f"# {WARNING}"):
+                    print(line[2:])
             config = args.out
         elif not args.verify:
             print(text, end="")

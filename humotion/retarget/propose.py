@@ -335,6 +335,26 @@ def _stand(m, a: Anatomy, legs: list[Leg], knee_bend: float, com_ahead: float = 
     a.reference_pose = {**a.arms_down, **legs_pose}
 
 
+TINY_RANGE = np.radians(5.0)  # a joint range narrower than this barely moves
+WARNING = "WARNING: "  # a note that starts so is printed by `humotion robot-config` as well
+
+
+def _degree_ranges(spec: mujoco.MjSpec, m) -> list[str]:
+    """A note where most hinge ranges are under :data:`TINY_RANGE` wide and the MJCF gives angles
+    in degrees (MuJoCo's default): dm_control's CMU 2019 humanoid writes its ranges in radians
+    (``range="-1.22173 0.349066"``) with no ``<compiler angle="radian"/>``, so every joint moves
+    about a degree and `--verify` finds every arm "at its limit"."""
+    hinges = [j for j in range(m.njnt) if int(m.jnt_type[j]) == _HINGE and m.jnt_limited[j]]
+    tiny = [j for j in hinges if m.jnt_range[j, 1] - m.jnt_range[j, 0] < TINY_RANGE]
+    if not spec.compiler.degree or len(tiny) <= len(hinges) / 2:
+        return []
+    j = tiny[0]
+    lo, hi = np.degrees(m.jnt_range[j])
+    return [f"{WARNING}{len(tiny)} of {len(hinges)} joint ranges are under {np.degrees(TINY_RANGE):g} deg wide: the MJCF "
+            f"states angles in degrees (no <compiler angle=\"radian\"/>), so `{m.joint(j).name}` reads "
+            f"{lo:.4g} .. {hi:.4g} as degrees; if they are radians, add that compiler line to the MJCF"]
+
+
 def _foot_geoms(m, leg: Limb) -> list[int]:
     """Colliding geoms of the foot: the ankle body's and every body below it."""
     below = set(_subtree(_children(m), leg.end[0]))
@@ -588,10 +608,16 @@ def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]
     merged: dict[tuple[int, str], list[int]] = {}
     for b1, b2 in pairs:
         merged.setdefault((b1, "x"), []).append(b2)
-    out = []
-    for (b1, _), b2s in merged.items():
-        out.append(([m.body(b1).name], [m.body(b).name for b in b2s]))
-    return out
+    def names(b) -> list[str]:
+        # A config name is a geom's before a body's: where a geom shares its body's name (dm_control's
+        # CMU: geom `lfemur` on body `lfemur`, beside `lfemur_upper`), the body's geoms are named.
+        body = m.body(b).name
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, body) < 0:
+            return [body]
+        geoms = [m.geom(g).name for g in range(m.ngeom) if m.geom_bodyid[g] == b and _colliding(m, g)]
+        return geoms if all(geoms) else [body]
+
+    return [(names(b1), [n for b in b2s for n in names(b)]) for (b1, _), b2s in merged.items()]
 
 
 def _weights(part: str) -> str:
@@ -636,6 +662,7 @@ def propose_config(mjcf) -> str:
     try:
         a = find_anatomy(m, KNEE_BENDS[0])
         servos, loads, limits = _fit_stance(m, a, spec)
+        a.notes += _degree_ranges(spec, m)
     except ConfigError as e:
         if e.field and e.field.startswith("feet.") and not any(_colliding(m, g) for g in range(m.ngeom)):
             raise ConfigError("no geom of the MJCF collides with anything (contype = conaffinity = 0 on every "

@@ -125,3 +125,19 @@ def test_robot_config_proposal_loads_and_retargets(tmp_path, clip):
     # the forearms are kept off the trunk and the head
     trunk_pairs = [(a, b) for a, b in robot.config.collision_pairs if {"body_link", "head_tilt_link"} <= set(b)]
     assert {"l_el_link", "r_el_link"} <= {g for a, _ in trunk_pairs for g in a}
+
+
+def test_robot_config_warns_where_the_mjcf_reads_its_ranges_as_degrees(tmp_path, capsys):
+    """dm_control's CMU 2019 humanoid writes its joint ranges in radians with no
+    ``<compiler angle="radian"/>``: MuJoCo reads them as degrees, every joint moves about a
+    degree, and `--verify` found every arm "at its limit". robot-config says why, on the console."""
+    from test_frames import humanoid_xml
+
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml().replace('<compiler angle="radian"/>', ""))
+    assert main(["robot-config", str(xml), "--out", str(tmp_path / "p.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "WARNING: " in out and "the MJCF states angles in degrees" in out and "-2 .. 2 as degrees" in out
+    xml.write_text(humanoid_xml())
+    assert main(["robot-config", str(xml), "--out", str(tmp_path / "q.yaml")]) == 0
+    assert "WARNING" not in capsys.readouterr().out

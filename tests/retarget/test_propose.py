@@ -404,6 +404,30 @@ def test_pairs_the_mjcf_excludes_are_not_proposed(tmp_path):
     assert frozenset(("lradius", "spine")) in pairs and frozenset(("lhumerus", "rhumerus")) in pairs
 
 
+def test_a_body_named_like_one_of_its_geoms_is_paired_by_all_its_geoms(tmp_path):
+    """dm_control's CMU humanoids name a thigh's lower capsule after its body (`lfemur`) beside
+    `lfemur_upper`; a config name is a geom's before a body's, so the proposed pair `lfemur` -
+    `rfemur` kept the lower capsules apart only, and the upper ones met in 6 frames of a walk.
+    Such a body is paired by its geoms' names."""
+    import re
+
+    from humotion.retarget.robots import collision_geoms
+
+    xml = tmp_path / "bot.xml"
+    text = humanoid_xml()
+    for s in "lr":  # name the thigh's capsule after its body, and give it an upper one
+        text = re.sub(rf'(<body name="{s}femur"[^>]*>(?:<joint[^>]*/>)*)<geom ',
+                      rf'\1<geom name="{s}femur_upper" type="sphere" size="0.06" pos="0 0 -0.06"/><geom name="{s}femur" ', text)
+    assert 'name="lfemur_upper"' in text and 'name="rfemur"' in text
+    xml.write_text(text)
+    raw = yaml.safe_load(propose_config(xml))
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    covered = {frozenset((ga, gb)) for x, y in raw["collision_pairs"]
+               for a in x for b in y for ga in collision_geoms(m, a) for gb in collision_geoms(m, b)}
+    upper = frozenset((m.geom("lfemur_upper").id, m.geom("rfemur_upper").id))
+    assert upper in covered and frozenset((m.geom("lfemur").id, m.geom("rfemur").id)) in covered
+
+
 def test_a_robot_without_toes_or_side_names_faces_the_way_its_knees_bend(tmp_path):
     """Booster's T1 (Menagerie): box feet centred on the ankles and arm links named AL1, AR1: the
     proposal could not tell which way it faces. A knee flexes the shin backward, the way its
