@@ -904,8 +904,16 @@ def _ik_line(m, d, a: Anatomy, soles) -> str:
     low = min(float(np.dot(soles[s][0], a.frame.up)) for s in ("l", "r"))
     height = float(np.dot(_head_centre(m, d, a), a.frame.up)) - low
     margin = float(np.clip(MARGIN_PER_M * height, 0.01, 0.03))
-    return (f"ik: {{collision_margin: {margin:.3f}, collision_distance: {max(0.04, 3 * margin):.3f}}}   "
-            f"# {MARGIN_PER_M * 1000:g} mm per metre of standing height ({height:.2f} m), 10-30 mm")
+    return (f"ik: {{damping: {PROPOSED_DAMPING:g}, collision_margin: {margin:.3f}, collision_distance: "
+            f"{max(0.04, 3 * margin):.3f}}}   # margin {MARGIN_PER_M * 1000:g} mm per metre of standing height "
+            f"({height:.2f} m), 10-30 mm")
+
+
+# The IK's damping (cost on each solve's joint step) in a proposal: at the 1e-3 default a joint no
+# target holds but the posture (dm_control's CMU 2020 wrist twists, its hands against its thighs
+# with 16-18 collision rows at their margin) alternated +-0.02 rad frame by frame, 1.19x its ankle
+# motors standing in physics; at 1e-2, 0.71x.
+PROPOSED_DAMPING = 0.01
 
 
 def _leg_reach(m, d, a: Anatomy) -> float:

@@ -342,6 +342,18 @@ def test_a_floor_off_z0_in_the_mjcf_is_said_in_the_proposal(tmp_path):
     assert mujoco.mjtGeom.mjGEOM_PLANE not in robot.model.geom_type
 
 
+def test_a_proposal_damps_its_ik_steps(tmp_path):
+    """dm_control's CMU 2020 wrist twists, held by the posture only, alternated +-0.02 rad frame by
+    frame with its hands against its thighs at the IK's 1e-3 damping (1.19x its ankle motors
+    standing); Apollo's bow spiked a wrist roll to 2.7x its motor. Proposals damp at 1e-2 (both
+    pass); a hand-written config keeps its own (humo20's: the default)."""
+    from humotion.retarget.propose import PROPOSED_DAMPING
+
+    xml, cfg, _ = _propose(tmp_path)
+    assert load_robot(xml, cfg).config.ik_damping == PROPOSED_DAMPING == 0.01
+    assert load_robot("humo20").config.ik_damping == 1e-3
+
+
 def test_weak_ankles_stand_with_the_com_nearer_them(tmp_path):
     """dm_control's CMU 2020 humanoid (67 kg on 20 N m ankle motors) stood with its CoM over the
     middle of its feet, 8 cm ahead of its ankles: 1.08x the motors, and it fell. A stand that
