@@ -25,7 +25,7 @@ as is; what was decided from names rather than geometry is said in comments.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -927,22 +927,30 @@ def _leg_reach(m, d, a: Anatomy) -> float:
     return float(np.clip(np.mean([reach(leg) for leg in a.legs.values()]), 0.5, 1.0))
 
 
-SOFT_RATIO = 2.0  # an MJCF servo's kp under this many times its load's gravity stiffness m g r is replaced
+# An MJCF servo's kp under this many times its load's gravity stiffness m g r standing is replaced
+# (the proposal's own servos have 10x). A lean of theta loads it m g r sin(theta): at 2x (the
+# Booster T1's hips, kp 75, RL gains) a bow lagged 0.19 rad and every candidate fell; at 5x the
+# T1's and the MJX G1's bows plan at 1.01x.
+SOFT_RATIO = 5.0
 
 
 def _soft_servos(spec: mujoco.MjSpec, loads: dict, limits: dict) -> dict:
-    """joint -> :class:`~humotion.sim.actuators.Servo` (its force limit kept) for the joints whose
-    MJCF position servo is too soft to hold the robot standing: kp under :data:`SOFT_RATIO` x the
-    gravity stiffness m g r of the joint's load (below 1x the pose topples; gains written for a
-    learned policy's own feedback: Booster T1's kp 75 at ankles that carry 89 N m/rad).
-    ``limits``: :func:`_force_limits`."""
+    """joint -> :class:`~humotion.sim.actuators.Servo` (the MJCF's kp, damping gain kv and force
+    limit) for the joints whose MJCF position servo is too soft for the robot's gestures: kp under
+    :data:`SOFT_RATIO` x the gravity stiffness m g r of the joint's standing load (below 1x the pose
+    topples; gains written for a learned policy's own feedback: Booster T1's kp 75 at ankles that
+    carry 89 N m/rad). ``limits``: :func:`_force_limits`."""
     from humotion.sim.actuators import Servo, is_position_servo, joint_actuators
 
+    m = spec.compile()
     out = {}
     for j, acts in joint_actuators(spec).items():
         kp = sum(float(act.gainprm[0]) for act in acts if is_position_servo(act))
         if j in loads and j in limits and kp > 0 and kp < SOFT_RATIO * loads[j].stiffness:
-            out[j] = Servo(kp=kp, kv=0.0, force=limits[j], source="MJCF force limit")
+            # kv as compiled (a dampratio resolved): the position servos (bias -kp q - kv qdot) on j
+            on = ((m.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT) & (m.actuator_trnid[:, 0] == m.joint(j).id)
+                  & (m.actuator_biasprm[:, 1] < 0))
+            out[j] = Servo(kp=kp, kv=float(-m.actuator_biasprm[on, 2].sum()), force=limits[j], source="MJCF force limit")
     return out
 
 
@@ -966,15 +974,21 @@ def _actuator_lines(servos: dict, soft: dict, loads: dict) -> list[str]:
                   "# m g r of what the joint carries standing, damping critical for its inertia m r^2."]
     if soft:
         worst = min(soft, key=lambda j: soft[j].kp / loads[j].stiffness)
-        lines += [f"# {len(soft)} joints' MJCF servos are too soft to stand (kp under {SOFT_RATIO:g}x the gravity stiffness",
-                  f"# m g r of their load: {worst} kp {soft[worst].kp:.4g} against {loads[worst].stiffness:.4g} N m/rad);",
-                  "# the check uses these in their place, the MJCF's force limits kept, gains as above."]
+        lines += [f"# {len(soft)} joints' MJCF servos are too soft for gestures (kp under {SOFT_RATIO:g}x the gravity stiffness",
+                  f"# m g r of their standing load: {worst} kp {soft[worst].kp:.4g} against {loads[worst].stiffness:.4g} N m/rad);",
+                  "# the check uses these in their place: kp as above, the MJCF's damping ratio and force limits kept."]
     unreal = {j: sv.force for j, sv in servos.items() if sv.force >= UNREAL_FORCE}
     if unreal:
         worst = max(unreal, key=unreal.get)
         lines += [f"# {len(unreal)} joints' motor ranges are beyond any humanoid's motor ({worst}: {unreal[worst]:.4g} N m):",
                   "# the torque check compares against them, which checks nothing; put your motors' peak torques in force."]
     merged = stance_servos({**servos, **soft}, loads, armature=armature)
+    # A replaced servo keeps the MJCF's damping ratio (kv grows as sqrt(kp)): damped critically for
+    # the whole body's toppling inertia instead, the G1's ankles (kv 184 for its 4.9) lagged 0.15
+    # rad in a bow and it fell.
+    for j, sv in soft.items():
+        if sv.kv > 0:
+            merged[j] = replace(merged[j], kv=sv.kv * float(np.sqrt(merged[j].kp / sv.kp)))
     return [*lines, "actuators:", "  joints:", *(f"    {j}: {entry(sv)}" for j, sv in merged.items())]
 
 

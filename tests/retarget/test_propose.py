@@ -571,7 +571,7 @@ def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     from humotion.retarget.verify import verify_robot
     from humotion.sim.scene import build_sim_robot
 
-    soft = re.sub(r'<motor joint="(\w+)" gear="50" ctrlrange="-1 1"/>', r'<position joint="\1" kp="20"/>',
+    soft = re.sub(r'<motor joint="(\w+)" gear="50" ctrlrange="-1 1"/>', r'<position joint="\1" kp="20" kv="2"/>',
                   humanoid_xml(motors=True)).replace(
         '<compiler angle="radian"/>', '<compiler angle="radian"/><default><joint actuatorfrcrange="-300 300"/></default>')
     xml = tmp_path / "bot.xml"
@@ -583,6 +583,8 @@ def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     assert {"lknee", "rknee"} <= set(joints) and "lelbow" not in joints
     servoed = {j: v for j, v in joints.items() if j not in ("spine_y", "neck")}  # these two have no actuator
     assert all(v["force"] == 300 and v["kp"] > 2 * 20 for v in servoed.values())
+    # the MJCF's damping ratio kept (kv 2 at kp 20): not damped for the whole body's inertia
+    assert all(abs(v["damping"] - 2 * np.sqrt(v["kp"] / 20)) < 0.01 * v["damping"] for v in servoed.values())
     robot = load_robot(xml, cfg)
     sim = build_sim_robot(robot)
     k = sim.joint_names.index("lknee")
@@ -595,6 +597,26 @@ def test_an_mjcf_servo_too_soft_to_stand_is_replaced_in_the_check(tmp_path):
     own.write_text(yaml.safe_dump(raw))
     (row,) = verify_robot(load_robot(xml, own), clips=("stand",))
     assert row.figures["physics"] == "failed" and any("fell" in what for what, _ in row.failures)
+
+
+def test_an_mjcf_servo_that_holds_a_stand_but_not_a_bow_is_replaced(tmp_path):
+    """Booster T1's hips (kp 75) hold its stand at 2x their gravity stiffness, but a bow loads
+    them m g r sin(theta): they lagged 0.19 rad and every bow candidate fell. A servo under
+    SOFT_RATIO (5) x its standing load's stiffness is replaced; one above it is kept."""
+    import humotion.retarget.propose as P
+
+    m = mujoco.MjModel.from_xml_string(humanoid_xml(motors=True))
+    spec = mujoco.MjSpec.from_string(humanoid_xml(motors=True))
+    a = P.find_anatomy(m, P.KNEE_BENDS[0])
+    _, loads, _ = P._fit_stance(m, a, spec)
+    k = loads["lhip_y"].stiffness
+    for ratio, replaced in ((3.0, True), (6.0, False)):
+        text = humanoid_xml(motors=True).replace('<motor joint="lhip_y" gear="50" ctrlrange="-1 1"/>',
+                                                 f'<position joint="lhip_y" kp="{ratio * k:.3f}" kv="1" forcerange="-50 50"/>')
+        xml = tmp_path / f"bot{ratio}.xml"
+        xml.write_text(text)
+        raw = yaml.safe_load(propose_config(xml))
+        assert ("lhip_y" in raw["actuators"]["joints"]) == replaced, ratio
 
 
 def test_a_foot_the_zero_pose_rolls_keeps_both_of_its_sole_geoms(tmp_path):
