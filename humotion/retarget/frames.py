@@ -240,8 +240,7 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
     adr = np.array([int(model.jnt_qposadr[j]) for j in joints], int)
     held = {int(model.joint(n).qposadr[0]): a for n, a in (base or {}).items()}
     pos = lambda x: _pos(model, d, x, adr, held)
-    lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in joints])
-    hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in joints])
+    lo, hi = _joint_bounds(model, joints)
     x0 = np.clip(model.qpos0[adr], lo, hi)
     root = int(model.body_rootid[legs[0].hip])
     xpos0 = pos(x0).copy()
@@ -285,9 +284,21 @@ def standing_pose(model: mujoco.MjModel, legs: list[Leg], up: np.ndarray, forwar
         return np.concatenate([out, 0.05 * (x - x0)])
 
     sol = least_squares(residual, x0, bounds=(lo - 1e-9, hi + 1e-9))
-    # Rounded for the YAML, but never past a joint limit the solution sits on.
+    return _moved(model, joints, sol.x, adr, lo, hi)
+
+
+def _joint_bounds(model: mujoco.MjModel, joints) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) lower and upper bounds (rad) of ``joints``: their ranges, +-pi where unlimited."""
+    lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in joints])
+    hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in joints])
+    return lo, hi
+
+
+def _moved(model: mujoco.MjModel, joints, x, adr, lo, hi) -> dict[str, float]:
+    """``{joint: angle}`` of the solved ``x`` where it moves from ``model.qpos0``: rounded for the
+    YAML, but never past a joint limit (``lo``, ``hi``) the solution sits on."""
     return {model.joint(j).name: float(np.clip(round(float(a), 4), l, h))
-            for j, a, a0, l, h in zip(joints, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3}
+            for j, a, a0, l, h in zip(joints, x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3}
 
 
 @dataclass(frozen=True)
@@ -334,8 +345,7 @@ def hanging_arms(model: mujoco.MjModel, arms: list[Arm], up: np.ndarray, left: n
     for arm in arms:
         js = list(arm.joints)
         adr = np.array([int(model.jnt_qposadr[j]) for j in js], int)
-        lo = np.array([model.jnt_range[j, 0] if model.jnt_limited[j] else -np.pi for j in js])
-        hi = np.array([model.jnt_range[j, 1] if model.jnt_limited[j] else np.pi for j in js])
+        lo, hi = _joint_bounds(model, js)
         for k, j in enumerate(js):
             b_lo, b_hi = (bounds or {}).get(model.joint(j).name, (-np.inf, np.inf))
             lo[k], hi[k] = max(lo[k], b_lo), min(hi[k], b_hi)
@@ -352,8 +362,7 @@ def hanging_arms(model: mujoco.MjModel, arms: list[Arm], up: np.ndarray, left: n
             return np.concatenate([upper - hang, fore - hang, 0.05 * (x - x0)])
 
         sol = least_squares(residual, x0, bounds=(lo - 1e-9, hi + 1e-9))
-        out.update({model.joint(j).name: float(np.clip(round(float(a), 4), l, h))
-                    for j, a, a0, l, h in zip(js, sol.x, model.qpos0[adr], lo, hi) if abs(a - a0) > 1e-3})
+        out.update(_moved(model, js, sol.x, adr, lo, hi))
     return out
 
 

@@ -177,9 +177,14 @@ def _path(m, b, top) -> list[int]:
     return out
 
 
+def _body_joints(m, body: int) -> range:
+    """The joint ids of ``body``."""
+    return range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
+
+
 def _bends(m, d, b, direction) -> bool:
     """True when body ``b`` has a joint that bends the limb (a ball, or a hinge across it)."""
-    for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
+    for j in _body_joints(m, b):
         if int(m.jnt_type[j]) == _BALL:
             return True
         if int(m.jnt_type[j]) == _HINGE:
@@ -323,8 +328,7 @@ def find_anatomy(m: mujoco.MjModel, knee_bend: float = 0.0) -> Anatomy:
 def _hanging(m, lim: Limb, side: str) -> Arm:
     """``lim`` as :func:`humotion.retarget.frames.hanging_arms` takes it."""
     bodies = [b for b in _path(m, lim.end[0], lim.root) if b != lim.end[0]]
-    joints = tuple(j for b in bodies for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
-                   if int(m.jnt_type[j]) == _HINGE)
+    joints = tuple(j for b in bodies for j in _hinges(m, b))
     return Arm(shoulder=lim.top[0], elbow=lim.middle[0], wrist=lim.end[0], joints=joints, side=1 if side == "l" else -1)
 
 
@@ -669,7 +673,7 @@ def propose_config(mjcf) -> str:
                               f"geom, no <pair>s): its contacts come from a scene{_scene_hint(path)}",
                               path=path, field=e.field) from None
         raise ConfigError(e.reason, path=path, field=e.field) from None
-    soft = _soft_servos(spec, loads, limits)
+    soft = _soft_servos(spec, m, loads, limits)
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
     sites: dict[str, dict] = {}
@@ -755,8 +759,7 @@ def _fit_stance(m, a: Anatomy, spec: mujoco.MjSpec):
                                _spring_bounds(m, limits))
     if a.arms_down:
         a.notes.append("the zero pose holds the arms out: the reference pose lets them hang")
-    knees = {m.joint(j).name for lim in a.legs.values() for j in range(m.body_jntadr[lim.middle[0]],
-                                                                      m.body_jntadr[lim.middle[0]] + m.body_jntnum[lim.middle[0]])}
+    knees = {m.joint(j).name for lim in a.legs.values() for j in _body_joints(m, lim.middle[0])}
     legs = None
     for bend in KNEE_BENDS:
         if bend != KNEE_BENDS[0] or a.arms_down:
@@ -789,8 +792,7 @@ def _shift_stance(m, a: Anatomy, legs, bend: float, loads: dict, limits: dict) -
     person, too, stands with the CoM a few cm ahead of the ankles. The torques are linear in the
     shift (the floor's push moves with the CoM), so one probe finds it; the solved pose is checked.
     """
-    names = {m.joint(j).name for lim in a.legs.values() for b in lim.bodies
-             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])}
+    names = {m.joint(j).name for lim in a.legs.values() for b in lim.bodies for j in _body_joints(m, b)}
     joints = sorted(j for j in names if j in loads and limits.get(j, 0.0) > 0)
     ratio = lambda L: np.array([abs(L[j].torque) / limits[j] for j in joints])
     if not joints or ratio(loads).max() <= LOAD_MAX:
@@ -815,9 +817,9 @@ def _shift_stance(m, a: Anatomy, legs, bend: float, loads: dict, limits: dict) -
     base, base_pose = np.array([loads[j].torque for j in joints]), dict(a.reference_pose)
     probe = solve(SHIFT_PROBE_M)
     slope = (np.array([probe[j].torque for j in joints]) - base) / SHIFT_PROBE_M
-    cap = np.array([LOAD_MAX * limits[j] for j in joints])
+    limit = np.array([limits[j] for j in joints])
     shifts = np.linspace(lo, hi, 201)
-    worst = (np.abs(base[None] + shifts[:, None] * slope[None]) / (cap[None] / LOAD_MAX)).max(axis=1)
+    worst = (np.abs(base[None] + shifts[:, None] * slope[None]) / limit[None]).max(axis=1)
     fits = worst <= LOAD_MAX
     shift = float(shifts[fits][np.argmin(np.abs(shifts[fits]))] if fits.any() else shifts[np.argmin(worst)])
     shifted = solve(shift)
@@ -934,15 +936,14 @@ def _leg_reach(m, d, a: Anatomy) -> float:
 SOFT_RATIO = 5.0
 
 
-def _soft_servos(spec: mujoco.MjSpec, loads: dict, limits: dict) -> dict:
+def _soft_servos(spec: mujoco.MjSpec, m, loads: dict, limits: dict) -> dict:
     """joint -> :class:`~humotion.sim.actuators.Servo` (the MJCF's kp, damping gain kv and force
     limit) for the joints whose MJCF position servo is too soft for the robot's gestures: kp under
     :data:`SOFT_RATIO` x the gravity stiffness m g r of the joint's standing load (below 1x the pose
     topples; gains written for a learned policy's own feedback: Booster T1's kp 75 at ankles that
-    carry 89 N m/rad). ``limits``: :func:`_force_limits`."""
+    carry 89 N m/rad). ``m``: ``spec`` compiled; ``limits``: :func:`_force_limits`."""
     from humotion.sim.actuators import Servo, is_position_servo, joint_actuators
 
-    m = spec.compile()
     out = {}
     for j, acts in joint_actuators(spec).items():
         kp = sum(float(act.gainprm[0]) for act in acts if is_position_servo(act))
@@ -1110,8 +1111,7 @@ def _local(d, body: int, point) -> np.ndarray:
 
 
 def _hinges(m, body: int) -> list[int]:
-    return [j for j in range(m.body_jntadr[body], m.body_jntadr[body] + m.body_jntnum[body])
-            if int(m.jnt_type[j]) == _HINGE]
+    return [j for j in _body_joints(m, body) if int(m.jnt_type[j]) == _HINGE]
 
 
 def _joint_centre(m, d, body: int, toward) -> np.ndarray:
