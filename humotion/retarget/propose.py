@@ -726,13 +726,9 @@ def propose_config(mjcf) -> str:
     lines += ["scale: {torso: auto, head: auto, arms: auto, legs: auto}",
               (f"leg_reach: {_leg_reach(m, d, a):.3f}   # the reference stand's hip-ankle span / leg length: "
                "a straight human leg keeps the knees bent as there"),
-              _velocity_line(m), _ik_line(m, d, a, soles)]
+              _velocity_line(m, limits), _ik_line(m, d, a, soles)]
     lines += _actuator_lines(servos, soft, loads)
-    sprung = _spring_ranges(m, limits, loads, a.reference_pose)
-    if sprung:
-        lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
-                  f"# where the spring takes at most {SPRING_SHARE:g} of the torque the standing load leaves.",
-                  "joint_ranges:", *(f"  {j}: [{lo:g}, {hi:g}]" for j, (lo, hi) in sprung.items())]
+    lines += _range_lines(_open_ranges(spec, m, a.reference_pose), _spring_ranges(m, limits, loads, a.reference_pose))
     pairs = _collision_pairs(m, d, a)
     lines.append("collision_pairs:" if pairs else "collision_pairs: []")
     lines += [f"  - [[{', '.join(x)}], [{', '.join(y)}]]" for x, y in pairs]
@@ -755,8 +751,8 @@ def _fit_stance(m, a: Anatomy, spec: mujoco.MjSpec):
     st = default_settings()
     servos = default_servos(spec, st.kp_per_kg, st.force_per_kg, st.kv_ratio)
     limits = _force_limits(spec, servos)
-    a.arms_down = hanging_arms(m, [_hanging(m, lim, s) for s, lim in a.arms.items()], a.frame.up, a.frame.left,
-                               _spring_bounds(m, limits))
+    bounds = _narrowed(_open_ranges(spec, m, {}), _spring_bounds(m, limits))
+    a.arms_down = hanging_arms(m, [_hanging(m, lim, s) for s, lim in a.arms.items()], a.frame.up, a.frame.left, bounds)
     if a.arms_down:
         a.notes.append("the zero pose holds the arms out: the reference pose lets them hang")
     knees = {m.joint(j).name for lim in a.legs.values() for j in _body_joints(m, lim.middle[0])}
@@ -837,6 +833,54 @@ def _force_limits(spec: mujoco.MjSpec, servos: dict) -> dict[str, float]:
     from humotion.sim.actuators import joint_force_limits
 
     return {**joint_force_limits(spec), **{j: sv.force for j, sv in servos.items()}}
+
+
+def _open_ranges(spec: mujoco.MjSpec, m, reference: dict) -> dict[str, tuple[float, float]]:
+    """joint -> (lo, hi) rad for the hinges the MJCF leaves unlimited: the positions the joint's
+    position servo can be commanded to (its ctrlrange over its gear), else one turn either side
+    of the zero pose; widened to hold the reference pose. Menagerie's OP3 states no range: its
+    IK wound a shoulder to -6.2 rad, past the servo's +-pi, and swung it at the speed limit."""
+    from humotion.sim.actuators import is_position_servo, joint_actuators
+
+    acts = joint_actuators(spec)
+    out = {}
+    for j in range(m.njnt):
+        if m.jnt_limited[j] or int(m.jnt_type[j]) != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        name = m.joint(j).name
+        zero = float(m.qpos0[m.jnt_qposadr[j]])
+        lo, hi = zero - np.pi, zero + np.pi
+        for act in acts.get(name, []):
+            gear = float(act.gear[0]) or 1.0
+            if is_position_servo(act) and act.ctrllimited != mujoco.mjtLimited.mjLIMITED_FALSE and act.ctrlrange[1] > act.ctrlrange[0]:
+                lo, hi = sorted(float(c) / gear for c in act.ctrlrange)
+        if name in reference:
+            lo, hi = min(lo, reference[name]), max(hi, reference[name])
+        out[name] = (np.ceil(lo * 1e4) / 1e4, np.floor(hi * 1e4) / 1e4)  # rounded inward
+    return out
+
+
+def _narrowed(ranges: dict, more: dict) -> dict[str, tuple[float, float]]:
+    """joint -> (lo, hi): ``ranges`` and ``more`` together, a joint in both within both."""
+    out = dict(ranges)
+    for j, (lo, hi) in more.items():
+        olo, ohi = out.get(j, (lo, hi))
+        out[j] = (max(lo, olo), min(hi, ohi))
+    return out
+
+
+def _range_lines(open_ranges: dict, sprung: dict) -> list[str]:
+    """The ``joint_ranges:`` section: the unlimited hinges' (:func:`_open_ranges`) and the sprung
+    joints' (:func:`_spring_ranges`)."""
+    lines = []
+    if open_ranges:
+        lines += [f"# {len(open_ranges)} hinges the MJCF leaves unlimited: ranged where their position servo can be",
+                  "# commanded (else one turn either way); put the real joint's stops here."]
+    if sprung:
+        lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
+                  f"# where the spring takes at most {SPRING_SHARE:g} of the torque the standing load leaves."]
+    ranges = _narrowed(open_ranges, sprung)
+    return lines + ["joint_ranges:", *(f"  {j}: [{lo:g}, {hi:g}]" for j, (lo, hi) in ranges.items())] if ranges else []
 
 
 SPRING_SHARE = 0.5  # of a sprung joint's torque left after its standing load, the spring may take
@@ -996,14 +1040,33 @@ def _actuator_lines(servos: dict, soft: dict, loads: dict) -> list[str]:
 DEFAULT_SPEED = 10.0  # rad/s, where the MJCF states none: a human's joints at a brisk walk
 
 
-def _velocity_line(m) -> str:
+def _velocity_line(m, limits: dict) -> str:
     """``velocity_limits:``: the MJCF's own servo speed (custom numeric ``servo_max_velocity``,
-    which the physics check holds the robot to: planning faster fails it), else DEFAULT_SPEED."""
+    which the physics check holds the robot to: planning faster fails it); else, per joint, the
+    speed at which its MJCF damping takes the joint's whole force limit (``limits``,
+    :func:`_force_limits`), where under DEFAULT_SPEED: the check's inverse dynamics counts that
+    damping, so no faster motion passes it. Menagerie's OP3 damps its joints at 1.084 N m s/rad
+    for 5 N m servos: 4.6 rad/s, the XM430's own no-load speed."""
     i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "servo_max_velocity")
     if i >= 0:
         return (f"velocity_limits: {{default: {float(m.numeric_data[m.numeric_adr[i]]):g}}}   "
                 "# rad/s: the MJCF's servo_max_velocity")
-    return f"velocity_limits: {{default: {DEFAULT_SPEED:g}}}   # rad/s: put your motors' no-load speed here"
+    damped = {}
+    for j in range(m.njnt):
+        name, b = m.joint(j).name, float(m.dof_damping[m.jnt_dofadr[j]])
+        if int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE and b > 0 and name in limits:
+            speed = float(np.floor(limits[name] / b * 100) / 100)
+            if speed < DEFAULT_SPEED:
+                damped[name] = speed
+    hinges = sum(int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt))
+    if damped and len(damped) == hinges and len(set(damped.values())) == 1:
+        return (f"velocity_limits: {{default: {next(iter(damped.values())):g}}}   # rad/s: where the MJCF's joint "
+                "damping takes the whole force limit; put your motors' no-load speed here")
+    if not damped:
+        return f"velocity_limits: {{default: {DEFAULT_SPEED:g}}}   # rad/s: put your motors' no-load speed here"
+    return "\n".join([f"velocity_limits:   # rad/s: put your motors' no-load speed here; {len(damped)} joints where the",
+                      "  # MJCF's joint damping takes the whole force limit", f"  default: {DEFAULT_SPEED:g}",
+                      *(f"  {j}: {v:g}" for j, v in damped.items())])
 
 
 def _toward(m, d, zero, lim: Limb, body: int) -> np.ndarray:

@@ -237,6 +237,22 @@ def test_the_mjcfs_servo_speed_is_the_proposed_speed_limit(tmp_path):
     assert yaml.safe_load(text)["velocity_limits"] == {"default": 10.0}
 
 
+def test_a_joints_damping_bounds_its_proposed_speed(tmp_path):
+    """The physics check's inverse dynamics counts the MJCF's joint damping: at force / damping
+    rad/s it takes the joint's whole force limit (Menagerie's OP3: 5 N m over 1.084 N m s/rad,
+    4.6 rad/s, the XM430's own no-load speed), and a proposal planning at the 10 rad/s default
+    failed the check's torques. Such joints get that speed; undamped ones keep the default."""
+    xml = tmp_path / "bot.xml"
+    text = humanoid_xml(motors=True)  # gear 50, ctrl +-1: 50 N m
+    xml.write_text(text.replace('<joint name="lsho_x"', '<joint damping="10" name="lsho_x"'))
+    assert yaml.safe_load(propose_config(xml))["velocity_limits"] == {"default": 10.0, "lsho_x": 5.0}
+    xml.write_text(re.sub(r'<joint name="(\w+)" axis', r'<joint damping="20" name="\1" axis', text))
+    speeds = yaml.safe_load(propose_config(xml))["velocity_limits"]
+    assert all(speeds[j] == 2.5 for j in re.findall(r'<motor joint="(\w+)"', text))
+    xml.write_text(re.sub(r'<joint name="(\w+)" axis', r'<joint damping="2" name="\1" axis', text))
+    assert yaml.safe_load(propose_config(xml))["velocity_limits"] == {"default": 10.0}  # 25 rad/s: over the default
+
+
 def test_the_proposed_feet_are_the_geoms_that_stand_on_the_floor(tmp_path):
     """humo20's ankle geom sits above its sole: a foot that included it has corners that never
     settle flat, and no foot is ever held (coverage 0.04 on a Bandai walk, 0.94 without it).
@@ -402,6 +418,35 @@ def test_a_joint_spring_its_motor_cannot_hold_narrows_the_joints_range(tmp_path)
     robot = load_robot(xml, cfg)
     j = robot.model.joint("lsho_x").id
     assert np.allclose(robot.model.jnt_range[j], [lo, hi], atol=1e-4)
+
+
+def test_hinges_the_mjcf_leaves_unlimited_get_the_range_their_servo_can_be_commanded_over(tmp_path):
+    """Menagerie's OP3 states no joint range: the IK wound a shoulder to -6.2 rad, past its
+    servo's +-pi, at the speed limit. The proposal ranges an unlimited hinge where its position
+    servo can be commanded (ctrlrange over gear), a motor-driven one a turn either way; a limited
+    hinge keeps the MJCF's range."""
+    xml = tmp_path / "bot.xml"
+    text = humanoid_xml(motors=True)
+    for j in ("lsho_x", "rsho_x"):
+        text = re.sub(f'(<joint name="{j}" axis="[^"]*") range="-2 2"', r'\1 limited="false"', text)
+    text = text.replace('<motor joint="rsho_x" gear="50" ctrlrange="-1 1"/>',
+                        '<position joint="rsho_x" gear="2" kp="100" ctrlrange="-3 2.4"/>')
+    xml.write_text(text)
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    assert not m.jnt_limited[m.joint("lsho_x").id] and not m.jnt_limited[m.joint("rsho_x").id]
+    cfg = tmp_path / "bot.yaml"
+    cfg.write_text(propose_config(xml))
+    raw = yaml.safe_load(cfg.read_text())
+    ranges = raw["joint_ranges"]
+    assert set(ranges) == {"lsho_x", "rsho_x"}
+    # The T-posed arms hang in the reference pose, the servoed one only as far as its servo turns.
+    assert raw["reference_pose"]["rsho_x"] == pytest.approx(1.2, abs=1e-3) and raw["reference_pose"]["lsho_x"] < -1.0
+    assert np.allclose(ranges["rsho_x"], [-1.5, 1.2], atol=1e-4)  # ctrlrange / gear
+    assert np.allclose(ranges["lsho_x"], [-np.pi, np.pi], atol=2e-4) and abs(ranges["lsho_x"][1]) <= np.pi
+    robot = load_robot(xml, cfg)
+    for j in ("lsho_x", "rsho_x"):
+        k = robot.model.joint(j).id
+        assert robot.model.jnt_limited[k] and np.allclose(robot.model.jnt_range[k], ranges[j], atol=1e-4)
 
 
 def test_pairs_the_mjcf_excludes_are_not_proposed(tmp_path):
@@ -709,3 +754,17 @@ def test_a_robot_file_whose_contacts_come_from_its_scene_names_the_scene(tmp_pat
     assert "collides with anything" in str(e.value) and "pass scene.xml" in str(e.value), str(e.value)
     raw = yaml.safe_load(propose_config(tmp_path / "scene.xml"))
     assert raw["feet"]["left"]["geoms"] == ["lsole"]
+
+
+def test_menagerie_op3s_proposal_keeps_its_servos_range_and_speed(tmp_path, shared):
+    """Menagerie's OP3 states no joint ranges and no servo speed: its proposal ranged nothing (a
+    shoulder wound to -6.2 rad in a wave, past the servo's +-pi) and planned at 10 rad/s, twice
+    what its damping lets a 5 N m servo turn (frames sub-stepped at the speed limit: half the
+    bundled robots' throughput). Now every hinge keeps within the servo's ctrlrange and 4.61 rad/s."""
+    xml = shared / "robots" / "robotis_op3" / "op3.xml"
+    raw = yaml.safe_load(propose_config(xml))
+    assert raw["velocity_limits"] == {"default": 4.61}
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    hinges = [m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    assert set(raw["joint_ranges"]) == set(hinges)
+    assert all(-np.pi <= lo < hi <= np.pi for lo, hi in raw["joint_ranges"].values())
