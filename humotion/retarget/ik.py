@@ -39,6 +39,10 @@ from humotion.retarget.tasks import StackedFrameTask
 
 SOLVER = "daqp"
 FIRST_DT = 0.2
+# The first frame's solves damp at most this: they settle one pose, where a config's heavier
+# damping (against frame-to-frame chatter in the tracking) only slows the light targets (a head
+# at weight 0.2 took the 60-solve cap at 1e-2, 14 solves at 1e-3).
+FIRST_DAMPING = 1e-3
 FIRST_DT_MIN = FIRST_DT / 64  # the first frame's step, halved where it overshoots into a collision, ends here
 
 
@@ -286,6 +290,7 @@ class IkSolver:
         pos = np.stack([fr.pose[:, 4:] for fr in targets.frames], axis=1)  # (T, K, 3)
         rot = np.stack([matrix_from_quat(fr.pose[:, :4]) for fr in targets.frames], axis=1)  # (T, K, 3, 3)
         damping = self.robot.config.ik_damping
+        first_damping = min(damping, FIRST_DAMPING)
         conf = self.configuration
         start = self.initial_q(targets)
         if reference is not None:
@@ -349,36 +354,10 @@ class IkSolver:
             box = self._box_limit
             if box is not None and box.accelerates:  # the last frame's step, for the acceleration bound
                 box.previous = None if t == 0 else self._displacement(qpos[t - 1], qpos[t - 2] if t > 1 else qpos[0])
-            apart = False  # the first frame's previous iterate had every configured pair apart
-            first_dt = FIRST_DT
-            for it in range(o.first_frame_iterations if t == 0 else o.iterations):
+            if t == 0:
+                self._settle(conf, task, first_damping, limits, active, pinned[t], feet, pinned_cost)
+            for _ in range(o.iterations if t > 0 else 0):
                 q_before = conf.q.copy()
-                if t == 0:
-                    # Settling into the first frame: large steps (the collision and floor bounds do
-                    # not depend on dt), no speed limit from a previous frame yet.
-                    v = self._step(conf, task, first_dt, damping, limits, active, pinned[t], feet, pinned_cost)
-                    conf.integrate_inplace(v, first_dt)
-                    overlap = self._penetrating(conf)
-                    if overlap:
-                        # The large step overshot the linearised collision bound: redo it in sub-steps.
-                        conf.update(q_before)
-                        v = self._substeps(conf, task, first_dt, o.max_substeps, damping, limits, active,
-                                           pinned[t], feet, pinned_cost)
-                        overlap = self._penetrating(conf)
-                        if overlap and apart:
-                            # Back to the last pose the pairs were apart in, and shorter steps: a
-                            # hand that has to pass a thigh to hang (the MJX G1's, from elbows bent
-                            # forward) stopped there after one solve, 0.5 m off its target, and
-                            # the next frames swung it at the speed limit.
-                            conf.update(q_before)
-                            first_dt *= 0.5
-                            if first_dt < FIRST_DT_MIN:
-                                break
-                            continue
-                    apart = not overlap
-                    if it > 2 and np.abs(v).max() * first_dt < 2e-4:
-                        break
-                    continue
                 v = self._step(conf, task, dt, damping, limits, active, pinned[t], feet, pinned_cost)
                 step = np.abs(v[6:]).max() * dt if len(v) > 6 else 0.0
                 n = min(int(np.ceil(step / o.max_step)), o.max_substeps)
@@ -414,6 +393,37 @@ class IkSolver:
         centre.target = None
         centre.cost[:] = self._centre_cost(None)
         return qpos, pinned
+
+    def _settle(self, conf, task, damping, limits, active, pinned, feet, pinned_cost) -> None:
+        """Converge the first frame from the start pose: large steps (the collision and floor
+        bounds do not depend on dt), no speed limit from a previous frame yet."""
+        o = self.options
+        apart = False  # the previous iterate had every configured pair apart
+        first_dt = FIRST_DT
+        for it in range(o.first_frame_iterations):
+            q_before = conf.q.copy()
+            v = self._step(conf, task, first_dt, damping, limits, active, pinned, feet, pinned_cost)
+            conf.integrate_inplace(v, first_dt)
+            overlap = self._penetrating(conf)
+            if overlap:
+                # The large step overshot the linearised collision bound: redo it in sub-steps.
+                conf.update(q_before)
+                v = self._substeps(conf, task, first_dt, o.max_substeps, damping, limits, active, pinned, feet,
+                                   pinned_cost)
+                overlap = self._penetrating(conf)
+                if overlap and apart:
+                    # Back to the last pose the pairs were apart in, and shorter steps: a hand that
+                    # has to pass a thigh to hang (the MJX G1's, from elbows bent forward) stopped
+                    # there after one solve, 0.5 m off its target, and the next frames swung it at
+                    # the speed limit.
+                    conf.update(q_before)
+                    first_dt *= 0.5
+                    if first_dt < FIRST_DT_MIN:
+                        return
+                    continue
+            apart = not overlap
+            if it > 2 and np.abs(v).max() * first_dt < 2e-4:
+                return
 
     def _centre_cost(self, com_path) -> float:
         """The CoM centring cost: toward ``com_path`` when given, else the centre of the feet;

@@ -32,6 +32,7 @@ import numpy as np
 
 from humotion.motion.canonical import CANONICAL_INDEX
 from humotion.retarget.robots import body_of
+from humotion.retarget.tasks import objective
 
 SEED_ITERATIONS = 80  # most seeds settle in far fewer (CONVERGED)
 SEED_DT = 0.2
@@ -217,7 +218,7 @@ class KeyPoseSolver:
         ik.centre_task.target = None  # the centre of those feet
         tasks = ik.tasks(task)
         limits = ik.base_limits + ([ik._support] if ik.options.playback else [])
-        residual, reach, objective = np.inf, SEED_STEP_MAX, _objective(conf, tasks)[0]
+        residual, reach, current = np.inf, SEED_STEP_MAX, objective(conf, tasks)[0]
         hinges = slice(6, None) if ik.robot.has_free_joint else slice(None)
         for it in range(SEED_ITERATIONS):
             q0 = conf.q.copy()
@@ -243,14 +244,14 @@ class KeyPoseSolver:
                 conf.update(q0)
                 v = v * 0.5
                 conf.integrate_inplace(v, SEED_DT)
-            stepped, own = _objective(conf, tasks)
-            if stepped > objective:
+            stepped, own = objective(conf, tasks)
+            if stepped > current:
                 conf.update(q0)
                 reach *= 0.5
                 if reach < SEED_STEP_MIN:
                     break
                 continue
-            objective, reach = stepped, min(reach * 1.5, SEED_STEP_MAX)
+            current, reach = stepped, min(reach * 1.5, SEED_STEP_MAX)
             previous, residual = residual, own
             if it > 2 and previous - residual < CONVERGED * previous:
                 break
@@ -401,15 +402,6 @@ class KeyPoseSolver:
         if self.ik.robot.has_free_joint:
             q[:7] = self.ik.initial_q(_one_frame(targets, t))[:7]
         return q
-
-
-def _objective(conf, tasks: list) -> tuple[float, float]:
-    """(the summed squared weighted residual of ``tasks`` at ``conf``, what each solve lowers;
-    that of ``tasks[0]``, the stacked frame task, alone). The others are mink tasks (the CoM
-    centring)."""
-    _, err, _ = tasks[0].compute_qp_residual(conf)
-    own = float(err @ err)
-    return own + sum(float(e @ e) for e in (t.cost * t.compute_error(conf) for t in tasks[1:])), own
 
 
 def _left_out(joint: str, given: np.ndarray) -> bool:

@@ -112,22 +112,45 @@ class StackedFrameTask(BaseTask):
         data = configuration.data
         K6 = 6 * len(self.ids)
         c = self.cost.reshape(-1)
-        W, err = self._W, self._err
+        W = self._W
         np.multiply(self._jacobians(data).reshape(K6, -1), c[:, None], out=W[:K6])
-        np.multiply(self._errors(data).reshape(-1), -c, out=err[:K6])
+        P = len(self.posture_dofs)
+        rows = K6
+        if self.posture_cost > 0 and P:
+            W[rows:rows + P] = self.posture_cost * self._posture_rows
+            rows += P
+        if self.smooth_cost > 0 and P:
+            W[rows:rows + P] = self.smooth_cost * self._posture_rows
+            rows += P
+        return W[:rows], self.weighted_errors(data), 0.0
+
+    def weighted_errors(self, data: mujoco.MjData) -> np.ndarray:
+        """The residual's right-hand side (rows of :meth:`compute_qp_residual`): minus each
+        frame error times its cost, then the posture and smoothing rows; no Jacobian."""
+        K6 = 6 * len(self.ids)
+        err = self._err
+        np.multiply(self._errors(data).reshape(-1), -self.cost.reshape(-1), out=err[:K6])
         P = len(self.posture_dofs)
         rows = K6
         if self.posture_cost > 0 and P:
             q = data.qpos
-            W[rows:rows + P] = self.posture_cost * self._posture_rows
             err[rows:rows + P] = -self.posture_cost * (q[self.posture_qadr] - self.posture_target[self.posture_qadr])
             rows += P
         if self.smooth_cost > 0 and P:
-            W[rows:rows + P] = self.smooth_cost * self._posture_rows
             err[rows:rows + P] = self.smooth_cost * self.previous[self.posture_dofs]
             rows += P
-        return W[:rows], err[:rows], 0.0
+        return err[:rows]
 
     def compute_qp_objective(self, configuration):
         W, err, _ = self.compute_qp_residual(configuration)
         return Objective(W.T @ W, -err @ W)
+
+
+def objective(conf, tasks: list) -> tuple[float, float]:
+    """(the summed squared weighted residual of ``tasks`` at ``conf``, what each solve lowers;
+    that of ``tasks[0]``, the stacked frame task, alone). The others are mink tasks (the CoM
+    centring)."""
+    err = tasks[0].weighted_errors(conf.data)
+    own = float(err @ err)
+    return own + sum(float(e @ e) for e in (t.cost * t.compute_error(conf) for t in tasks[1:])), own
+

@@ -227,3 +227,24 @@ def test_a_first_frame_whose_long_steps_overshoot_into_a_pair_settles_in_shorter
     res = Retargeter(load_robot(xml, cfg))(load_verify_clips(("stand",))[0])
     steps = np.abs(np.diff(res.motion.qpos[:8, 7:], axis=0)).max(axis=1)
     assert steps.max() < 0.1, steps
+
+
+def test_a_heavily_damped_config_still_settles_its_first_frame(tmp_path, shared):
+    """A proposal damps the tracking's steps at 1e-2 (against frame-to-frame chatter). At that
+    damping the first frame's light targets (the OP3's head, weight 0.2) crept in by 5 % a solve
+    and took the 60-solve cap, 2.2e-3 rad short of where they settle; the first frame's solves
+    now damp at most 1e-3."""
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+    from humotion.retarget.verify import load_verify_clips
+
+    xml = shared / "robots" / "robotis_op3" / "op3.xml"
+    cfg = tmp_path / "op3.yaml"
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    assert robot.config.ik_damping == pytest.approx(1e-2)
+    clip = load_verify_clips(("t-pose",))[0]
+    settled = Retargeter(robot)(clip).motion.qpos[0]
+    longer = Retargeter(robot, IkOptions(first_frame_iterations=400))(clip).motion.qpos[0]
+    assert np.abs(settled[7:] - longer[7:]).max() < 2e-4
+
