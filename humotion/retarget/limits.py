@@ -192,6 +192,7 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         self._dist_all = np.zeros(len(pairs))
         self._pair_bodies = model.geom_bodyid[self._pair_array]
         self._point_jacobians = PointJacobians(model)
+        self._cached = (None, None, ())  # (pose key, rows, active pairs) of the last evaluation
 
     def pairs_with(self, geoms) -> np.ndarray:
         """(n_pairs,) bool mask of the pairs involving any of ``geoms`` (for :attr:`skip`)."""
@@ -229,7 +230,18 @@ class CollisionLimit(mink.CollisionAvoidanceLimit):
         return out[~self.skip[out]]
 
     def compute_qp_inequalities(self, configuration, dt):
+        # The rows depend on the pose (and skip / relaxed), not on dt: a frame re-solved in
+        # sub-steps from the pose its whole-frame solve started at gets them again unchanged.
         del dt
+        key = (configuration.q.tobytes(), self.relaxed, self.skip.tobytes())
+        if key == self._cached[0]:
+            self.last_active = list(self._cached[2])
+            return self._cached[1]
+        out = self._rows(configuration)
+        self._cached = (key, out, tuple(self.last_active))
+        return out
+
+    def _rows(self, configuration) -> Constraint:
         model, data = self.model, configuration.data
         indices = self._survivors(data) if self.max_num_contacts else []
         ft, dist = self._fromto_all, self._dist_all

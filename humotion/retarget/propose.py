@@ -652,6 +652,15 @@ def _scene_hint(path: Path) -> str:
     return f"; pass {' or '.join(s.name for s in scenes)} beside it (it includes this file)" if scenes else ""
 
 
+# The pelvis target's orientation cost (1/rad) beside its position cost 30 (1/m). Where a robot
+# cannot put its pelvis both where and as the human's is (the Unitree H1 on one leg: no ankle
+# roll, so a sideways shift over the stance foot tilts the pelvis), the trunk's tilt is what
+# reads as the gesture: at 10 (humo20's hand-written config) the H1 leant 23 deg where the
+# performer leant 12 on the onboarding wave (11.3 deg off), 6.0 off at 15; every proposal's trunk
+# is as near or nearer, hands within 1.5 mm. At 20 the OP3's speed-bound walk arms read 15.4 deg.
+PELVIS_ORIENTATION = 15.0
+
+
 def propose_config(mjcf) -> str:
     """YAML text of a proposed config for the humanoid in ``mjcf`` (loads with no edits)."""
     path = Path(mjcf)
@@ -684,7 +693,7 @@ def propose_config(mjcf) -> str:
         targets.append(f"  {joint}: {{frame: hm_{joint}, type: site, {extra}}}")
 
     waist = a.torso != a.pelvis
-    add("pelvis", a.pelvis, d.xpos[a.pelvis], "position_weight: 30.0, orientation_weight: 10.0, "
+    add("pelvis", a.pelvis, d.xpos[a.pelvis], f"position_weight: 30.0, orientation_weight: {PELVIS_ORIENTATION:g}, "
         f"orientation: {'pelvis' if waist else 'trunk'}")
     if waist:
         add("chest", a.torso, d.xpos[a.torso], "position_weight: 0.5, orientation_weight: 0.5, orientation: torso")

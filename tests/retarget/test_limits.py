@@ -47,6 +47,30 @@ def test_bound_is_a_displacement_independent_of_dt(model, humo20):
     assert np.nanmin(raw.h) == pytest.approx(30 * a.h[0])
 
 
+def test_rows_kept_for_a_pose_are_the_rows_of_that_pose(model, humo20):
+    """The rows are kept for the pose (and skip / relaxed) they were taken at, so a frame
+    re-solved in sub-steps from the same pose does not measure its pairs again; another pose,
+    another skip or relaxed gets its own, as a fresh limit computes them."""
+    lim = _thighs_limit(model, margin=0.05)
+    q = humo20.posture()
+    conf = mink.Configuration(model, q)
+    first = lim.compute_qp_inequalities(conf, 1 / 30)
+    assert lim.compute_qp_inequalities(conf, 1 / 120) is first
+    q[model.joint("l_hip_roll").qposadr[0]] = 0.3
+    q[model.joint("r_hip_roll").qposadr[0]] = -0.3
+    conf.update(q)
+    moved = lim.compute_qp_inequalities(conf, 1 / 30)
+    fresh = _thighs_limit(model, margin=0.05).compute_qp_inequalities(conf, 1 / 30)
+    np.testing.assert_array_equal(moved.G, fresh.G)
+    np.testing.assert_array_equal(moved.h, fresh.h)
+    assert moved.h[0] < 0
+    lim.relaxed = True
+    assert lim.compute_qp_inequalities(conf, 1 / 30).h[0] == 0.0  # relaxed: hold, not push out
+    lim.relaxed = False
+    lim.skip = np.ones_like(lim.skip)
+    assert lim.compute_qp_inequalities(conf, 1 / 30).G is None and lim.last_active == []
+
+
 def test_pair_inside_the_margin_must_separate(model, humo20):
     q = humo20.posture()
     q[model.joint("l_hip_roll").qposadr[0]] = 0.3

@@ -768,3 +768,45 @@ def test_menagerie_op3s_proposal_keeps_its_servos_range_and_speed(tmp_path, shar
     hinges = [m.joint(j).name for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     assert set(raw["joint_ranges"]) == set(hinges)
     assert all(-np.pi <= lo < hi <= np.pi for lo, hi in raw["joint_ranges"].values())
+
+
+def test_a_robot_without_ankle_roll_leans_as_the_human_leans_on_one_leg(tmp_path):
+    """Without ankle roll a robot cannot shift its pelvis sideways over the stance foot without
+    tilting it: at the pelvis orientation cost 10 (humo20's), the Unitree H1 leant 23 deg where
+    the performer leant 12 on one leg in the onboarding wave. The proposal weighs the pelvis's
+    orientation 20 (per rad, beside 30 per m): the trunk, which reads as the gesture, comes
+    first. A synthetic H1-like robot (hips hung outboard, ankles pitch only) standing on its left
+    leg while the human leans 12 deg: the trunk within 2 deg of the human's (3.3 at 10)."""
+    from rt_helpers import J, motion_from, standing
+
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import trunk_tilt
+
+    text = humanoid_xml(hip_link=0.06)
+    text = re.sub(r'<joint name="[lr]ankle_x"[^>]*/>', "", text)
+    text = re.sub(r'<motor joint="[lr]ankle_x"[^>]*/>', "", text)
+    xml, cfg = tmp_path / "bot.xml", tmp_path / "bot.yaml"
+    xml.write_text(text)
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    T = 60
+    pos = standing(T)
+    s = np.clip(np.arange(T) / 20.0, 0, 1)
+    legs = ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe")
+    upper = [J[n] for n in J if n not in legs]
+    for t in range(T):
+        a = np.radians(12) * s[t]
+        lean = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+        p0 = pos[t, J["pelvis"]].copy()
+        pos[t, upper] = p0 + (pos[t, upper] - p0) @ lean.T
+        pos[t, upper, 1] += 0.06 * s[t]
+        pos[t, [J["l_hip"], J["r_hip"]], 1] += 0.06 * s[t]
+    lift = np.clip((np.arange(T) - 25) / 10.0, 0, 1) * 0.10
+    for n in ("r_ankle", "r_toe"):
+        pos[:, J[n], 2] += lift
+    pos[:, J["r_knee"], 2] += 0.5 * lift
+    pos[:, J["r_knee"], 0] += 0.5 * lift
+    res = Retargeter(robot)(motion_from(pos))
+    off, human = trunk_tilt(robot, res.motion.qpos, res.targets)
+    assert human.max() == pytest.approx(12.0, abs=0.5)
+    assert off.max() < 2.5
