@@ -683,6 +683,11 @@ def propose_config(mjcf) -> str:
                               path=path, field=e.field) from None
         raise ConfigError(e.reason, path=path, field=e.field) from None
     soft = _soft_servos(spec, m, loads, limits)
+    opened = _open_ranges(spec, m, a.reference_pose)
+    if opened:
+        hinges = sum(int(t) == mujoco.mjtJoint.mjJNT_HINGE for t in m.jnt_type)
+        a.notes.append(f"{WARNING}{len(opened)} of {hinges} hinges have no range in the MJCF: joint_ranges holds them "
+                       "where their position servo can be commanded (else one turn); put the real joint's stops there")
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
     sites: dict[str, dict] = {}
@@ -737,7 +742,7 @@ def propose_config(mjcf) -> str:
                "a straight human leg keeps the knees bent as there"),
               _velocity_line(m, limits), _ik_line(m, d, a, soles)]
     lines += _actuator_lines(servos, soft, loads)
-    lines += _range_lines(_open_ranges(spec, m, a.reference_pose), _spring_ranges(m, limits, loads, a.reference_pose))
+    lines += _range_lines(opened, _spring_ranges(m, limits, loads, a.reference_pose))
     pairs = _collision_pairs(m, d, a)
     lines.append("collision_pairs:" if pairs else "collision_pairs: []")
     lines += [f"  - [[{', '.join(x)}], [{', '.join(y)}]]" for x, y in pairs]
@@ -883,8 +888,7 @@ def _range_lines(open_ranges: dict, sprung: dict) -> list[str]:
     joints' (:func:`_spring_ranges`)."""
     lines = []
     if open_ranges:
-        lines += [f"# {len(open_ranges)} hinges the MJCF leaves unlimited: ranged where their position servo can be",
-                  "# commanded (else one turn either way); put the real joint's stops here."]
+        lines += [f"# {len(open_ranges)} hinges the MJCF leaves unlimited (see the WARNING above)."]
     if sprung:
         lines += ["# Joints whose MJCF spring (stiffness) their motor cannot hold over the whole range: kept",
                   f"# where the spring takes at most {SPRING_SHARE:g} of the torque the standing load leaves."]

@@ -436,6 +436,7 @@ def test_hinges_the_mjcf_leaves_unlimited_get_the_range_their_servo_can_be_comma
     assert not m.jnt_limited[m.joint("lsho_x").id] and not m.jnt_limited[m.joint("rsho_x").id]
     cfg = tmp_path / "bot.yaml"
     cfg.write_text(propose_config(xml))
+    assert "# WARNING: 2 of 18 hinges have no range in the MJCF" in cfg.read_text()
     raw = yaml.safe_load(cfg.read_text())
     ranges = raw["joint_ranges"]
     assert set(ranges) == {"lsho_x", "rsho_x"}
