@@ -43,11 +43,15 @@ FIRST_DT = 0.2
 # damping (against frame-to-frame chatter in the tracking) only slows the light targets (a head
 # at weight 0.2 took the 60-solve cap at 1e-2, 14 solves at 1e-3).
 FIRST_DAMPING = 1e-3
-# Once a first-frame step has overshot into a configured pair, no hinge turns more than this (rad)
-# a solve: a 0.2 s step at 10 rad/s allows 2 rad, and hands that must pass the thighs to hang (an
-# MJX G1's arms, with the pelvis's orientation weighed 15) swung 1.5-2 rad a solve into the pairs
-# until the step halvings ran out 16 solves in, and the next frame jumped 0.29 rad. Capped from
-# the start, the CMU 2020's stand took the 60-solve cap unsettled (its ankles then 1.13x).
+# The first frame's steps turn no hinge more than a cap (rad) once one has overshot into a
+# configured pair or turned back on the step before (cosine below -0.5): FIRST_REACH at first,
+# halved at each further turn back, grown 1.5x (up to FIRST_REACH) by each step that does not. A
+# 0.2 s step at 10 rad/s allows 2 rad: hands that must pass the thighs to hang (an MJX G1's arms,
+# with the pelvis's orientation weighed 15) swung 1.5-2 rad a solve into the pairs until the step
+# halvings ran out 16 solves in, and the next frame jumped 0.29 rad; at a straight knee that can
+# bend both ways, with its sole pinned, a bow's Gauss-Newton steps flipped the knee by 0.25 rad
+# each solve and never settled (0.2 rad from where 400 solves end). Capped from the start, the
+# CMU 2020's stand ran out of solves unsettled (its ankles then 1.13x their motors).
 FIRST_REACH = 0.5
 FIRST_DT_MIN = FIRST_DT / 64  # the first frame's step, halved where it overshoots into a collision, ends here
 
@@ -403,22 +407,27 @@ class IkSolver:
     def _settle(self, conf, task, damping, limits, active, pinned, feet, pinned_cost) -> None:
         """Converge the first frame from the start pose: large steps (the collision and floor
         bounds do not depend on dt), no speed limit from a previous frame yet; each hinge's
-        within :data:`FIRST_REACH` once one has overshot into a pair."""
+        step capped once one has overshot into a pair or turned back (:data:`FIRST_REACH`)."""
         o = self.options
         apart = False  # the previous iterate had every configured pair apart
         first_dt = FIRST_DT
         hinges = slice(6, None) if self.robot.has_free_joint else slice(None)
-        reach = np.inf  # FIRST_REACH from the first step that overshoots into a pair on
+        reach, previous = np.inf, None  # the step cap, from the first overshoot or turn back on
         for it in range(o.first_frame_iterations):
             q_before = conf.q.copy()
             v = self._step(conf, task, first_dt, damping, limits, active, pinned, feet, pinned_cost)
-            largest = float(np.abs(v[hinges]).max(initial=0.0)) * first_dt
+            x = v[hinges] * first_dt
+            if previous is not None and x @ previous < -0.5 * np.linalg.norm(x) * np.linalg.norm(previous):
+                reach = FIRST_REACH if not np.isfinite(reach) else 0.5 * reach
+            elif np.isfinite(reach):
+                reach = min(1.5 * reach, FIRST_REACH)
+            largest = float(np.abs(x).max(initial=0.0))
             if largest > reach:
                 v = v * (reach / largest)
             conf.integrate_inplace(v, first_dt)
             overlap = self._penetrating(conf)
             if overlap:
-                reach = FIRST_REACH
+                reach = min(reach, FIRST_REACH)
                 # The large step overshot the linearised collision bound: redo it in sub-steps.
                 conf.update(q_before)
                 v = self._substeps(conf, task, first_dt, o.max_substeps, damping, limits, active, pinned, feet,
@@ -435,6 +444,7 @@ class IkSolver:
                         return
                     continue
             apart = not overlap
+            previous = v[hinges] * first_dt
             if it > 2 and np.abs(v).max() * first_dt < 2e-4:
                 return
 

@@ -248,3 +248,24 @@ def test_a_heavily_damped_config_still_settles_its_first_frame(tmp_path, shared)
     longer = Retargeter(robot, IkOptions(first_frame_iterations=400))(clip).motion.qpos[0]
     assert np.abs(settled[7:] - longer[7:]).max() < 2e-4
 
+
+
+def test_a_first_frame_at_a_straight_knee_that_bends_both_ways_settles(tmp_path):
+    """A bow's first frame on a robot whose knees bend both ways (range -2..2), its soles pinned:
+    full Gauss-Newton steps flipped the straight knees by 0.25 rad each solve and never settled
+    (0.2 rad from where 400 solves end), so the next frames swung them at the speed limit. A step
+    that turns back on the one before now halves the steps' cap: settled."""
+    from test_frames import humanoid_xml
+
+    from humotion.motion.poses import pose
+    from humotion.retarget.propose import propose_config
+    from humotion.retarget.robots import load_robot
+
+    xml, cfg = tmp_path / "bot.xml", tmp_path / "bot.yaml"
+    xml.write_text(humanoid_xml())
+    cfg.write_text(propose_config(xml))
+    robot = load_robot(xml, cfg)
+    clip = motion_from(np.repeat(pose("bow")[None].astype(np.float64), 3, axis=0))
+    settled = Retargeter(robot)(clip).motion.qpos[0]
+    longer = Retargeter(robot, IkOptions(first_frame_iterations=400))(clip).motion.qpos[0]
+    assert np.abs(settled[7:] - longer[7:]).max() < 1e-3
