@@ -685,8 +685,7 @@ def propose_config(mjcf) -> str:
     soft = _soft_servos(spec, m, loads, limits)
     opened = _open_ranges(spec, m, a.reference_pose)
     if opened:
-        hinges = sum(int(t) == mujoco.mjtJoint.mjJNT_HINGE for t in m.jnt_type)
-        a.notes.append(f"{WARNING}{len(opened)} of {hinges} hinges have no range in the MJCF: joint_ranges holds them "
+        a.notes.append(f"{WARNING}{len(opened)} of {_hinge_count(m)} hinges have no range in the MJCF: joint_ranges holds them "
                        "where their position servo can be commanded (else one turn); put the real joint's stops there")
     d, zero = _standing_data(m, a), _standing_data(m, a, zero=True)
     fr = a.frame
@@ -859,7 +858,7 @@ def _open_ranges(spec: mujoco.MjSpec, m, reference: dict) -> dict[str, tuple[flo
     acts = joint_actuators(spec)
     out = {}
     for j in range(m.njnt):
-        if m.jnt_limited[j] or int(m.jnt_type[j]) != mujoco.mjtJoint.mjJNT_HINGE:
+        if m.jnt_limited[j] or int(m.jnt_type[j]) != _HINGE:
             continue
         name = m.joint(j).name
         zero = float(m.qpos0[m.jnt_qposadr[j]])
@@ -1067,12 +1066,11 @@ def _velocity_line(m, limits: dict) -> str:
     damped = {}
     for j in range(m.njnt):
         name, b = m.joint(j).name, float(m.dof_damping[m.jnt_dofadr[j]])
-        if int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE and b > 0 and name in limits:
+        if int(m.jnt_type[j]) == _HINGE and b > 0 and name in limits:
             speed = float(np.floor(limits[name] / b * 100) / 100)
             if speed < DEFAULT_SPEED:
                 damped[name] = speed
-    hinges = sum(int(m.jnt_type[j]) == mujoco.mjtJoint.mjJNT_HINGE for j in range(m.njnt))
-    if damped and len(damped) == hinges and len(set(damped.values())) == 1:
+    if damped and len(damped) == _hinge_count(m) and len(set(damped.values())) == 1:
         return (f"velocity_limits: {{default: {next(iter(damped.values())):g}}}   # rad/s: where the MJCF's joint "
                 "damping takes the whole force limit; put your motors' no-load speed here")
     if not damped:
@@ -1184,6 +1182,10 @@ def _nearest_on(line, other) -> np.ndarray:
 def _local(d, body: int, point) -> np.ndarray:
     """(3,) world ``point`` in ``body``'s frame, pose of ``d``."""
     return d.xmat[body].reshape(3, 3).T @ (np.asarray(point) - d.xpos[body])
+
+
+def _hinge_count(m) -> int:
+    return int(np.sum(m.jnt_type == _HINGE))
 
 
 def _hinges(m, body: int) -> list[int]:
