@@ -603,8 +603,9 @@ def _collision_pairs(m, d, anatomy: Anatomy) -> list[tuple[list[str], list[str]]
     # into its own upper arm; parent and child, and what touches at rest, are left out by
     # ``can``. The chain from the shoulder to the arm's end joint and the first body of each
     # branch off it (a finger's, a thumb's) only: every segment of the G1's Dex3 fingers added 156
-    # pairs and cost a third of its speed.
-    for lim in anatomy.arms.values():
+    # pairs and cost a third of its speed. Within a leg as well: a run's heel kick folded the
+    # OP3's ankle 20 mm into its own hip link.
+    for lim in [*anatomy.arms.values(), *anatomy.legs.values()]:
         chain = _path(m, lim.end[0], lim.root)
         core = chain + [c for b in chain for c in kids[b] if c not in chain]
         pairs += [(b1, b2) for i, b1 in enumerate(core) for b2 in core[i + 1:] if tuple(sorted((b1, b2))) in can]

@@ -124,6 +124,19 @@ def test_an_arm_is_paired_with_itself_past_its_next_joint(tmp_path):
     assert frozenset(("lhumerus", "lradius")) not in pairs and frozenset(("lwrist", "lpalm")) not in pairs  # parent, child
 
 
+
+def test_a_leg_is_paired_with_itself_past_its_next_joint(tmp_path):
+    """A run's heel kick folded the OP3's ankle 20 mm into its own hip link: no pair held them
+    apart (legs were paired only with the other leg). Within a leg, bodies that are not parent
+    and child and do not touch at rest are paired too."""
+    xml = tmp_path / "bot.xml"
+    xml.write_text(humanoid_xml())
+    raw = yaml.safe_load(propose_config(xml))
+    pairs = {frozenset((a, b)) for x, y in raw["collision_pairs"] for a in x for b in y}
+    for s in "lr":
+        assert frozenset((f"{s}femur", f"{s}foot")) in pairs  # the foot against its own thigh
+        assert frozenset((f"{s}femur", f"{s}tibia")) not in pairs and frozenset((f"{s}tibia", f"{s}foot")) not in pairs
+
 def test_anatomy_finds_limbs_by_structure_not_names(tmp_path):
     m = mujoco.MjModel.from_xml_string(humanoid_xml(names="plain"))
     a = find_anatomy(m)

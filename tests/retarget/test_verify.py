@@ -171,6 +171,29 @@ def test_a_gesture_too_fast_for_the_servos_passes_as_planned_and_says_so():
     assert still.figures["stretch"] is None and still.figures["physics"] in ("passed", "failed")
 
 
+
+def test_arms_that_lag_at_the_speed_limits_are_judged_on_the_clip_played_slower():
+    """The Menagerie OP3's walk ran every leg joint at its servos' 4.61 rad/s and its arms lagged
+    15.1 deg behind the human's swing: the row blamed the arm targets. A speed-bound retarget's
+    arms are judged on the clip played SLOWER times slower, and a note gives both figures."""
+    import re
+    from dataclasses import replace
+
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.verify import ARM_DEG, verify_clip
+    from humotion.sim.scene import build_sim_robot
+
+    robot = load_robot("humo20")
+    rt, sim = Retargeter(robot), build_sim_robot(robot)
+    walk = load_verify_clips(("walk",))[0]
+    fast = replace(walk, fps=walk.fps * 3)  # humo20's legs at their speed limits
+    assert rt(fast).metrics.max_velocity_ratio > 0.99
+    row = verify_clip(robot, rt, fast, sim)
+    (note,) = [n for n in row.notes if n.startswith("arms judged at 1/2 speed")]
+    full, slow = (float(x) for x in re.findall(r"([0-9.]+) deg", note))
+    assert full > ARM_DEG >= slow and abs(row.figures["arm_deg"] - slow) < 0.05
+    assert not [w for w, _ in row.failures if "arm" in w]
+
 def test_a_pose_eased_to_what_weak_shoulders_hold_is_judged_on_the_plan(tmp_path):
     """A motor-driven test humanoid whose shoulders get 70 % of what holding a T-pose takes: the
     plan eases the arms down until they hold them, and the row judges the arms of that plan (not
