@@ -70,6 +70,14 @@ def main() -> int:
         model.sample(partial, n=args.n, seed=r, action=model.actions[0] if model.uses_actions else None,
                      guidance=args.guidance)
         t_guided.append(time.perf_counter() - t0)
+    t_nofit = []
+    if model.fit_body:  # what carrying the keys onto the data's bones and back costs
+        model.fit_body = False
+        for r in range(args.reps):
+            t0 = time.perf_counter()
+            model.sample(partial, n=args.n, seed=r)
+            t_nofit.append(time.perf_counter() - t0)
+        model.fit_body = True
     t_lin = []
     for _ in range(args.reps):
         t0 = time.perf_counter()
@@ -83,6 +91,8 @@ def main() -> int:
     print(f"load:                       {load_s:.3f} s   (target < 1 s)")
     print(f"CVAE {args.n} x 64 frames:       {m:.3f} s   median of {args.reps}, {args.threads} thread(s)  (target <= 0.1 s)")
     print(f"  with guidance {args.guidance:g}:         {statistics.median(t_guided):.3f} s   (two decoder passes)")
+    if t_nofit:
+        print(f"  without the body fit:     {statistics.median(t_nofit):.3f} s   (`model.fit_body = False`)")
     print(f"linear interpolation x {args.n}:  {lin:.3f} s   same windows, same process")
     print(f"ratio CVAE / linear:        {m / lin:.1f}x")
     print(f"per sample:                 {1000 * m / args.n:.2f} ms")

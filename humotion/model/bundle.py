@@ -45,6 +45,18 @@ def _data_summary(cfg: dict, actions: list[str]) -> list[str]:
     return lines
 
 
+def _data_bone_lengths(export: dict) -> list[float]:
+    """The training windows' bone lengths (what :class:`~humotion.model.proportions.BodyFit`
+    fits a partial to), from the data the export's config names."""
+    from humotion.model.config import with_defaults
+    from humotion.model.data import load_windows
+    from humotion.model.proportions import reference_lengths
+
+    ws = load_windows(dict(with_defaults(export["config"])["data"], cache=None), "train", list(export["actions"]),
+                      "position", stride=64)
+    return reference_lengths(ws.positions, ws.known)
+
+
 def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], metrics: dict | None) -> str:
     cv = exports["cvae"]
     cfg = cv["config"]
@@ -81,16 +93,32 @@ def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], met
         if key in exports:
             e = exports[key]
             out.append(f"| `{FILES[key]}` | {e['step']} | {e['elapsed'] / 60:.1f} |")
-    lt = cfg["train"]
+    lt, lo = cfg["train"], cfg["loss"]
     out += [
         "",
         f"CVAE: Adam lr {lt['lr']:g} (the paper's 1e-4 raised for the short CPU schedule), betas {tuple(lt['betas'])},",
-        f"batch {lt['batch_size']}, stopped after {lt['max_minutes']} minutes; lambda_KL {cfg['loss']['lambda_kl']:g},",
-        f"lambda_ad {cfg['loss']['lambda_ad']:g}, lambda_m {cfg['loss']['lambda_m']:g}, lambda_c {cfg['loss']['lambda_c']:g},",
-        f"mu {cfg['loss']['mu']:g}, sigma(m) = {cfg['loss']['sigma_min']:g} + (1 - {cfg['loss']['sigma_min']:g}) * missing ratio.",
+        f"batch {lt['batch_size']}, {cv['step']} of {lt['max_steps']} steps; lambda_KL {lo['lambda_kl']:g},",
+        f"lambda_ad {lo['lambda_ad']:g}, lambda_m {lo['lambda_m']:g}, lambda_c {lo['lambda_c']:g},",
+        f"mu {lo['mu']:g}, sigma(m) = {lo['sigma_min']:g} + (1 - {lo['sigma_min']:g}) * missing ratio.",
         f"Width {m['channels']}, latent {m['latent_channels']} x T/{2 ** m['levels']}, seed {cfg['seed']}.",
-        "Config: `config.yaml` (as validated at training time). Reproduce: `humotion train --config",
-        "humotion/model/configs/classifier.yaml`, then `cvae.yaml`, `cvae_noaction.yaml`, `classifier_eval.yaml`.",
+    ]
+    if lo.get("reduction") == "sample":
+        out += [
+            f"Issue 12's recipe: per-sample summed KL with free bits {lo['free_bits']:g} nats per latent channel and a "
+            f"{lo['beta_schedule']} beta schedule (period {lo['beta_steps']} steps), bone-length and floor terms "
+            f"(lambda {lo['lambda_bone']:g}, {lo['lambda_floor']:g}), the synthesized part a correction to the "
+            f"interpolation of the given frames (residual: {m.get('residual')}), label dropout {lt['label_dropout']:g} "
+            f"(classifier-free guidance), relabelling {lt['relabel']:g}, short prefixes {lt['short_prefix']:g}, "
+            f"mirroring {lt['mirror']:g}, bone scaling +-{lt['bone_scale']:g}, speeds {cfg['data'].get('speeds')}, "
+            f"merged synonyms: {cfg['data'].get('merge_synonyms')} (walking -> walk, running -> run; either "
+            "spelling is taken), style-disjoint holdout: " + ", ".join(cfg["data"].get("holdout_styles") or []) + ".",
+        ]
+    if "bone_lengths" in cv:
+        out += ["Keys on another body are sampled on the training data's bone lengths and carried back "
+                "(`humotion.model.proportions`)."]
+    out += [
+        "Config: `config.yaml` (as validated at training time). Reproduce: `python benchmarks/train_bundled.py --out DIR`",
+        "(the configs in `humotion/model/configs/`: classifier, classifier_eval, cvae and cvae_noaction, v2 recipe).",
         "",
         "## Files",
         "",
@@ -130,6 +158,9 @@ def bundle(paths: dict[str, str], metrics_path=None, dest: Path = ASSETS) -> Pat
     for key, obj in list(exports.items()):  # a training checkpoint is exported on the fly
         if "gen" in obj["state"] or "net" in obj["state"]:
             exports[key] = export_from_training(obj)
+    for key in ("cvae", "noaction"):  # exported before checkpoints carried the data's bone lengths
+        if key in exports and "bone_lengths" not in exports[key]:
+            exports[key]["bone_lengths"] = _data_bone_lengths(exports[key])
     hashes = {}
     for key, obj in exports.items():
         target = dest / FILES[key]

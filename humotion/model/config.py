@@ -15,10 +15,10 @@ from pathlib import Path
 from humotion.errors import ConfigError
 from humotion.yamlfile import load_yaml
 
-# Sampling temperature of `sample` and `plan`: the bundled model's latent is nearly collapsed
-# (issue 12), and at 3 its draws differ 2.8x more with the same FID and action accuracy (MODEL_CARD).
-# One default for both commands; back to 1 once a retrained model has real diversity.
-SAMPLING_TEMPERATURE = 3.0
+# Sampling temperature of `sample` and `plan`. The model bundled until session 15 had a
+# collapsed latent and was drawn at 3; the v2-recipe model's latent is alive (APD 73 mm of 50
+# prediction draws, MODEL_CARD), so its prior is drawn as trained. Pass 3 to an old-recipe checkpoint.
+SAMPLING_TEMPERATURE = 1.0
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 

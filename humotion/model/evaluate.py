@@ -16,6 +16,9 @@
   asked for another label *of the window's own dataset*, the share of draws the classifier
   finds the requested label in, and the FID of those draws. APD: mean pairwise distance of 50
   draws over the predicted frames (mm), beside the same among real windows of one class.
+  Pelvis travel: how far the pelvis gets horizontally in draws from *one* given frame (a
+  keyframe file's first key, the planner's case) beside the real windows, per class, and over
+  the classes that stay in place.
   Baselines: last-pose hold, the model without labels, real test windows, and real-vs-real
   FID (train vs test features) as the floor; the classifier's accuracy on real windows of
   each split.
@@ -36,7 +39,7 @@ from humotion.model import checkpoint as ckpt
 from humotion.model import kinematics as K
 from humotion.model.config import with_defaults
 from humotion.model.data import load_windows, to_tensor
-from humotion.model.features import Frame, anchor, from_features, to_features
+from humotion.model.features import PELVIS, Frame, anchor, from_features, to_features
 from humotion.model.networks import classifier_from_config
 from humotion.model.sampling import ASSETS, MotionModel, load_model
 from humotion.model.train import norm_from_dict
@@ -48,6 +51,9 @@ GEN_SAMPLES = 5
 MIN_CLASS_WINDOWS = 30  # a 64-d covariance from fewer windows is mostly noise
 APD_DRAWS = 50
 APD_WINDOWS = 20
+TRAVEL_PREFIX = 1  # a keyframe file's first key: the planner's case
+TRAVEL_DRAWS = 5
+IN_PLACE_M = 0.25  # a class whose real windows travel less than this on average stays in place
 
 
 class EvalClassifier:
@@ -216,10 +222,11 @@ def _summary(per: dict, labels: np.ndarray, actions: list[str], linear: np.ndarr
 
 
 def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch: int = 40,
-              temperature: float = 1.0, guidance: float = 1.0, draws: int = GEN_SAMPLES) -> np.ndarray:
-    """(len(idx), draws, T, J, 3) continuations of the first PREFIX frames."""
+              temperature: float = 1.0, guidance: float = 1.0, draws: int = GEN_SAMPLES,
+              prefix: int = PREFIX) -> np.ndarray:
+    """(len(idx), draws, T, J, 3) continuations of the first ``prefix`` frames."""
     T, J = ws.known.shape[1:]
-    pm = prediction_mask(T, J, PREFIX)
+    pm = prediction_mask(T, J, prefix)
     gen = torch.Generator().manual_seed(seed)
     out = []
     step = max(1, batch // max(1, draws // GEN_SAMPLES))
@@ -277,6 +284,40 @@ def _apd(model: MotionModel, ws, idx, labels, seed, temperature, guidance) -> di
             real.append(pairwise_distance_mm(canon[rows], w))
     return {"model": float(np.nanmean(model_apd)), "real_same_class": float(np.nanmean(real)) if real else float("nan"),
             "windows": int(len(sub)), "draws": APD_DRAWS}
+
+
+def pelvis_travel(positions: np.ndarray) -> np.ndarray:
+    """positions (..., T, J, 3) -> (...) the farthest the pelvis gets from where it starts,
+    horizontally (m)."""
+    p = positions[..., PELVIS, :2]
+    return np.linalg.norm(p - p[..., :1, :], axis=-1).max(axis=-1)
+
+
+def _travel(model: MotionModel, ws, idx, labels, seed, temperature, guidance) -> dict:
+    """How far the pelvis travels in draws from one given frame (a keyframe file's first key)
+    beside the real windows, per class; the headline over the classes that stay in place
+    (real windows travel < IN_PLACE_M on average), where a drifting pelvis tips a robot over."""
+    draws = _generate(model, ws, idx, labels, seed + 7, temperature=temperature, guidance=guidance,
+                      draws=TRAVEL_DRAWS, prefix=TRAVEL_PREFIX)
+    travel = pelvis_travel(draws)  # (windows, draws)
+    model_t = travel.mean(axis=1)
+    real_t = pelvis_travel(ws.positions[idx])
+    per_class, in_place = {}, np.zeros(len(idx), bool)
+    for c in np.unique(labels):
+        sel = labels == c
+        per_class[model.actions[c]] = {"windows": int(sel.sum()), "real_m": float(real_t[sel].mean()),
+                                       "model_m": float(model_t[sel].mean())}
+        in_place |= sel & (real_t[sel].mean() < IN_PLACE_M)
+    out = {"prefix": TRAVEL_PREFIX, "draws": TRAVEL_DRAWS, "in_place_m": IN_PLACE_M, "per_class": per_class,
+           "in_place_classes": sorted(model.actions[c] for c in np.unique(labels[in_place]))}
+    if in_place.any():
+        far = travel[in_place] > IN_PLACE_M
+        out.update(in_place_windows=int(in_place.sum()), real_m=float(real_t[in_place].mean()),
+                   model_m=float(model_t[in_place].mean()), share_beyond=float(far.mean()))
+    else:
+        out.update(in_place_windows=0, real_m=None, model_m=None, share_beyond=None,
+                   why="no class of these windows stays in place")
+    return out
 
 
 def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int | None = None,
@@ -357,6 +398,7 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     gm["model"]["accuracy_other_label"] = sw["accuracy"]
     _advance(stages)
     gm["model"]["apd"] = _apd(model, test, idx, labels, seed, temperature, guidance)
+    gm["model"]["pelvis_travel"] = _travel(model, test, idx, labels, seed, temperature, guidance)
     _advance(stages)
     if model_na is not None:
         gm["noaction"] = _generation_metrics(cl, _generate(model_na, test, idx, labels, seed, temperature=temperature),
@@ -426,4 +468,15 @@ def format_table(r: dict) -> str:
         a = m["apd"]
         lines += ["", f"APD of {a['draws']} prediction draws ({a['windows']} windows): {_f(a['model'])} mm; real windows of "
                   f"one class: {_f(a['real_same_class'])} mm."]
+    if m.get("pelvis_travel"):
+        t = m["pelvis_travel"]
+        if t["in_place_windows"]:
+            lines += ["", f"Pelvis travel from {t['prefix']} given frame ({t['draws']} draws per window), over the "
+                      f"{t['in_place_windows']} windows of classes that stay in place (real < {t['in_place_m']:g} m): "
+                      f"{t['model_m']:.3f} m (real {t['real_m']:.3f} m); {100 * t['share_beyond']:.1f} % of the draws "
+                      f"travel more than {t['in_place_m']:g} m."]
+        else:
+            lines += ["", f"Pelvis travel from {t['prefix']} given frame: not measured ({t['why']})."]
+        lines += ["", "| class | windows | real pelvis travel (m) | model from 1 frame (m) |", "|---|---|---|---|"]
+        lines += [f"| {k} | {v['windows']} | {v['real_m']:.3f} | {v['model_m']:.3f} |" for k, v in t["per_class"].items()]
     return "\n".join(lines)

@@ -20,9 +20,10 @@ from humotion.errors import InputError, ModelError
 from humotion.fileio import load_npz
 from humotion.model import checkpoint as ckpt
 from humotion.model.config import root_mode, with_defaults
-from humotion.model.data import from_tensor, to_tensor
+from humotion.model.data import canonical_action, from_tensor, to_tensor
 from humotion.model.features import anchor, fill_pelvis, from_features, to_features
 from humotion.model.networks import cvae_from_config
+from humotion.model.proportions import BodyFit
 from humotion.model.train import norm_from_dict
 from humotion.motion.canonical import CANONICAL, to_canonical
 from humotion.motion.motion import Motion
@@ -55,6 +56,18 @@ def interpolation_weights(mask: np.ndarray) -> np.ndarray:
         np.add.at(W[j], (t, left), 1.0 - w)
         np.add.at(W[j], (t, right), w)
     return W
+
+
+def window_starts(T: int, window: int, overlap: int = OVERLAP) -> list[int]:
+    """First frames of the windows a T-frame motion is synthesized in: as few as cover it with
+    at least ``overlap`` frames shared by consecutive windows, spread evenly, the last ending at
+    frame T. A window that ended short of the next key let the pelvis wander off (the G1's
+    arms-up-down: 10 cm from where the keys hold it, then back), where one that reaches the
+    key is a completion between two known frames."""
+    if T <= window:
+        return [0]
+    n = int(np.ceil((T - overlap) / (window - overlap)))
+    return [int(round(x)) for x in np.linspace(0, T - window, n)]
 
 
 def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -109,6 +122,10 @@ class MotionModel:
             raise ModelError(f"{path}: checkpoint does not match its config ({(unexpected or missing)[0]})")
         self.net.eval()
         self.blend = True  # residual blending at gap edges (see blend_residuals)
+        bones = export.get("bone_lengths")
+        # The training data's bone lengths: a partial on another body is fitted to them (BodyFit).
+        self.bone_lengths = None if bones is None else np.asarray(bones, np.float64)
+        self.fit_body = self.bone_lengths is not None
 
     # -- labels -------------------------------------------------------------------------
     @property
@@ -116,6 +133,11 @@ class MotionModel:
         """Whether the model was trained with label dropout, so the all-zero code means
         "no label" (and classifier-free guidance has an unconditional branch to push from)."""
         return self.uses_actions and self.config["train"]["label_dropout"] > 0
+
+    def label(self, action: str) -> str:
+        """``action`` in the model's vocabulary: a model trained on merged synonyms takes
+        either spelling (``walking`` is its ``walk``)."""
+        return canonical_action(action, self.config["data"].get("merge_synonyms", False))
 
     def action_code(self, action: str | None) -> torch.Tensor | None:
         """(A,) one-hot code of ``action``; for None the no-label code (zeros) of a model
@@ -125,6 +147,7 @@ class MotionModel:
         A = len(self.actions)
         if action is None:
             return torch.zeros(A) if self.knows_no_label else torch.full((A,), 1.0 / A)
+        action = self.label(action)
         if action not in self.actions:
             raise ModelError(f"unknown action label {action!r}; known: {', '.join(self.actions)}")
         return torch.nn.functional.one_hot(torch.tensor(self.actions.index(action)), A).float()
@@ -186,6 +209,10 @@ class MotionModel:
                 D(z, none) + w (D(z, action) - D(z, none)); 1 is the plain conditional model,
                 above 1 pushes the motion further towards ``action``. Meant for models trained
                 with label dropout (``train.label_dropout``); costs a second decoder pass.
+
+        A model that knows its training data's bone lengths (``bone_lengths`` in the
+        checkpoint; ``fit_body``) samples the partial carried onto that body and carries the
+        draws back onto the partial's own (:class:`~humotion.model.proportions.BodyFit`).
         Returns:
             n Motions (T, 21, 3) in the input's world frame, mask all True, ``meta["given"]``
             the input mask.
@@ -195,34 +222,36 @@ class MotionModel:
             raise InputError(f"temperature must be a positive number, got {temperature}", field="temperature")
         if not (np.isfinite(guidance) and 0 <= guidance <= 20):
             raise InputError(f"guidance must be a number in [0, 20], got {guidance}", field="guidance")
-        if action is None and partial.action in self.actions:
+        if action is None and partial.action and self.label(partial.action) in self.actions:
             action = partial.action
         code = self.action_code(action)
         gen = torch.Generator()
         gen.manual_seed(int(seed) if seed is not None else int(torch.randint(0, 2**62, (1,)).item()))
         T, J = partial.mask.shape
         W = self.window
-        pos = np.repeat(partial.positions[None], n, axis=0)
+        fit = BodyFit.between(partial.positions, partial.mask, self.bone_lengths) if self.fit_body else None
+        given = partial.positions if fit is None else fit.to_model(partial.positions, partial.mask)
+        pos = np.repeat(given[None], n, axis=0)
         mask = np.repeat(partial.mask[None], n, axis=0)
         out = np.zeros((n, T, J, 3), np.float32)
         codes = None if code is None else code[None].expand(n, -1)
-        start = 0
-        while True:
+        done = 0  # frames synthesized so far
+        for start in window_starts(T, W):
             stop = min(start + W, T)
             wp = np.zeros((n, W, J, 3), np.float32)
             wm = np.zeros((n, W, J), bool)
             wp[:, : stop - start] = pos[:, start:stop]
             wm[:, : stop - start] = mask[:, start:stop]
             if start > 0:  # condition on the overlap already synthesized
-                wp[:, :OVERLAP] = out[:, start:start + OVERLAP]
-                wm[:, :OVERLAP] = True
+                wp[:, : done - start] = out[:, start:done]
+                wm[:, : done - start] = True
             filled = self.complete_windows(wp, wm, codes, gen, temperature, guidance)
             out[:, start:stop] = filled[:, : stop - start]
-            if stop >= T:
-                break
-            start = stop - OVERLAP
+            done = stop
+        if fit is not None:
+            out = blend_residuals(fit.to_user(out), partial.positions, partial.mask)
         out = np.where(partial.mask[None, :, :, None], partial.positions[None], out)
-        label = action if self.uses_actions else partial.action
+        label = self.label(action) if self.uses_actions and action else partial.action
         return [Motion(out[i], self.fps, CANONICAL, action=label, source="model",
                        meta={"given": partial.mask.copy(), "checkpoint": str(self.path)}) for i in range(n)]
 

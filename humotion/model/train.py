@@ -35,6 +35,7 @@ from humotion.errors import ConfigError, ModelError
 from humotion.fileio import atomic_write
 from humotion.model.config import root_mode
 from humotion.model import checkpoint as ckpt
+from humotion.model.proportions import reference_lengths
 from humotion.model import losses as L
 from humotion.model.data import BatchSampler, action_labels, fit_normalizer, labels_by_dataset, load_windows
 from humotion.model.networks import MotionDiscriminator, classifier_from_config, cvae_from_config
@@ -485,4 +486,5 @@ class _CVAETrainer(_Trainer):
     def export(self):
         """Only what sampling needs: encoder A and the decoder (encoder B is training-only)."""
         state = {k: v for k, v in self.gen.state_dict().items() if not k.startswith("encoder_b.")}
-        return {**self._export_base(), "state": state}
+        bones = reference_lengths(self.train_ws.positions, self.train_ws.known)
+        return {**self._export_base(), "state": state, "bone_lengths": bones}

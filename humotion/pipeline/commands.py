@@ -33,7 +33,7 @@ def register(sub) -> None:
     p.add_argument("--samples", type=int, default=8, help="candidate motions to synthesize")
     p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan")
     p.add_argument("--temperature", type=float, default=None,
-                   help="model sampling temperature; above 1 the candidates differ more (default: 3)")
+                   help="model sampling temperature; above 1 the candidates differ more (default: 1)")
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--no-render", action="store_true", help="skip the MP4 and plots (faster)")
     p.add_argument("--no-repair", action="store_true", help="do not try to repair a failing plan")

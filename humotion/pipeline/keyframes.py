@@ -15,7 +15,10 @@
 Positions are in the figure's frame at the start: metres, z-up, +x forward, the figure
 standing at the origin with its feet on z = 0. A ``from_file`` frame is moved so its pelvis
 is over the origin (its height is kept). A key's ``joints`` may also sit beside ``pose`` or
-``from_file`` to override single joints of that pose.
+``from_file`` to override single joints of that pose. A joint of an arm or a leg given so
+replaces that limb of the pose below its shoulder or hip: the pose's other joints there (elbow,
+wrist, hand; knee, ankle, toe) are left out unless ``joints`` gives them too (a wrist raised over
+the pose's hanging elbow would be an arm a metre long).
 
 Validated on load: unknown fields, joints or poses; times not increasing or beyond the
 duration; NaN; a position out of human reach; a duration or fps outside
@@ -246,8 +249,25 @@ def _parse_key(node, i: int, path, list_line) -> Key:
             arr = _vector(value, path, jn, name, f"{where}.joints.{name}")
             j = CANONICAL_JOINTS.index(name)
             positions[j], given[j] = arr, True
+        if kind != "joints":
+            _drop_overridden_limbs(given, set(jn))
     _check_reach(positions, given, path, node.line, where)
     return Key(time=t, positions=positions, given=given, kind=kind, line=node.line, label=label)
+
+
+# Each limb from its root (kept: the trunk holds it) down.
+LIMBS = tuple(tuple(f"{side}_{j}" for j in chain) for side in "lr"
+              for chain in (("shoulder", "elbow", "wrist", "hand"), ("hip", "knee", "ankle", "toe")))
+
+
+def _drop_overridden_limbs(given: np.ndarray, explicit: set) -> None:
+    """In place: on each limb a key's ``joints`` overrides part of, the base pose's joints below
+    the limb's root that ``joints`` does not give are no longer given."""
+    for limb in LIMBS:
+        if explicit.intersection(limb):
+            for name in limb[1:]:
+                if name not in explicit:
+                    given[CANONICAL_JOINTS.index(name)] = False
 
 
 def _vector(value, path, node, key, field) -> np.ndarray:

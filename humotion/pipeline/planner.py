@@ -74,7 +74,7 @@ class Candidate:
         }
 
 
-PLAN_TEMPERATURE = SAMPLING_TEMPERATURE  # candidates 18 mm apart instead of 6.5 (wave), FID_g 1.09 -> 1.11
+PLAN_TEMPERATURE = SAMPLING_TEMPERATURE
 
 
 def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None,
@@ -94,7 +94,7 @@ def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None,
         except ModelError as e:
             warnings.warn(f"{e}; falling back to keyframe interpolation", stacklevel=2)
             return [interpolate_missing(kf.to_partial_motion())], "interpolation"
-    kf.check_action(action, model.actions if model.uses_actions else None)
+    kf.check_action(model.label(action) if action else None, model.actions if model.uses_actions else None)
     samples = model.sample(kf.to_partial_motion(model.fps, "the model's"), n=n, action=action, seed=seed,
                            temperature=temperature)
     if abs(model.fps - kf.fps) > 1e-9:
@@ -189,21 +189,27 @@ def plan(
     retarget = Retargeter(rob, IkOptions(playback=True, path_only=True))
     hint = [None]
 
-    def retargeted(i: int, human: Motion, given=None) -> Candidate:
-        """The candidate through its keys on the robot (not yet retimed or checked); ``given``:
-        the entries whose bones the limbs are scaled by (default: all of ``human``)."""
+    # The limbs are scaled by the keys' bones where there are keys (else by the whole motion's).
+    # A synthesized motion's bones are not rigid (the v2 model's 2.7 % off, a forearm stretched
+    # towards a raised-hand key): scaled by them, the robot's hand targets at the stand keys came
+    # short of its arm's reach and it stood hands on hips. Between a hand-written key's elbow and
+    # the stand's, the interpolation shortens the arm in most frames.
+    given = key_mask if partial is not None else None
+
+    def retargeted(i: int, human: Motion) -> Candidate:
+        """The candidate through its keys on the robot (not yet retimed or checked)."""
         human.action = action
         if partial is not None:  # the keys' times, the model's path, an even pace between them
             human = pace_between_keys(human, key_frames)
         # Keys that bring the hands together (a clap) bring the robot's together too.
         result = retarget(human, key_frames, key_hint=hint[0], hand_contact=partial is not None, given=given,
-                          key_joints=key_mask if partial is not None else None)
+                          key_joints=given)
         hint[0] = hint[0] or result.keys
         return Candidate(i, human, result.motion, _metrics_dict(result.metrics), None, None, result.keys,
                          targets=result.targets)
 
-    def evaluate(i: int, human: Motion, given=None) -> Candidate:
-        return _assess(retargeted(i, human, given), rob, key_mask, asked_s, fid_settings,
+    def evaluate(i: int, human: Motion) -> Candidate:
+        return _assess(retargeted(i, human), rob, key_mask, asked_s, fid_settings,
                        judge_final=partial is not None)
 
     # Retargeting, retiming and the physics check are the costly part: the smoothest candidates
@@ -224,12 +230,10 @@ def plan(
     fallback = None
     if chosen.verdict != PASSED and synth == "model":
         # Last resort: the keyframe interpolation, the smoothest motion through the keys.
-        # Scaled by the bones the keys give: between a hand-written key's elbow and the stand's,
-        # the interpolation shortens the arm in most frames.
         # Its keys are solved afresh, from every seed: the model candidates' solutions (the hint)
         # may be what failed them (a key the robot reached only on another candidate's path).
         hint[0] = None
-        alt = evaluate(len(candidates), interpolate_missing(partial), given=key_mask)
+        alt = evaluate(len(candidates), interpolate_missing(partial))
         candidates.append(alt)
         alt, alt_repair = _choose([alt], rob, 1 if repair else 0, key_mask, asked_s, fid_settings)
         if alt.score() > chosen.score():

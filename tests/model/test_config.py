@@ -72,13 +72,26 @@ def test_issue_12_fields_are_checked(raw, field):
     assert e.value.field == field
 
 
+# The config stored in checkpoints trained before issue 12's fields existed (the model bundled
+# until session 15), as it was saved.
+PRE_ISSUE_12 = {
+    "kind": "cvae", "seed": 0, "device": "cpu",
+    "data": {"root": None, "datasets": ["cmu", "bandai1", "bandai2"], "fps": 25.0, "window": 64, "stride": 16,
+             "min_frames": 24, "max_clips_per_action": None, "cache": "/work/runs/cache"},
+    "model": {"channels": 64, "latent_channels": 16, "levels": 3, "heads": 4, "embed_dim": 32, "actions": True,
+              "cross_attention": True, "root_trajectory": True, "root_representation": "velocity",
+              "disc_channels": 64, "classifier_channels": 16},
+    "loss": {"lambda_kl": 20.0, "lambda_ad": 1.0, "lambda_m": 20.0, "lambda_c": 1.0, "mu": 0.5, "sigma_min": 0.1},
+    "train": {"batch_size": 32, "lr": 0.0004, "betas": [0.5, 0.999], "max_steps": 100000, "max_minutes": 97,
+              "checkpoint_every": 200, "log_every": 10, "out_dir": "/work/runs/cvae",
+              "classifier": "/work/runs/classifier/model.pt", "threads": 1, "balance": 0.5, "progress": True},
+}
+
+
 def test_old_checkpoint_configs_get_the_new_fields_off():
     from humotion.model.config import with_defaults
-    from humotion.model.sampling import BUNDLED
-    import torch
 
-    old = torch.load(BUNDLED, map_location="cpu", weights_only=True)["config"]
-    assert "residual" not in old["model"]
+    old = PRE_ISSUE_12
     cfg = with_defaults(old)
     assert cfg["model"]["residual"] is False and cfg["model"]["concat_condition"] is True
     assert cfg["loss"]["reduction"] == "entry" and cfg["train"]["label_dropout"] == 0.0

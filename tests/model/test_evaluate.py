@@ -52,6 +52,13 @@ def test_evaluate_end_to_end_and_cli(tiny_models, tmp_path):
     sw = g["model"]["swapped"]
     assert 0 <= sw["accuracy_within_dataset"] <= 1 and np.isfinite(sw["fid_g"])
     assert g["model"]["apd"]["model"] > 0 and g["model"]["diversity_norm"] > 0
+    tr = g["model"]["pelvis_travel"]
+    assert sum(v["windows"] for v in tr["per_class"].values()) == 6
+    assert all(v["model_m"] >= 0 and v["real_m"] >= 0 for v in tr["per_class"].values())
+    if tr["in_place_windows"]:
+        assert 0 <= tr["share_beyond"] <= 1 and "Pelvis travel from 1 given frame" in format_table(res)
+    else:
+        assert tr["model_m"] is None and "not measured" in format_table(res)
     out = tmp_path / "eval.json"
     code = main(["evaluate", "--checkpoint", str(tiny_models["cvae"]), "--noaction", str(tiny_models["noaction"]),
                  "--classifier", str(tiny_models["classifier_eval"]), "--max-windows", "3", "--samples", "2",
@@ -80,3 +87,13 @@ def test_swapped_labels_stay_within_the_dataset():
     out = _swap_labels(labels, sets, 0)
     assert set(out[:3]) <= {0, 1, 2} and set(out[3:5]) <= {3, 4} and out[5] == 5
     assert (out[:5] != labels[:5]).all()
+
+
+def test_pelvis_travel_is_the_farthest_horizontal_distance_from_the_start():
+    from humotion.model.evaluate import pelvis_travel
+
+    pos = np.zeros((2, 5, 21, 3))
+    pos[0, :, 0, 0] = [0.0, 0.3, 0.1, 0.0, 0.0]  # out 0.3 m and back
+    pos[0, :, 0, 2] = [0.0, 5.0, 0.0, 0.0, 0.0]  # height is not travel
+    pos[1, :, 0, :2] = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.3, 0.4]
+    assert np.allclose(pelvis_travel(pos), [0.3, 0.5])

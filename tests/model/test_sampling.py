@@ -165,9 +165,79 @@ def test_guidance_is_checked_and_one_is_the_plain_model(tiny_models, walk):
         model.sample(partial, guidance=float("nan"))
 
 
-def test_the_bundled_checkpoint_still_loads_and_samples(walk):
+def test_the_bundled_checkpoint_is_the_issue_12_recipe_and_its_draws_differ(walk):
+    """The bundled CVAE: a correction to the interpolation, trained with label dropout (so
+    guidance has a no-label branch), on merged synonyms, with the data's bone lengths; its
+    latent is alive: two draws of one completion differ by centimetres, not the old model's 2 mm."""
     model = load_model()
-    assert not model.net.residual and not model.knows_no_label
+    assert model.net.residual and model.knows_no_label and model.fit_body
+    assert model.label("walking") == "walk" and "walking" not in model.actions
     partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 30) & walk.mask[:64])
-    out = model.sample(partial, n=2, seed=0)
-    assert np.isfinite(out[0].positions).all()
+    out = model.sample(partial, n=8, seed=0, action="walk")
+    P = np.stack([o.positions for o in out])
+    assert np.isfinite(P).all()
+    gap = ~partial.mask
+    spread = np.linalg.norm(P[:, None, gap] - P[None, :, gap], axis=-1).mean()
+    assert spread > 0.01, spread
+
+
+def test_a_merged_vocabulary_model_takes_either_spelling(tiny_models, walk):
+    """A model trained on merged synonyms (``data.merge_synonyms``: CMU's ``walking`` is Bandai's
+    ``walk``) takes a keyframe file's or a user's ``walking`` as its ``walk``; one trained without
+    keeps the spellings apart."""
+    import torch
+
+    model = load_model(tiny_models["cvae"])  # trained on both spellings, as two labels
+    assert not torch.equal(model.action_code("walking"), model.action_code("walk"))
+    model.config["data"]["merge_synonyms"] = True
+    assert model.label("walking") == "walk" and model.label("bow") == "bow"
+    assert torch.equal(model.action_code("walking"), model.action_code("walk"))
+    partial = _partial(walk.slice(0, 64), completion_mask(64, 21, 40) & walk.mask[:64])
+    a = model.sample(partial, n=1, action="walking", seed=1)[0]
+    b = model.sample(partial, n=1, action="walk", seed=1)[0]
+    assert a.action == "walk" and np.array_equal(a.positions, b.positions)
+
+
+def test_keys_on_another_body_are_sampled_on_the_models_and_carried_back(tiny_models, walk):
+    """A performer 1.3x the training data's size: the model samples the keys carried onto its
+    own bones (its checkpoint stores the data's lengths; BodyFit) and the draws are carried back
+    onto the performer's, the given entries blended in and kept to the bit."""
+    from humotion.model.proportions import BodyFit
+    from humotion.model.sampling import blend_residuals
+
+    model = load_model(tiny_models["cvae"])
+    assert model.bone_lengths is not None and model.fit_body
+    big = walk.slice(0, 64)
+    big.positions = (big.positions * 1.3).astype(np.float32)
+    partial = _partial(big, completion_mask(64, 21, 40) & big.mask[:64])
+    fitted = np.stack([o.positions for o in model.sample(partial, n=2, seed=4)])
+    assert np.array_equal(fitted[:, partial.mask], np.repeat(partial.positions[partial.mask][None], 2, 0))
+
+    model.fit_body = False
+    fit = BodyFit.between(partial.positions, partial.mask, model.bone_lengths)
+    on_model = _partial(big, partial.mask)
+    on_model.positions = fit.to_model(partial.positions, partial.mask)
+    drawn = np.stack([o.positions for o in model.sample(on_model, n=2, seed=4)])
+    expected = blend_residuals(fit.to_user(drawn), partial.positions, partial.mask)
+    gap = ~partial.mask
+    assert np.allclose(fitted[:, gap], expected[:, gap], atol=1e-4)
+    unfitted = np.stack([o.positions for o in model.sample(partial, n=2, seed=4)])
+    assert np.abs(unfitted[:, gap] - fitted[:, gap]).max() > 1e-3  # the model saw another body
+
+
+@pytest.mark.parametrize("T", [1, 63, 64, 65, 76, 101, 126, 300, 1000])
+def test_windows_cover_the_motion_overlap_and_end_at_its_last_frame(T):
+    """As few windows as cover T frames with >= OVERLAP frames shared, spread evenly, the last
+    ending at frame T: a window that stopped short of the next key let the pelvis wander (the
+    G1's arms-up-down drifted 10 cm over planted feet and fell)."""
+    from humotion.model.sampling import OVERLAP, window_starts
+
+    W = 64
+    starts = window_starts(T, W)
+    assert starts[0] == 0 and starts == sorted(starts)
+    if T <= W:
+        assert starts == [0]
+        return
+    assert starts[-1] + W == T
+    assert all(b - a <= W - OVERLAP for a, b in zip(starts, starts[1:]))
+    assert len(starts) == int(np.ceil((T - OVERLAP) / (W - OVERLAP)))

@@ -85,3 +85,29 @@ def test_bundled_gestures_plan_without_repair():
         assert p.passed and not p.meta["repaired"] and p.meta["synthesizer"] == "model", path.name
         assert sum(c["verdict"] == "passed" for c in p.candidates) >= 1, path.name
         assert p.fidelity["stretch"] <= 1.25 and p.fidelity["final_joint_error_rad"] <= 0.1, path.name
+
+
+def test_a_raised_hand_from_the_model_starts_and_ends_in_the_keyed_stand():
+    """The bundled raise-hand keys a stand at both ends. Scaled by the synthesized motion's own
+    bones (its forearm stretched towards the raised-hand key), humo20's hand targets at those
+    stands fell short of its arm and it stood hands on hips, elbow out 1.5 rad, while every
+    figure read faithful. Model candidates are scaled by the keys' bones, as the fallback is."""
+    import warnings
+
+    from humotion.motion.canonical import CANONICAL
+    from humotion.motion.motion import Motion
+    from humotion.motion.poses import pose
+    from humotion.pipeline.bundled import KEYFRAMES_DIR
+    from humotion.pipeline.planner import plan
+    from humotion.retarget.retarget import Retargeter
+    from humotion.retarget.robots import load_robot
+
+    warnings.simplefilter("ignore")
+    robot = load_robot("humo20")
+    stand = Retargeter(robot)(Motion(np.repeat(pose("stand")[None], 5, 0), 25.0, CANONICAL)).motion.qpos[-1]
+    arms = [robot.model.joint(j).qposadr[0] for j in robot.joint_names if "sho" in j or "el" in j]
+    p = plan(KEYFRAMES_DIR / "raise-hand.yaml", robot, samples=2, out=None, render=False, progress=False)
+    assert p.meta["synthesizer"] == "model"
+    q = p.robot_motion.qpos
+    for frame in (0, -1):
+        assert np.abs(q[frame, arms] - stand[arms]).max() < 0.2, (frame, q[frame, arms], stand[arms])

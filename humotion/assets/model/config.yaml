@@ -13,7 +13,17 @@ data:
   stride: 16
   min_frames: 24
   max_clips_per_action: null
-  cache: /work/runs/cache
+  cache: /work/tmp/s14/train/cache
+  merge_synonyms: true
+  speeds:
+  - 0.8
+  - 1.0
+  - 1.2
+  holdout_styles:
+  - childish
+  - giant
+  - old
+  - sad
 model:
   channels: 64
   latent_channels: 16
@@ -26,25 +36,44 @@ model:
   root_representation: velocity
   disc_channels: 64
   classifier_channels: 16
+  concat_condition: false
+  residual: true
+  residual_root: constant
 loss:
-  lambda_kl: 20.0
+  lambda_kl: 1.0
   lambda_ad: 1.0
   lambda_m: 20.0
   lambda_c: 1.0
   mu: 0.5
-  sigma_min: 0.1
+  sigma_min: 0.5
+  reduction: sample
+  beta_schedule: cyclical
+  beta_steps: 4000
+  free_bits: 0.5
+  lambda_bone: 10.0
+  lambda_floor: 10.0
+  recon_missing_only: true
+  lambda_relabel: 0.1
+  lambda_prior: 20.0
 train:
-  batch_size: 32
+  batch_size: 64
   lr: 0.0004
   betas:
   - 0.5
   - 0.999
-  max_steps: 100000
-  max_minutes: 97
-  checkpoint_every: 200
-  log_every: 10
-  out_dir: /work/runs/cvae
-  classifier: /work/runs/classifier/model.pt
+  max_steps: 40000
+  max_minutes: 1.0
+  checkpoint_every: 1000
+  log_every: 50
+  out_dir: /work/tmp/s14/train/cvae
+  classifier: /work/tmp/s14/train/classifier/model.pt
   threads: 1
   balance: 0.5
   progress: true
+  amp: true
+  label_dropout: 0.1
+  relabel: 0.25
+  relabel_max_given: 0.25
+  short_prefix: 0.15
+  mirror: 0.5
+  bone_scale: 0.1
