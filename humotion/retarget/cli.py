@@ -191,5 +191,8 @@ def _verify(mjcf, config) -> int:
     rows = verify_robot(robot)
     print(format_table(rows))
     failed = [r.clip for r in rows if not r.passed]
-    print(f"verify: {len(rows) - len(failed)} of {len(rows)} clips pass" + (f"; failing: {', '.join(failed)}" if failed else ""))
+    limited = [r.clip for r in rows if r.passed and r.limits]
+    print(f"verify: {len(rows) - len(failed)} of {len(rows)} clips pass" + (f"; failing: {', '.join(failed)}" if failed else "")
+          + (f"; limited by the robot's own motors or ranges (no config change helps): {', '.join(limited)}"
+             if limited else ""))
     return 1 if failed else 0

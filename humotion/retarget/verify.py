@@ -30,7 +30,10 @@ judges each clip on:
   the line gives both figures: no config makes that motor stronger.
 
 A figure that could not be measured fails its row with the reason (never a pass). Each failing
-row says what to change in the config.
+row says what to change in the config. What only the MJCF itself stops (a gesture the plan eased
+to what a motor holds, an arm its joint ranges stop short) is the robot's limit, not the
+config's: it does not fail the row, which reads "yes, robot-limited" and says what stops it and
+by how much (``Row.limits``). Its plan must still pass the physics check.
 """
 
 from __future__ import annotations
@@ -152,11 +155,15 @@ def arm_error(robot: Robot, qpos: np.ndarray, human: np.ndarray) -> dict[str, np
 @dataclass
 class Row:
     """One clip's sanity figures; ``failures``: (what failed, what to change in the config);
+    ``limits``: (what the robot's own MJCF stops, what would change that): a gesture the plan
+    eased to what a motor holds, an arm its joint ranges stop; no config change helps, so they
+    do not fail the row, and the table says the row passes limited by the robot;
     ``notes``: what was seen but is not a config criterion."""
 
     clip: str
     figures: dict = field(default_factory=dict)
     failures: list[tuple[str, str]] = field(default_factory=list)
+    limits: list[tuple[str, str]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -225,9 +232,10 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     _judge_upright(row, robot, res.motion.qpos, res.targets, motion.fps, qpos, moved)
     _judge_feet(row, metrics)
     key_solver = getattr(retargeter, "key_solver", None)
-    before = len(row.failures)
+    before = len(row.failures), len(row.limits)
     _judge_arms(row, robot, res.motion.qpos, res.targets, qpos, moved, key_solver)
-    if len(row.failures) > before and moved is None and (metrics.get("max_velocity_ratio") or 0.0) >= SPEED_BOUND:
+    if len(row.failures) + len(row.limits) > sum(before) and moved is None \
+            and (metrics.get("max_velocity_ratio") or 0.0) >= SPEED_BOUND:
         _judge_arms_slower(row, robot, retargeter, motion, before, key_solver)
     _judge_self_collision(row, robot, metrics)
     _judge_torque(row, sim)
@@ -235,15 +243,16 @@ def verify_clip(robot: Robot, retargeter, motion, sim, settings=None, soles: dic
     return row
 
 
-def _judge_arms_slower(row: Row, robot: Robot, retargeter, motion, before: int, key_solver) -> None:
+def _judge_arms_slower(row: Row, robot: Robot, retargeter, motion, before: tuple[int, int], key_solver) -> None:
     """The arms of a speed-bound retarget judged again on ``motion`` played :data:`SLOWER` times
-    slower: the failures from index ``before`` on (the arms') are replaced by the slower clip's,
-    and a note gives both figures."""
+    slower: the failures and limits from indices ``before`` on (the arms') are replaced by the
+    slower clip's, and a note gives both figures."""
     res = retargeter(replace(motion, fps=motion.fps / SLOWER))
     full = row.figures["arm_deg"]
     scratch = Row(row.clip)
     _judge_arms(scratch, robot, res.motion.qpos, res.targets, res.motion.qpos, None, key_solver)
-    row.failures[before:] = scratch.failures
+    row.failures[before[0]:] = scratch.failures
+    row.limits[before[1]:] = scratch.limits
     row.figures["arm_deg"] = scratch.figures["arm_deg"]
     row.notes.append(f"arms judged at 1/{SLOWER:g} speed: at the clip's own the joints ran at their speed limits "
                      f"and the arms lagged to {full:.1f} deg off the human's (velocity_limits bound them, not the "
@@ -282,9 +291,10 @@ class Planned:
     how: str
     eased: dict = field(default_factory=dict)
 
-    def moved(self, robot: Robot | None = None, frame: str | None = None) -> tuple[str, str]:
-        """(what moved the pose, what to change) for a figure the plan made fail; of the eased
-        joints, one that moves robot ``frame`` (the failing limb's end) is named first."""
+    def moved(self, robot: Robot | None = None, frame: str | None = None) -> tuple[str, str, bool]:
+        """(what moved the pose, what to change, whether the MJCF's own motor is the limit) for a
+        figure the plan made fail; of the eased joints, one that moves robot ``frame`` (the
+        failing limb's end) is named first."""
         if self.eased:
             from humotion.sim.repair import most_eased
 
@@ -292,10 +302,10 @@ class Planned:
             j = most_eased(self.eased, on_limb)
             e = self.eased[j]
             return (f"the plan eased the pose to what {j}'s {e['limit_nm']:.3g} N m holds (it needed {e['needed_nm']:.3g})",
-                    f"no config change: give the MJCF a stronger {j} motor, or ask for less of the gesture")
+                    f"no config change: give the MJCF a stronger {j} motor, or ask for less of the gesture", True)
         return ("the repair moved the pose to keep the CoM over the feet",
                 "check the reference pose and the feet (feet.*.frame, geoms): a robot that must lean away "
-                "from the human's pose to balance it stands on less foot than it looks")
+                "from the human's pose to balance it stands on less foot than it looks", False)
 
     @property
     def label(self) -> str:
@@ -321,7 +331,7 @@ def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planne
     that still fails, repaired (:func:`humotion.sim.repair.repair`: the CoM pulled over the feet,
     slowed where the ZMP leaves them): the steps ``humotion plan`` takes."""
     from humotion.sim.check import check
-    from humotion.sim.repair import eased_text, repair
+    from humotion.sim.repair import eased_text, leaned_text, repair
     from humotion.sim.retime import retime_motion
 
     timed, info = retime_motion(robot_motion, robot, playback=False, settings=settings)
@@ -343,6 +353,8 @@ def as_planned(robot_motion, robot: Robot, sim, before, settings=None) -> Planne
              if changes["frames_resolved"] else "slowed where it failed, ")
     if changes.get("eased"):
         moved += eased_text(changes["eased"]) + ", "
+    if changes.get("leaned"):
+        moved += leaned_text(changes["leaned"]) + ", "
     how += f"; repaired: {moved}{total:.2f}x the raw duration" + (": passes" if fixed.repaired else "")
     return Planned(fixed.motion, fixed.after, total, True, how, changes.get("eased") or {})
 
@@ -357,8 +369,9 @@ def _judge_upright(row: Row, robot: Robot, raw: np.ndarray, targets, fps: float,
     what = f"trunk {tilt.max():.0f} deg off the human's (at {int(tilt.argmax()) / fps:.1f} s)"
     retargeted = trunk_tilt(robot, raw, targets)[0].max() if moved is not None else None
     if retargeted is not None and retargeted <= UPRIGHT_DEG:
-        why, change = moved.moved()
-        row.failures.append((f"{what} as planned ({retargeted:.0f} as retargeted): {why}", change))
+        why, change, robot_limit = moved.moved()
+        (row.limits if robot_limit else row.failures).append((f"{what} as planned ({retargeted:.0f} as retargeted): {why}",
+                                                              change))
         return
     row.failures.append((what, ("check `frame:` (which way is up and forward) and the pelvis target's site `quat`; "
                                 "a robot lying on its side has the wrong up axis")))
@@ -393,15 +406,16 @@ def _judge_arms(row: Row, robot: Robot, raw: np.ndarray, targets, planned: np.nd
         row.failures.append(("no arm mapped (shoulder and wrist)",
                              "map targets.l_shoulder / l_wrist and r_shoulder / r_wrist"))
     elif retargeted is not None and retargeted <= ARM_DEG:
-        why, change = moved.moved(robot, robot.config.target(ARMS[worst][1]).frame)
-        row.failures.append((f"{worst} arm {arms[worst].max():.0f} deg off the human's as planned "
-                             f"({retargeted:.0f} as retargeted): {why}", change))
+        why, change, robot_limit = moved.moved(robot, robot.config.target(ARMS[worst][1]).frame)
+        (row.limits if robot_limit else row.failures).append((
+            f"{worst} arm {arms[worst].max():.0f} deg off the human's as planned ({retargeted:.0f} as retargeted): {why}",
+            change))
     elif arms[worst].max() > ARM_DEG:
         t = int(np.argmax(arms[worst]))
         stops = [] if key_solver is None else arm_stops(robot, key_solver, planned[t], worst)
         nearest = None if not stops else reachable_arm_deg(robot, key_solver, targets, t, worst)
         if nearest is not None and nearest >= arms[worst][t] - REACH_TOLERANCE_DEG:
-            row.failures.append((
+            row.limits.append((
                 f"{worst} arm {arms[worst].max():.0f} deg off the human's: out of the arm's reach ("
                 + ", ".join(f"{j} at its {v:+.2f} rad limit" for j, v in stops)
                 + f" at frame {t}; a static solve of that frame from every seed comes no nearer: {nearest:.0f} deg)",
@@ -592,6 +606,14 @@ def verify_robot(robot: Robot, clips=CLIPS, settings=None) -> list[Row]:
     return [verify_clip(robot, rt, motion, sim, settings, soles, motors) for motion in load_verify_clips(clips)]
 
 
+def verdict(row: Row) -> str:
+    """The table's ok cell: "yes", "yes, robot-limited" (it passes, but the MJCF's own motors or
+    ranges stop part of the gesture) or "NO"."""
+    if not row.passed:
+        return "NO"
+    return "yes, robot-limited" if row.limits else "yes"
+
+
 def format_table(rows: list[Row]) -> str:
     """The sanity table (markdown) and, below it, each failure with what to change."""
     head = ("clip", "trunk vs human deg", "feet held", "held foot mm", "arms deg", "self-coll frames",
@@ -602,9 +624,11 @@ def format_table(rows: list[Row]) -> str:
         out.append(f"| {r.clip} | {f['tilt_deg']:.1f} | {_fmt(f['coverage'], '.2f')} | "
                    f"{_fmt(f['foot_height_mm'], '.0f')} | {_fmt(f['arm_deg'], '.1f')} | "
                    f"{_fmt(f['self_collision_frames'], 'd')} | {f['torque_compared']} | "
-                   f"{_fmt(f['torque_ratio'], '.2f')} | {f['physics']} | {'yes' if r.passed else 'NO'} |")
+                   f"{_fmt(f['torque_ratio'], '.2f')} | {f['physics']} | {verdict(r)} |")
     for r in rows:
         for what, change in r.failures:
             out.append(f"{r.clip}: {what}\n    -> {change}")
+        for what, change in r.limits:
+            out.append(f"{r.clip} (the robot's limit, not the config's): {what}\n    -> {change}")
         out += [f"{r.clip} (note): {n}" for n in r.notes]
     return "\n".join(out)

@@ -10,7 +10,9 @@ Two moves, repeated for a few rounds while the plan still fails:
    them, a posture task toward the original frame, joint limits and, where a pose needs more
    holding torque than a joint has (:mod:`humotion.sim.holding`), a task easing it until the
    joint holds it with ``hold_fraction`` of its limit: a bow too deep for the lower back's
-   motor bows less, and the outcome says by how much.
+   motor bows less, and the outcome says by how much. Where the robot fell with an ankle's servo
+   at its limit (:func:`saturated_ankles`), the next round's CoM target leans ``LEAN_STEP_M``
+   further toward that ankle's axis (:func:`lean_toward`), and the outcome says by how much.
 2. **Retime** (:func:`humotion.sim.retime.retime`): keep the path, slow it only where the
    check's speed and torque limits force it (time-optimal path parameterisation under the
    servos' limits). Where the ZMP stays outside or the robot falls, the next round caps the
@@ -25,12 +27,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from humotion.progress import bar
 from humotion.sim.check import Validation, check_qpos
 from humotion.sim.derivatives import smooth
-from humotion.sim.holding import HoldingTorqueTask, held_joints, holding_torques
+from humotion.sim.holding import HoldingTorqueTask, held_joints, holding_torques, leg_joints
 from humotion.sim.ik import BalanceIK
 from humotion.sim.retime import Limits, retime, source_times_of
 from humotion.sim.scene import SIDES, SimRobot, build_sim_robot
@@ -80,6 +83,8 @@ class Repair:
                          f"CoM shift max {c['max_com_shift_m'] * 1000:.1f} mm)")
         if c.get("eased"):
             parts.append(eased_text(c["eased"]))
+        if c.get("leaned"):
+            parts.append(leaned_text(c["leaned"]))
         if c.get("duration_after_s", 0) > c.get("duration_before_s", 0) + 1e-9:
             parts.append(f"slowed {len(c['stretched_segments'])} segment(s): "
                          f"{c['duration_before_s']:.2f}s -> {c['duration_after_s']:.2f}s")
@@ -92,6 +97,57 @@ class Repair:
     def to_dict(self) -> dict:
         return {"repaired": self.repaired, "summary": self.summary(), "changes": self.changes,
                 "before": self.before.to_dict(), "after": self.after.to_dict()}
+
+
+# A fall with an ankle servo at its limit: each round moves the CoM target this much further
+# toward the ankle's axis. dm_control's CMU 2020 bowed with its 20 N m ankles at 0.65 of their
+# limit in the plan's inverse dynamics, but the servos above them sag under the bow's load, its
+# CoM drifted 15-25 mm further forward in physics, the ankles ran at their limit and it fell.
+LEAN_STEP_M = 0.015
+ANKLE_HEIGHT = 0.25  # of the root's height: a leg hinge whose axis lies below this is an ankle's
+
+
+def saturated_ankles(sim: SimRobot, v: Validation) -> list[int]:
+    """Columns of ``sim.joint_names`` of the ankle hinges (leg joints whose anchor lies below
+    ``ANKLE_HEIGHT`` of the root's height in the first frame, axis not vertical) whose servo ran
+    at its torque limit in the playback of ``v``, where that playback fell."""
+    pb = v.playback
+    if v.fell_at_s is None or pb is None or not len(pb.actuator_force):
+        return []
+    m = sim.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = pb.qpos[0]
+    mujoco.mj_kinematics(m, d)
+    floor = float(m.geom_pos[sim.floor_geom, 2])
+    low = floor + ANKLE_HEIGHT * (float(d.xpos[sim.root_body, 2]) - floor)
+    force = np.abs(pb.actuator_force).max(0)
+    out = []
+    for k in leg_joints(sim):
+        j = m.joint(sim.joint_names[k]).id
+        if (int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) and np.isfinite(sim.force_limits[k])
+                and force[k] >= sim.force_limits[k] * (1 - 1e-3) and d.xanchor[j, 2] < low
+                and abs(d.xaxis[j, 2]) < 0.7):
+            out.append(k)
+    return out
+
+
+def lean_toward(sim: SimRobot, qpos: np.ndarray, cols: list[int], com_xy: np.ndarray, reach: float) -> np.ndarray:
+    """(T, 2) CoM shifts for the plan ``qpos`` (T, nq) with CoM projections ``com_xy`` (T, 2):
+    toward the floor line under each joint of ``cols``' axis (the line where its load's weight
+    has no lever), at most ``reach`` metres, averaged over the joints."""
+    m = sim.model
+    d = mujoco.MjData(m)
+    ids = [m.joint(sim.joint_names[k]).id for k in cols]
+    out = np.zeros((len(qpos), 2))
+    for t, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        for j in ids:
+            n = np.cross(d.xaxis[j], [0.0, 0.0, 1.0])[:2]  # horizontal, across the axis
+            n /= max(np.linalg.norm(n), 1e-9)
+            off = float(n @ (com_xy[t] - d.xanchor[j, :2]))
+            out[t] -= np.sign(off) * min(reach, abs(off)) * n
+    return out / max(len(ids), 1)
 
 
 def _has(reasons, *prefixes) -> bool:
@@ -112,6 +168,12 @@ def eased_text(eased: dict) -> str:
     more = f" ({len(eased) - 1} more joint(s) eased)" if len(eased) > 1 else ""
     return (f"eased {e['frames']} frames the robot cannot hold: {j} needed {e['needed_nm']:.3g} N m of its "
             f"{e['limit_nm']:.3g} N m, now {e['holds_nm']:.3g}{more}")
+
+
+def leaned_text(leaned: dict) -> str:
+    """One line for the repair's ``changes["leaned"]``: how far the CoM target leant toward which ankles."""
+    return (f"CoM target leant up to {leaned['max_m'] * 1000:.0f} mm toward {', '.join(leaned['joints'])} "
+            "(at their torque limit in a physics playback that fell)")
 
 
 def overloaded_holds(sim: SimRobot, qpos: np.ndarray, v: Validation, settings: Settings) -> dict[int, float]:
@@ -157,11 +219,13 @@ def tighten_holds(sim: SimRobot, hold: dict[int, float], base: np.ndarray, v: Va
 
 
 def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validation, inset: float,
-              ik: BalanceIK, hold: dict[int, float] | None = None) -> tuple[np.ndarray, dict]:
+              ik: BalanceIK, hold: dict[int, float] | None = None,
+              lean: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """(T, nq) plan with the CoM pulled ``inset`` inside the support polygon on every frame
     (and further where the ZMP is outside), stance feet pinned, posture kept near the plan;
     ``hold``: column of ``sim.joint_names`` -> holding torque (N m) not to exceed
-    (:func:`overloaded_holds`): the frames that need more are eased."""
+    (:func:`overloaded_holds`): the frames that need more are eased; ``lean``: (T, 2) metres the
+    CoM target moves first (:func:`lean_toward`), kept inside the polygon."""
     b = validation.balance
     T = len(qpos)
     # Where the plan leaves the floor (a hop), hold the feet where they last stood: the robot
@@ -184,6 +248,8 @@ def rebalance(sim: SimRobot, qpos: np.ndarray, fps: float, validation: Validatio
         need_com = shrink_target(b.com[t, :2], poly, inset) - b.com[t, :2]
         need_zmp = shrink_target(b.zmp[t], poly, 0.5 * inset) - b.zmp[t]
         want = b.com[t, :2] + (need_com if np.linalg.norm(need_com) >= np.linalg.norm(need_zmp) else need_zmp)
+        if lean is not None:
+            want = want + lean[t]
         # Moving the CoM to drag a dynamic ZMP back must not push the CoM itself out.
         shift[t] = shrink_target(want, poly, inset) - b.com[t, :2]
     # A smooth shift: a jump in the CoM target would itself move the ZMP.
@@ -264,6 +330,8 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
     cap = np.ones(T)
     balance_issue = _has(before.reasons, "CoM", "ZMP", "fell", "no foot")
     hold = overloaded_holds(sim, original, before, settings)
+    ankles = saturated_ankles(sim, before)
+    leans = int(bool(ankles))  # rounds the CoM target has leant toward the ankles
     best = (_score(before), original, before, dict(changes))
     with bar(rs.max_rounds, "repair", "round", enabled=progress) as rounds:
         for rnd in range(rs.max_rounds):
@@ -272,8 +340,13 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
             # Every round starts from the original plan (stance feet where it puts them), with a
             # wider inset than the last, and caps the path speed (more) where it still failed.
             base = original
-            if balance_issue or hold:
-                base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik, hold)
+            lean = None
+            if leans:
+                lean = lean_toward(sim, original, ankles, before.balance.com[:, :2], LEAN_STEP_M * leans)
+                changes["leaned"] = {"joints": [sim.joint_names[k] for k in ankles],
+                                     "max_m": float(np.linalg.norm(lean, axis=1).max(initial=0.0))}
+            if balance_issue or hold or leans:
+                base, info = rebalance(sim, original, fps, before, rs.support_shrink_m * 1.25 ** rnd, ik, hold, lean)
                 changes.update(frames_resolved=info["frames"], max_joint_change_rad=info["max_joint_change_rad"],
                                mean_joint_change_rad=info["mean_joint_change_rad"], max_com_shift_m=info["max_com_shift_m"],
                                eased=info.get("eased", {}))
@@ -289,6 +362,10 @@ def repair_qpos(sim: SimRobot, qpos: np.ndarray, fps: float, settings: Settings 
             # and touch-down): rebalance from the next round on.
             balance_issue = balance_issue or _has(v.reasons, "CoM", "ZMP", "fell", "no foot")
             tighten_holds(sim, hold, base, v, settings)
+            now = saturated_ankles(sim, v)
+            if now:
+                ankles += [k for k in now if k not in ankles]
+                leans += 1
             mask_new = _offending_frames(v, fps, settings)
             if not mask_new.any():
                 continue

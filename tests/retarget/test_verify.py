@@ -12,9 +12,11 @@ from humotion.retarget.verify import (
     CLIPS,
     SOLE_AREA_MIN_M2,
     VERIFY_DIR,
+    format_table,
     load_verify_clips,
     sole_areas,
     standing_up,
+    verdict,
     verify_robot,
 )
 
@@ -220,9 +222,12 @@ def test_a_pose_eased_to_what_weak_shoulders_hold_is_judged_on_the_plan(tmp_path
     row = verify_clip(robot, rt, tpose, weak)
     (note,) = [n for n in row.notes if n.startswith("the raw retarget failed")]
     assert "eased" in note and "sho_x needed" in note, note
-    (what, change), = [f for f in row.failures if " arm " in f[0]]
+    assert not [f for f in row.failures if " arm " in f[0]]  # the robot's limit, not the config's
+    (what, change), = [f for f in row.limits if " arm " in f[0]]
     assert "as planned" in what and "as retargeted" in what and "sho_x" in what, what
     assert change.startswith("no config change") and "stronger" in change
+    assert verdict(row) in ("yes, robot-limited", "NO")
+    assert "the robot's limit, not the config's" in format_table([row])
     assert row.figures["arm_deg"] > 15.0
 
 
@@ -256,9 +261,11 @@ def test_an_arm_its_joint_ranges_stop_short_of_the_clip_is_out_of_reach(tmp_path
     cfg.write_text(propose_config(xml))
     (up,) = verify_robot(load_robot(xml, cfg), clips=("arms-up",))
     assert up.figures["arm_deg"] > 15.0
-    (what, change), = [f for f in up.failures if " arm " in f[0]]
+    assert not [f for f in up.failures if " arm " in f[0]]
+    (what, change), = [f for f in up.limits if " arm " in f[0]]
     assert "out of the arm's reach" in what and "sho_x at its" in what, what
     assert change.startswith("no config change"), change
+    assert verdict(up) == ("yes, robot-limited" if up.passed else "NO")
 
 
 def test_a_model_whose_limbs_cannot_collide_says_self_collision_was_not_measured(tmp_path):

@@ -18,6 +18,7 @@ def test_repair_moves_the_com_inside_on_a_lean(sim, leaning):
     b1 = analyse_balance(sim, q1[:1], leaning.fps)
     assert np.allclose(b0.supports[0].polygon, b1.supports[0].polygon, atol=2e-3)
     assert "repaired" in r.summary()
+    assert "leaned" not in r.changes  # no fall with an ankle at its limit: nothing leans toward one
 
 
 def test_passing_plan_is_left_alone(sim, standing):
@@ -116,3 +117,24 @@ def test_a_pose_a_joint_cannot_hold_is_eased_and_said(sim):
     assert "eased" in r.summary() and "sho_pitch needed" in r.summary()
     # Judged honestly afterwards: the eased plan is the one checked.
     assert check_qpos(weak, q1, r.motion.fps).passed
+
+
+def test_lean_toward_moves_the_com_toward_the_ankle_axes_at_most_reach(sim):
+    """The CoM 50 mm ahead of humo20's ankle-pitch axes (their axes run across the foot): the
+    lean points back at them, ``reach`` long, and never past the axes' line."""
+    import mujoco
+
+    from humotion.sim.repair import lean_toward
+
+    q = scenarios.standing_qpos(sim)[None]
+    cols = [sim.joint_names.index(n) for n in ("l_ank_pitch", "r_ank_pitch")]
+    d = mujoco.MjData(sim.model)
+    d.qpos[:] = q[0]
+    mujoco.mj_kinematics(sim.model, d)
+    anchors = np.array([d.xanchor[sim.model.joint(sim.joint_names[k]).id, :2] for k in cols])
+    com = (anchors.mean(0) + [0.05, 0.0])[None]
+    short = lean_toward(sim, q, cols, com, 0.015)[0]
+    assert np.allclose(short, [-0.015, 0.0], atol=2e-3), short
+    far = lean_toward(sim, q, cols, com, 1.0)[0]
+    assert np.allclose(far, [-0.05, 0.0], atol=3e-3), far
+
