@@ -54,6 +54,7 @@ FIRST_DAMPING = 1e-3
 # CMU 2020's stand ran out of solves unsettled (its ankles then 1.13x their motors).
 FIRST_REACH = 0.5
 FIRST_DT_MIN = FIRST_DT / 64  # the first frame's step, halved where it overshoots into a collision, ends here
+PIN_SUBSTEPS = 16  # sub-steps leaving a pinned sole off its pin: re-solved in twice as many, up to this
 
 
 @dataclass
@@ -384,6 +385,13 @@ class IkSolver:
                     if box is not None:
                         box.previous = None
                     v = self._substeps(conf, task, dt, n, damping, limits, active, pinned[t], feet, pinned_cost)
+                    while n < PIN_SUBSTEPS and self._slipped(conf, pinned[t], pins):
+                        # Each sub-step holds a pin to first order only: a leg sweeping 0.17 rad
+                        # under a held sole in each of 2 (dm_control's CMU on a run) left the
+                        # sole 2-3 mm off its pin. Twice as many sub-steps, until they hold it.
+                        conf.update(q_before)
+                        n *= 2
+                        v = self._substeps(conf, task, dt, n, damping, limits, active, pinned[t], feet, pinned_cost)
                 task.previous = v * dt
             if o.floor_limit:
                 self._lift_above_floor(conf)
@@ -558,6 +566,10 @@ class IkSolver:
             elif not self._touched_down(conf, int(s)):
                 return True
         return False
+
+    def _slipped(self, conf, pinned: np.ndarray, pins: list) -> bool:
+        """True when a pinned sole ends a step more than pin_slip from its pin."""
+        return any(pins[s].slip(conf.data) > self.options.pin_slip for s in np.flatnonzero(pinned))
 
     def _touched_down(self, conf, side: int) -> bool:
         """True when a foot has come down flat: its lowest sole corner within touchdown_height

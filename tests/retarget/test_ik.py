@@ -269,3 +269,16 @@ def test_a_first_frame_at_a_straight_knee_that_bends_both_ways_settles(tmp_path)
     settled = Retargeter(robot)(clip).motion.qpos[0]
     longer = Retargeter(robot, IkOptions(first_frame_iterations=400))(clip).motion.qpos[0]
     assert np.abs(settled[7:] - longer[7:]).max() < 1e-3
+
+
+def test_a_sole_held_under_a_fast_leg_stays_on_its_pin(shared_data):
+    """A run's stance sweeps the G1's leg more than 0.25 rad a frame: its two sub-steps held the
+    pinned sole to first order only and left it up to 1.0 mm off its pin a frame (dm_control's
+    CMU: 2.9). Sub-steps that leave a pinned sole off its pin are redone twice as fine."""
+    from humotion.motion.io import load_motion
+    from humotion.retarget.robots import load_robot
+
+    run = load_motion(shared_data / "bandai-namco-2" / "data" / "dataset-2_run_normal_001.bvh")
+    m = Retargeter(load_robot("g1"))(run).metrics
+    assert m.contact_coverage >= 0.9
+    assert m.foot_sliding_max_mm_per_frame <= 0.5, m.foot_sliding_max_mm_per_frame
