@@ -269,8 +269,11 @@ def find_anatomy(m: mujoco.MjModel, knee_bend: float = 0.0) -> Anatomy:
     root = int(m.jnt_bodyid[free[0]]) if free else kids[0][0]
     pairs = [p for p in _limb_pairs(m, d, kids) if p[0] in _subtree(kids, root)]
     if len(pairs) < 2:
-        raise ConfigError("cannot find two arms and two legs: the tree needs two pairs of mirror-image "
-                          "limbs", field="targets")
+        found = f"found {len(pairs)} pair{'s' if len(pairs) != 1 else ''} of mirror-image limbs"
+        raise ConfigError(f"cannot find two arms and two legs ({found}"
+                          + (": a legs-only biped?" if len(pairs) == 1 else "")
+                          + "): a proposal maps the human's arms and legs and needs two pairs of mirror-image "
+                          "limbs; robots without arms are not supported yet", field="targets")
     (pa, a1, a2, _), (pb, b1, b2, _) = pairs[:2]
     pts = np.concatenate([_geom_points(m, d, g) for g in range(m.ngeom) if m.geom_bodyid[g] > 0])
     ends = {k: (_far_point(m, d, _subtree(kids, c1), d.xpos[p]) + _far_point(m, d, _subtree(kids, c2), d.xpos[p])) / 2

@@ -824,3 +824,21 @@ def test_a_robot_without_ankle_roll_leans_as_the_human_leans_on_one_leg(tmp_path
     off, human = trunk_tilt(robot, res.motion.qpos, res.targets)
     assert human.max() == pytest.approx(12.0, abs=0.5)
     assert off.max() < 2.5
+
+
+def test_a_legs_only_biped_is_refused_saying_it_has_no_arms():
+    """The Berkeley Humanoid (Menagerie) has legs only: the proposal said it needs "two pairs of
+    mirror-image limbs". It now says it found one pair, a legs-only biped, which is not supported."""
+    from humotion.errors import ConfigError
+
+    leg = ('<body name="{s}thigh" pos="0 {y} -0.05"><joint name="{s}hip" axis="0 1 0"/>'
+           '<geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.03"/>'
+           '<body name="{s}shin" pos="0 0 -0.3"><joint name="{s}knee" axis="0 1 0"/>'
+           '<geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.03"/>'
+           '<body name="{s}foot" pos="0 0 -0.3"><joint name="{s}ankle" axis="0 1 0"/>'
+           '<geom type="box" pos="0.04 0 -0.02" size="0.08 0.04 0.015"/></body></body></body>')
+    xml = ('<mujoco><worldbody><body name="pelvis" pos="0 0 0.7"><freejoint/>'
+           '<geom type="box" size="0.08 0.12 0.05"/>' + leg.format(s="l", y=0.08) + leg.format(s="r", y=-0.08)
+           + '</body></worldbody></mujoco>')
+    with pytest.raises(ConfigError, match="found 1 pair of mirror-image limbs: a legs-only biped"):
+        find_anatomy(mujoco.MjModel.from_xml_string(xml))
