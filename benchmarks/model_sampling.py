@@ -41,6 +41,21 @@ def _partial(T=64):
     return Motion(pos, 25.0, CANONICAL, mask=mask), "rest pose"
 
 
+def _without(model, switch: str, partial, args) -> list[float]:
+    """Seconds of ``args.reps`` draws of ``args.n`` with the model's ``switch`` turned off (none
+    where it is off already)."""
+    if not getattr(model, switch):
+        return []
+    setattr(model, switch, False)
+    out = []
+    for r in range(args.reps):
+        t0 = time.perf_counter()
+        model.sample(partial, n=args.n, seed=r)
+        out.append(time.perf_counter() - t0)
+    setattr(model, switch, True)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--checkpoint", default=None)
@@ -70,14 +85,8 @@ def main() -> int:
         model.sample(partial, n=args.n, seed=r, action=model.actions[0] if model.uses_actions else None,
                      guidance=args.guidance)
         t_guided.append(time.perf_counter() - t0)
-    t_nofit = []
-    if model.fit_body:  # what carrying the keys onto the data's bones and back costs
-        model.fit_body = False
-        for r in range(args.reps):
-            t0 = time.perf_counter()
-            model.sample(partial, n=args.n, seed=r)
-            t_nofit.append(time.perf_counter() - t0)
-        model.fit_body = True
+    t_nofit = _without(model, "fit_body", partial, args)  # carrying the keys onto the data's bones and back
+    t_free = _without(model, "rigid", partial, args)  # laying the drawn bones at the window's lengths
     t_lin = []
     for _ in range(args.reps):
         t0 = time.perf_counter()
@@ -93,6 +102,8 @@ def main() -> int:
     print(f"  with guidance {args.guidance:g}:         {statistics.median(t_guided):.3f} s   (two decoder passes)")
     if t_nofit:
         print(f"  without the body fit:     {statistics.median(t_nofit):.3f} s   (`model.fit_body = False`)")
+    if t_free:
+        print(f"  without fixed bones:      {statistics.median(t_free):.3f} s   (`model.rigid = False`)")
     print(f"linear interpolation x {args.n}:  {lin:.3f} s   same windows, same process")
     print(f"ratio CVAE / linear:        {m / lin:.1f}x")
     print(f"per sample:                 {1000 * m / args.n:.2f} ms")

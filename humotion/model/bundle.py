@@ -116,6 +116,9 @@ def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], met
     if "bone_lengths" in cv:
         out += ["Keys on another body are sampled on the training data's bone lengths and carried back "
                 "(`humotion.model.proportions`)."]
+    out += ["Synthesized bones are laid at the lengths the window's given frames give, the legs bent at the "
+            "knee so the feet stay where drawn (`humotion.model.kinematics.set_bone_lengths`); the figures "
+            "below are of those draws (`MotionModel.rigid = False` samples the network's own bones)."]
     out += [
         "Config: `config.yaml` (as validated at training time). Reproduce: `python benchmarks/train_bundled.py --out DIR`",
         "(the configs in `humotion/model/configs/`: classifier, classifier_eval, cvae and cvae_noaction, v2 recipe).",

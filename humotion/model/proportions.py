@@ -49,6 +49,21 @@ def known_lengths(positions: np.ndarray, mask: np.ndarray, quantile: float = 50.
     return out
 
 
+def window_lengths(positions: np.ndarray, mask: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
+    """(J,) the bone lengths a window's synthesized frames take: those its given entries give
+    whole (:func:`known_lengths`, their lower quartile as :class:`BodyFit` takes a user's: a key
+    that overrides a pose's wrist lengthens the forearm in that frame), the rest from
+    ``reference`` (the training data's, (J,) or None) scaled by the median ratio of the given ones
+    to it; NaN where neither tells. positions: (T, J, 3), mask: (T, J)."""
+    out = known_lengths(positions, mask, USER_QUANTILE)
+    if reference is None:
+        return out
+    ref = np.asarray(reference, np.float64)
+    both = np.isfinite(out) & (ref > 1e-6)
+    scale = float(np.median(out[both] / ref[both])) if both.any() else 1.0
+    return np.where(np.isfinite(out), out, np.where(ref > 1e-6, ref * scale, np.nan))
+
+
 def reference_lengths(positions: np.ndarray, known: np.ndarray) -> list[float]:
     """The training windows' bone lengths (:func:`known_lengths`; positions (N, T, J, 3), known
     (N, T, J)) as a checkpoint stores them: a list of J floats, 0 for the pelvis and for a bone

@@ -22,8 +22,9 @@ from humotion.model import checkpoint as ckpt
 from humotion.model.config import root_mode, with_defaults
 from humotion.model.data import canonical_action, from_tensor, to_tensor
 from humotion.model.features import anchor, fill_pelvis, from_features, to_features
+from humotion.model.kinematics import set_bone_lengths
 from humotion.model.networks import cvae_from_config
-from humotion.model.proportions import BodyFit
+from humotion.model.proportions import BodyFit, window_lengths
 from humotion.model.train import norm_from_dict
 from humotion.motion.canonical import CANONICAL, to_canonical
 from humotion.motion.motion import Motion
@@ -126,6 +127,9 @@ class MotionModel:
         # The training data's bone lengths: a partial on another body is fitted to them (BodyFit).
         self.bone_lengths = None if bones is None else np.asarray(bones, np.float64)
         self.fit_body = self.bone_lengths is not None
+        # Synthesized bones laid at the window's lengths (kinematics.set_bone_lengths): the
+        # network's bones stretch 2.7 % on the test split, some frames' wrists collapse onto the elbows.
+        self.rigid = True
 
     # -- labels -------------------------------------------------------------------------
     @property
@@ -163,7 +167,9 @@ class MotionModel:
             positions: (B, W, J, 3) world metres (missing entries ignored); mask: (B, W, J) bool.
             codes: (B, A) action codes or None; guidance: classifier-free guidance scale.
         Returns:
-            (B, W, J, 3) float32 world locations; given entries equal the input bit for bit.
+            (B, W, J, 3) float32 world locations; given entries equal the input bit for bit, the
+            synthesized bones at the lengths the given entries give (``rigid``:
+            :func:`~humotion.model.kinematics.set_bone_lengths`).
         """
         positions = np.where(mask[..., None], positions, 0.0).astype(np.float32)
         groups = _identical_groups(positions, mask)  # n draws from one input share the geometry
@@ -188,6 +194,9 @@ class MotionModel:
             world[rows] = from_features(out[rows], frames[b], self.root_mode, pelvis)
             if self.blend:
                 world[rows] = blend_residuals(world[rows], positions[b], mask[b])
+            if self.rigid:
+                world[rows] = set_bone_lengths(world[rows], window_lengths(positions[b], mask[b], self.bone_lengths),
+                                               mask[b])
         return np.where(mask[..., None], positions, world)
 
     # -- public API ---------------------------------------------------------------------

@@ -48,7 +48,9 @@ def test_evaluate_end_to_end_and_cli(tiny_models, tmp_path):
     st = res["splits"]["test"]
     assert sum(v["windows"] for v in st["model"]["per_class"].values()) == 6
     assert 0 <= st["model"]["floor_penetration"] <= 1 and st["model"]["bone_deviation"] >= 0
-    assert st["real_kinematics"]["bone_deviation"] < st["model"]["bone_deviation"]
+    # Synthesized bones are laid at the given frames' lengths (kinematics.set_bone_lengths): even
+    # a tiny, barely trained model's are within 1 % of the clips' (the real frames' own spread).
+    assert st["model"]["bone_deviation"] < 0.01 and st["real_kinematics"]["bone_deviation"] < 0.01
     sw = g["model"]["swapped"]
     assert 0 <= sw["accuracy_within_dataset"] <= 1 and np.isfinite(sw["fid_g"])
     assert g["model"]["apd"]["model"] > 0 and g["model"]["diversity_norm"] > 0

@@ -46,3 +46,26 @@ def test_acceleration_of_constant_velocity_is_zero():
     assert K.acceleration_mm(pos, filled) < 1e-3
     pos[5, 0, 0] += 0.01
     assert K.acceleration_mm(pos, filled) > 0.0
+
+
+def test_set_bone_lengths_restores_a_stretched_forearm_and_carries_the_hand():
+    """The forearm stretched 50 % in the filled frames: laid at the clip's lengths, every bone is
+    the clip's again, the hand moves back with the wrist, the given frames are untouched, and a
+    bone with no length (NaN) keeps its drawn one."""
+    gt = _rest()
+    given = np.zeros((10, 21), bool)
+    given[:3] = given[7:] = True
+    wrist, elbow, hand = (CANONICAL.names.index(n) for n in ("r_wrist", "r_elbow", "r_hand"))
+    pred = gt.copy()
+    shift = 0.5 * (gt[3:7, wrist] - gt[3:7, elbow])
+    pred[3:7, wrist] += shift
+    pred[3:7, hand] += shift
+    lengths = np.concatenate([[np.nan], K.bone_lengths(gt[0])])
+    fixed = K.set_bone_lengths(pred, lengths, given)
+    assert np.allclose(fixed, gt, atol=1e-6)
+    assert np.array_equal(fixed[given], pred[given])
+    keep = lengths.copy()
+    keep[wrist] = np.nan
+    kept = K.set_bone_lengths(pred, keep, given)
+    assert np.allclose(kept[3:7, wrist], pred[3:7, wrist]) and np.allclose(kept[3:7, hand], pred[3:7, hand])
+    assert K.bone_deviation(fixed, gt, np.ones_like(given), ~given) < 1e-6

@@ -87,3 +87,23 @@ def test_reference_lengths_are_a_list_with_zeros_where_nothing_is_known():
     ref = reference_lengths(p, known)
     assert isinstance(ref, list) and len(ref) == J and ref[0] == 0.0
     assert ref[CANONICAL_JOINTS.index("r_hand")] == 0.0 and ref[WRIST] == pytest.approx(_lengths(p[0])[WRIST])
+
+
+def test_window_lengths_take_the_given_bones_and_scale_the_reference_for_the_rest():
+    """A window whose given frames give every bone but the forearms: those are measured, the
+    forearms are the reference's scaled by the median ratio of the measured ones (here 1.1)."""
+    from humotion.model.kinematics import bone_lengths
+    from humotion.model.proportions import window_lengths
+
+    p = _stand(4)
+    mask = np.ones(p.shape[:2], bool)
+    forearms = [CANONICAL_JOINTS.index(n) for n in ("l_wrist", "r_wrist")]
+    mask[:, forearms] = False
+    truth = np.concatenate([[0.0], bone_lengths(p[0])])
+    reference = truth / 1.1
+    got = window_lengths(p, mask, reference)
+    assert np.isnan(got[0])
+    measured = [j for j in range(1, len(truth)) if mask[0, j] and mask[0, PARENTS[j]]]
+    assert np.allclose(got[measured], truth[measured], atol=1e-6)
+    assert np.allclose(got[forearms], truth[forearms], rtol=1e-4)
+    assert np.isnan(window_lengths(p, mask, None)[forearms]).all()

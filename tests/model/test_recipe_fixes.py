@@ -58,7 +58,9 @@ def test_fresh_residual_model_with_constant_root_is_world_linear_interpolation()
     lin = linear_interpolation(pos, mask)
     err = {}
     for mode in ("linear", "constant"):
-        out = _fresh_residual_model(mode).complete_windows(pos[None], mask[None], torch.eye(2)[:1])[0]
+        model = _fresh_residual_model(mode)
+        model.rigid = False  # the network's own output: interpolated joints do not keep their bones
+        out = model.complete_windows(pos[None], mask[None], torch.eye(2)[:1])[0]
         err[mode] = float(np.abs(out - lin).max())
     assert err["constant"] < 1e-4, err
     assert err["linear"] > 1e-3, err  # a ramp of the edge velocities bends the pelvis path
