@@ -111,24 +111,31 @@ def saturated_ankles(sim: SimRobot, v: Validation) -> list[int]:
     """Columns of ``sim.joint_names`` of the ankle hinges (leg joints whose anchor lies below
     ``ANKLE_HEIGHT`` of the root's height in the first frame, axis not vertical) whose servo ran
     at its torque limit in the playback of ``v``, where that playback fell."""
-    pb = v.playback
-    if v.fell_at_s is None or pb is None or not len(pb.actuator_force):
+    at_limit = _at_limit_in_fall(sim, v)
+    if not at_limit.any():
         return []
     m = sim.model
     d = mujoco.MjData(m)
-    d.qpos[:] = pb.qpos[0]
+    d.qpos[:] = v.playback.qpos[0]
     mujoco.mj_kinematics(m, d)
     floor = float(m.geom_pos[sim.floor_geom, 2])
     low = floor + ANKLE_HEIGHT * (float(d.xpos[sim.root_body, 2]) - floor)
-    force = np.abs(pb.actuator_force).max(0)
     out = []
     for k in leg_joints(sim):
         j = m.joint(sim.joint_names[k]).id
-        if (int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) and np.isfinite(sim.force_limits[k])
-                and force[k] >= sim.force_limits[k] * (1 - 1e-3) and d.xanchor[j, 2] < low
+        if (at_limit[k] and int(m.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) and d.xanchor[j, 2] < low
                 and abs(d.xaxis[j, 2]) < 0.7):
             out.append(k)
     return out
+
+
+def _at_limit_in_fall(sim: SimRobot, v: Validation) -> np.ndarray:
+    """(J,) bool: the joints whose servo ran at its (finite) torque limit in the playback of
+    ``v``, where that playback fell; all False otherwise."""
+    pb = v.playback
+    if v.fell_at_s is None or pb is None or not len(pb.actuator_force):
+        return np.zeros(len(sim.joint_names), bool)
+    return np.abs(pb.actuator_force).max(0) >= sim.force_limits * (1 - 1e-3)
 
 
 def lean_toward(sim: SimRobot, qpos: np.ndarray, cols: list[int], com_xy: np.ndarray, reach: float) -> np.ndarray:
@@ -194,11 +201,8 @@ def _held_over_limit(sim: SimRobot, v: Validation, settings: Settings) -> list[i
     ratio = v.feasibility.torque_ratio
     limited = [k for k in held_joints(sim) if np.isfinite(sim.force_limits[k])]
     over = [k for k in limited if np.nanmax(ratio[:, k], initial=0.0) > settings.torque_ratio_max * (1 + 1e-3)]
-    pb = v.playback
-    if v.fell_at_s is not None and pb is not None and len(pb.actuator_force):
-        force = np.abs(pb.actuator_force).max(0)
-        over += [k for k in limited if k not in over and force[k] >= sim.force_limits[k] * (1 - 1e-3)]
-    return over
+    at_limit = _at_limit_in_fall(sim, v)
+    return over + [k for k in limited if k not in over and at_limit[k]]
 
 
 def tighten_holds(sim: SimRobot, hold: dict[int, float], base: np.ndarray, v: Validation, settings: Settings) -> None:
