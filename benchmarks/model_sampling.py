@@ -41,18 +41,19 @@ def _partial(T=64):
     return Motion(pos, 25.0, CANONICAL, mask=mask), "rest pose"
 
 
-def _without(model, switch: str, partial, args) -> list[float]:
-    """Seconds of ``args.reps`` draws of ``args.n`` with the model's ``switch`` turned off (none
+def _timed(model, partial, args, r, switch: str | None = None, **kw) -> float | None:
+    """Seconds of one draw of ``args.n`` (seed r) with the model's ``switch`` turned off (None
     where it is off already)."""
-    if not getattr(model, switch):
-        return []
-    setattr(model, switch, False)
-    out = []
-    for r in range(args.reps):
-        t0 = time.perf_counter()
-        model.sample(partial, n=args.n, seed=r)
-        out.append(time.perf_counter() - t0)
-    setattr(model, switch, True)
+    old = getattr(model, switch) if switch else None
+    if switch and not old:
+        return None
+    if switch:
+        setattr(model, switch, False)
+    t0 = time.perf_counter()
+    model.sample(partial, n=args.n, seed=r, **kw)
+    out = time.perf_counter() - t0
+    if switch:
+        setattr(model, switch, old)
     return out
 
 
@@ -74,19 +75,19 @@ def main() -> int:
     load_s = time.perf_counter() - t0
     partial, what = _partial()
     model.sample(partial, n=args.n, seed=0)  # warm-up
-    t_model = []
+    guided = {"action": model.actions[0] if model.uses_actions else None, "guidance": args.guidance}
+    # interleaved, one draw of each per round, so a machine's drift weighs on all alike
+    variants = {"model": {}, "guided": guided, "fit_body": {}, "rigid": {}, "smoothing": {}}
+    times: dict[str, list] = {k: [] for k in variants}
     for r in range(args.reps):
-        t0 = time.perf_counter()
-        model.sample(partial, n=args.n, seed=r)
-        t_model.append(time.perf_counter() - t0)
-    t_guided = []
-    for r in range(args.reps):
-        t0 = time.perf_counter()
-        model.sample(partial, n=args.n, seed=r, action=model.actions[0] if model.uses_actions else None,
-                     guidance=args.guidance)
-        t_guided.append(time.perf_counter() - t0)
-    t_nofit = _without(model, "fit_body", partial, args)  # carrying the keys onto the data's bones and back
-    t_free = _without(model, "rigid", partial, args)  # laying the drawn bones at the window's lengths
+        for k, kw in variants.items():
+            t = _timed(model, partial, args, r, None if k in ("model", "guided") else k, **kw)
+            if t is not None:
+                times[k].append(t)
+    t_model, t_guided = times["model"], times["guided"]
+    # without: carrying the keys onto the data's bones and back, laying the drawn bones at the
+    # window's lengths, the low-pass over the synthesized frames
+    t_nofit, t_free, t_rough = times["fit_body"], times["rigid"], times["smoothing"]
     t_lin = []
     for _ in range(args.reps):
         t0 = time.perf_counter()
@@ -104,6 +105,8 @@ def main() -> int:
         print(f"  without the body fit:     {statistics.median(t_nofit):.3f} s   (`model.fit_body = False`)")
     if t_free:
         print(f"  without fixed bones:      {statistics.median(t_free):.3f} s   (`model.rigid = False`)")
+    if t_rough:
+        print(f"  without smoothing:        {statistics.median(t_rough):.3f} s   (`model.smoothing = 0`)")
     print(f"linear interpolation x {args.n}:  {lin:.3f} s   same windows, same process")
     print(f"ratio CVAE / linear:        {m / lin:.1f}x")
     print(f"per sample:                 {1000 * m / args.n:.2f} ms")

@@ -20,6 +20,7 @@ import yaml
 
 from humotion.fileio import write_text
 from humotion.model import checkpoint as ckpt
+from humotion.model.config import SMOOTHING_S
 from humotion.model.sampling import ASSETS
 
 FILES = {"cvae": "cvae.pt", "noaction": "cvae_noaction.pt", "classifier": "classifier_loss.pt",
@@ -118,7 +119,9 @@ def model_card(exports: dict[str, dict], hashes: dict[str, tuple[int, str]], met
                 "(`humotion.model.proportions`)."]
     out += ["Synthesized bones are laid at the lengths the window's given frames give, the legs bent at the "
             "knee so the feet stay where drawn (`humotion.model.kinematics.set_bone_lengths`); the figures "
-            "below are of those draws (`MotionModel.rigid = False` samples the network's own bones)."]
+            "below are of those draws (`MotionModel.rigid = False` samples the network's own bones).",
+            f"Before that, the synthesized frames are low-passed over time (a Gaussian of sigma {SMOOTHING_S:g} s, chosen "
+            "on train windows; `MotionModel.smoothing = 0` turns it off)."]
     out += [
         "Config: `config.yaml` (as validated at training time). Reproduce: `python benchmarks/train_bundled.py --out DIR`",
         "(the configs in `humotion/model/configs/`: classifier, classifier_eval, cvae and cvae_noaction, v2 recipe).",

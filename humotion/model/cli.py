@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from humotion.model.config import SAMPLING_TEMPERATURE
+from humotion.model.config import SAMPLING_TEMPERATURE, SMOOTHING_S
 
 
 def register(sub) -> None:
@@ -33,6 +33,8 @@ def register(sub) -> None:
                    help="scale of the prior's spread: above 1 gives more varied draws (as `plan`)")
     p.add_argument("--guidance", type=float, default=1.0,
                    help="classifier-free guidance scale for --action (default 1: the plain conditional model)")
+    p.add_argument("--smoothing", type=float, default=SMOOTHING_S,
+                   help=f"Gaussian sigma in seconds of the low-pass over the synthesized frames (default {SMOOTHING_S:g}; 0: off)")
     p.add_argument("--fps", type=float, help="frame rate of the output (default: the model's); an input at "
                    "another rate than the model's is resampled to it first")
     p.add_argument("--checkpoint", help="model checkpoint (default: the bundled one)")
@@ -52,6 +54,8 @@ def register(sub) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--temperature", type=float, default=1.0, help="scale of the prior's spread for the draws")
     p.add_argument("--guidance", type=float, default=1.0, help="classifier-free guidance scale for the draws")
+    p.add_argument("--smoothing", type=float, default=SMOOTHING_S,
+                   help=f"seconds of the low-pass over the synthesized frames (default {SMOOTHING_S:g}; 0: the network's own frames)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run_evaluate)
 
@@ -86,10 +90,12 @@ def run_sample(args) -> int:
     from humotion import limits
     from humotion.errors import InputError
     from humotion.fileio import atomic_write, check_writable_file
-    from humotion.model.sampling import load_model, read_partial
+    from humotion.model.sampling import check_smoothing, load_model, read_partial
     from humotion.motion.preprocess import resample
 
+    smoothing = check_smoothing(args.smoothing, field="--smoothing")
     model = load_model(args.checkpoint)
+    model.smoothing = smoothing
     if args.list_actions:
         print("\n".join(model.actions) if model.uses_actions else "(this model takes no action labels)")
         return 0
@@ -152,7 +158,8 @@ def run_evaluate(args) -> int:
     torch.set_num_threads(max(1, args.threads))
     results = evaluate(checkpoint=args.checkpoint, noaction=args.noaction, classifier=args.classifier,
                        max_windows=args.max_windows, samples=args.samples, seed=args.seed,
-                       temperature=args.temperature, guidance=args.guidance, progress=wanted(args.quiet))
+                       temperature=args.temperature, guidance=args.guidance, smoothing=args.smoothing,
+                       progress=wanted(args.quiet))
     print(format_table(results))
     if args.json:
         from humotion.fileio import write_json

@@ -19,6 +19,11 @@ from humotion.yamlfile import load_yaml
 # collapsed latent and was drawn at 3; the v2-recipe model's latent is alive (APD 73 mm of 50
 # prediction draws, MODEL_CARD), so its prior is drawn as trained. Pass 3 to an old-recipe checkpoint.
 SAMPLING_TEMPERATURE = 1.0
+# Gaussian sigma (seconds) of the low-pass over synthesized frames (``MotionModel.smoothing``).
+# The decoder's frames jitter (8.6 mm/frame^2 against the data's 6.0); 0.06 s (1.5 frames at
+# 25 fps) was chosen on 400 *train* windows among 0.04-0.12 s (docs/model.md).
+SMOOTHING_S = 0.06
+MAX_SMOOTHING_S = 0.5  # beyond this a gesture's own motion (a 2 Hz wave) is smoothed away
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 

@@ -6,7 +6,8 @@
   bone-length deviation, feet > 2 cm below the floor and acceleration of the filled frames
   (one draw) beside the same figures of the real frames (:mod:`humotion.model.kinematics`).
   Run on the standard test split and, for a model trained with ``data.holdout_styles``, on
-  the style-disjoint split (the held-out Bandai 1 styles).
+  the style-disjoint split (the held-out Bandai 1 styles), with the style / standard ratio both
+  plain and over the same classes of the same dataset (:func:`matched_style_ratio`).
 * Generation from the first 10 frames, with the window's action label: FID_g against the
   *train* windows (the test windows' own first frames are given, so they are no fair
   reference), FID_a (mean per-class FID over classes with >= 30 windows in both sets), IS,
@@ -41,7 +42,7 @@ from humotion.model.config import with_defaults
 from humotion.model.data import load_windows, to_tensor
 from humotion.model.features import PELVIS, Frame, anchor, from_features, to_features
 from humotion.model.networks import classifier_from_config
-from humotion.model.sampling import ASSETS, MotionModel, load_model
+from humotion.model.sampling import ASSETS, MotionModel, check_smoothing, load_model
 from humotion.model.train import norm_from_dict
 from humotion.motion.masks import completion_mask, prediction_mask
 
@@ -221,6 +222,32 @@ def _summary(per: dict, labels: np.ndarray, actions: list[str], linear: np.ndarr
     return out
 
 
+def matched_style_ratio(style_best: np.ndarray, style_labels: np.ndarray, std_best: np.ndarray,
+                        std_labels: np.ndarray, std_sets: np.ndarray, style_set: int) -> dict:
+    """Style-disjoint best-of-N against the standard split's windows *of the same dataset and
+    classes*, each class weighted by its style-split window count.
+
+    The two splits' plain means compare different class mixes (the standard split's near-still
+    waves and raises, 8-15 mm, are not in the held-out Bandai 1 styles); matched, the ratio
+    is what the unseen styles cost on the same tasks. Arrays are per window: ``*_best`` (N,)
+    mm, ``*_labels`` (N,) class indices, ``std_sets`` (N,) dataset indices. Returns ratio (None
+    with a reason when no class is shared) and the classes left out.
+    """
+    num = den = 0.0
+    left_out = []
+    for c in np.unique(style_labels):
+        ref = (std_labels == c) & (std_sets == style_set)
+        if not ref.any():
+            left_out.append(int(c))
+            continue
+        w = float((style_labels == c).sum())
+        num += w * float(style_best[style_labels == c].mean())
+        den += w * float(std_best[ref].mean())
+    if den == 0.0:
+        return {"ratio": None, "why": "no class of the style split has standard test windows of its dataset", "left_out": left_out}
+    return {"ratio": num / den, "left_out": left_out}
+
+
 def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch: int = 40,
               temperature: float = 1.0, guidance: float = 1.0, draws: int = GEN_SAMPLES,
               prefix: int = PREFIX) -> np.ndarray:
@@ -322,14 +349,19 @@ def _travel(model: MotionModel, ws, idx, labels, seed, temperature, guidance) ->
 
 def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int | None = None,
              samples: int = 50, seed: int = 0, progress: bool = True, temperature: float = 1.0,
-             guidance: float = 1.0) -> dict:
-    """All metrics as a nested dict (see the module docstring); ``temperature`` and
-    ``guidance`` for the CVAEs' draws."""
+             guidance: float = 1.0, smoothing: float | None = None) -> dict:
+    """All metrics as a nested dict (see the module docstring); ``temperature``, ``guidance``
+    and ``smoothing`` (seconds, :attr:`MotionModel.smoothing`; None: the models' default) for
+    the CVAEs' draws."""
     torch.manual_seed(seed)
     t0 = time.time()
+    smoothing = None if smoothing is None else check_smoothing(smoothing, field="--smoothing")
     model = load_model(checkpoint)
     noaction_path = Path(noaction) if noaction else ASSETS / "cvae_noaction.pt"
     model_na = load_model(noaction_path) if noaction_path.is_file() else None
+    for m in (model, model_na):
+        if m is not None and smoothing is not None:
+            m.smoothing = smoothing
     cl = EvalClassifier(classifier or ASSETS / "classifier_eval.pt")
     if cl.actions != model.actions:
         raise ModelError("the evaluation classifier and the model know different action labels")
@@ -348,7 +380,7 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     spread = float(real_f.std(axis=0).mean())
     res: dict = {
         "windows": int(len(idx)), "samples": samples, "gap": GAP, "prefix": PREFIX, "gen_samples": GEN_SAMPLES,
-        "checkpoint": str(model.path), "temperature": temperature, "guidance": guidance,
+        "checkpoint": str(model.path), "temperature": temperature, "guidance": guidance, "smoothing_s": model.smoothing,
         "min_class_windows": MIN_CLASS_WINDOWS,
         "real": {"fid_g_train_vs_test": fid(train_f, real_f),
                  "fid_a_train_vs_test": fid_per_class(train_f, train.actions, real_f, real_y),
@@ -356,6 +388,7 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
                  "feature_spread": spread},
         "splits": {},
     }
+    best: dict = {}  # split -> per-window best-of-N, labels, datasets
     for name, ws in splits.items():
         sidx = idx if name == "test" else _subset(len(ws), max_windows, seed)
         _, p = cl(ws.positions[sidx], ws.known[sidx])
@@ -364,10 +397,11 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
         lin = np.array([mpjpe_mm(linear_interpolation(ws.positions[i], gap & ws.known[i]), ws.positions[i],
                                  (~gap & ws.known[i]).astype(np.float64)) for i in sidx])
         labels = ws.actions[sidx]
+        per = _completion(model, ws, sidx, samples, seed, temperature, guidance, progress)
+        best[name] = (per["best"], labels, ws.datasets[sidx] if ws.datasets is not None else np.zeros(len(sidx), np.int64))
         entry = {"windows": int(len(sidx)), "classifier_accuracy": float((p.argmax(1) == labels).mean()),
                  "linear_interpolation": float(lin.mean()), "real_kinematics": _real_kinematics(ws, sidx),
-                 "model": _summary(_completion(model, ws, sidx, samples, seed, temperature, guidance, progress),
-                                   labels, model.actions, lin)}
+                 "model": _summary(per, labels, model.actions, lin)}
         if model_na is not None:
             entry["noaction"] = _summary(_completion(model_na, ws, sidx, samples, seed, temperature, 1.0, progress),
                                          labels, model.actions, lin)
@@ -379,6 +413,10 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
         res["completion"]["noaction"] = st["noaction"]
     if "style" in res["splits"]:
         res["style_vs_standard"] = res["splits"]["style"]["model"]["mpjpe_best"] / st["model"]["mpjpe_best"]
+        (sb, sl, ss), (tb, tl, ts) = best["style"], best["test"]
+        matched = matched_style_ratio(sb, sl, tb, tl, ts, int(ss[0]))
+        matched["left_out"] = [model.actions[c] for c in matched["left_out"]]
+        res["style_vs_standard_matched"] = matched
     # generation from the first frames
     stages = _bar(range(4), "generation", progress)
     labels = test.actions[idx]
@@ -424,7 +462,7 @@ def format_table(r: dict) -> str:
     g = r["generation"]
     lines = [f"Completion: centred {r['gap']}-frame gap, best of {r['samples']} and one draw; generation from "
              f"{r['prefix']} frames, {r['gen_samples']} draws per window; temperature {r.get('temperature', 1.0):g}, "
-             f"guidance {r.get('guidance', 1.0):g}. FID against the train windows; FID_a over classes with >= "
+             f"guidance {r.get('guidance', 1.0):g}, smoothing {_f(r.get('smoothing_s'), 'g')} s. FID against the train windows; FID_a over classes with >= "
              f"{r.get('min_class_windows', MIN_CLASS_WINDOWS)} windows.", ""]
     for name, s in r["splits"].items():
         title = {"test": "standard test split", "style": "style-disjoint split (held-out Bandai 1 styles)"}.get(name, name)
@@ -447,7 +485,13 @@ def format_table(r: dict) -> str:
         lines += [f"| {k} | {v['windows']} | {v['linear']:.1f} | {v['best']:.1f} | {v['single']:.1f} |" for k, v in m["per_class"].items()]
         lines.append("")
     if "style_vs_standard" in r:
-        lines += [f"Style-disjoint / standard best-of-N MPJPE: {r['style_vs_standard']:.2f}.", ""]
+        line = f"Style-disjoint / standard best-of-N MPJPE: {r['style_vs_standard']:.2f}"
+        m = r.get("style_vs_standard_matched")
+        if m is not None:
+            line += (f"; on the same classes of the same dataset (the standard split's Bandai 1 windows, each class "
+                     f"weighted as in the style split): {_f(m['ratio'], '.2f')}" + (f" ({m['why']})" if m["ratio"] is None else "")
+                     + (f", leaving out {', '.join(m['left_out'])}" if m["left_out"] else ""))
+        lines += [line + ".", ""]
     real = r["real"]
     lines += ["| Generation | FID_g | FID_a | IS | Diversity | Diversity / real spread | action acc. |", "|---|---|---|---|---|---|---|",
               f"| real test windows (train vs test FID) | {real['fid_g_train_vs_test']:.2f} | {_f(real['fid_a_train_vs_test'], '.2f')} | "

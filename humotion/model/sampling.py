@@ -15,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.ndimage import gaussian_filter1d
 
 from humotion.errors import InputError, ModelError
 from humotion.fileio import load_npz
 from humotion.model import checkpoint as ckpt
-from humotion.model.config import root_mode, with_defaults
+from humotion.model.config import MAX_SMOOTHING_S, SMOOTHING_S, root_mode, with_defaults
 from humotion.model.data import canonical_action, from_tensor, to_tensor
 from humotion.model.features import anchor, fill_pelvis, from_features, to_features
 from humotion.model.kinematics import set_bone_lengths
@@ -83,11 +84,32 @@ def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np
     mask: (T, J) bool. Returns float32 like pred.
     """
     W = interpolation_weights(mask)
-    r = np.where(mask[..., None], given - pred, 0.0).astype(np.float32)
-    lead, (T, J, _) = pred.shape[:-3], pred.shape[-3:]
-    r = np.moveaxis(r.reshape(-1, T, J, 3), 2, 0).reshape(J, -1, T, 3)  # (J, N, T, 3)
-    fix = np.matmul(W[:, None], r)  # (J, N, T, 3)
-    return (pred + np.moveaxis(fix, 0, 2).reshape(*lead, T, J, 3)).astype(np.float32)
+    T, J = mask.shape
+    r = np.where(mask[..., None], given - pred, 0.0).astype(np.float32).reshape(-1, T, J, 3)
+    fix = np.einsum("jts,nsjk->ntjk", W, r, optimize=True)
+    return (pred + fix.reshape(pred.shape)).astype(np.float32, copy=False)
+
+
+def check_smoothing(seconds, field: str = "smoothing") -> float:
+    """``seconds`` as a valid ``MotionModel.smoothing`` (0 to MAX_SMOOTHING_S), else InputError."""
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float, np.floating)) or not (
+            np.isfinite(seconds) and 0 <= seconds <= MAX_SMOOTHING_S):
+        raise InputError(f"smoothing must be a number of seconds in [0, {MAX_SMOOTHING_S:g}], got {seconds!r}", field=field)
+    return float(seconds)
+
+
+def smooth_synthesized(pred: np.ndarray, given: np.ndarray, mask: np.ndarray, sigma: float) -> np.ndarray:
+    """Low-pass synthesized windows over time and make them meet their given locations again.
+
+    pred: (..., T, J, 3) windows sharing one mask; given: (T, J, 3) or like pred; mask: (T, J)
+    bool; sigma: Gaussian standard deviation in frames (<= 0: ``pred`` unchanged). Returns
+    float32 like pred; the residual at the given entries is blended in as :func:`blend_residuals`
+    does, so a gap still meets its edges continuously.
+    """
+    if sigma <= 0:
+        return pred
+    low = gaussian_filter1d(pred, sigma, axis=-3, mode="nearest")
+    return blend_residuals(low, given, mask)
 
 
 class MotionModel:
@@ -99,6 +121,7 @@ class MotionModel:
         actions: the action labels it knows (empty list semantics: see ``uses_actions``).
         uses_actions: False for the model trained without labels.
         root_trajectory: whether the pelvis path is synthesized (else interpolated).
+        smoothing: Gaussian sigma in seconds over the synthesized frames (``SMOOTHING_S``; 0 off).
     """
 
     def __init__(self, export: dict, path=None):
@@ -130,6 +153,7 @@ class MotionModel:
         # Synthesized bones laid at the window's lengths (kinematics.set_bone_lengths): the
         # network's bones stretch 2.7 % on the test split, some frames' wrists collapse onto the elbows.
         self.rigid = True
+        self.smoothing = SMOOTHING_S
 
     # -- labels -------------------------------------------------------------------------
     @property
@@ -168,6 +192,7 @@ class MotionModel:
             codes: (B, A) action codes or None; guidance: classifier-free guidance scale.
         Returns:
             (B, W, J, 3) float32 world locations; given entries equal the input bit for bit, the
+            synthesized frames low-passed over time (``smoothing``, with ``blend``), the
             synthesized bones at the lengths the given entries give (``rigid``:
             :func:`~humotion.model.kinematics.set_bone_lengths`).
         """
@@ -194,6 +219,7 @@ class MotionModel:
             world[rows] = from_features(out[rows], frames[b], self.root_mode, pelvis)
             if self.blend:
                 world[rows] = blend_residuals(world[rows], positions[b], mask[b])
+                world[rows] = smooth_synthesized(world[rows], positions[b], mask[b], self.smoothing * self.fps)
             if self.rigid:
                 world[rows] = set_bone_lengths(world[rows], window_lengths(positions[b], mask[b], self.bone_lengths),
                                                mask[b])

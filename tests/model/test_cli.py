@@ -5,17 +5,24 @@ from model_helpers import tiny_config
 from humotion.pipeline.cli import EXIT_BAD_INPUT, main
 
 
-def test_sample_cli_writes_samples_keeping_the_keys(tiny_models, tmp_path, shared_data):
+def _walk_partial(path, shared_data, frames: int, given: int):
+    """A Bandai 2 walk's first ``frames`` frames at 25 fps with its first and last ``given``
+    frames given, written to ``path``; returns (motion, mask)."""
     from humotion.motion.datasets import index_clips, load_clip
     from humotion.motion.preprocess import resample
 
     clip = next(c for c in index_clips(shared_data, datasets=("bandai2",)) if c.action == "walk")
-    m = resample(load_clip(clip), 25.0).slice(0, 50)
-    mask = np.zeros((50, 21), bool)
-    mask[:10] = mask[40:] = True
+    m = resample(load_clip(clip), 25.0).slice(0, frames)
+    mask = np.zeros((frames, 21), bool)
+    mask[:given] = mask[frames - given:] = True
     mask &= m.mask
+    np.savez(path, positions=np.where(mask[..., None], m.positions, 0), mask=mask, fps=25.0)
+    return m, mask
+
+
+def test_sample_cli_writes_samples_keeping_the_keys(tiny_models, tmp_path, shared_data):
     src = tmp_path / "partial.npz"
-    np.savez(src, positions=np.where(mask[..., None], m.positions, 0), mask=mask, fps=25.0)
+    m, mask = _walk_partial(src, shared_data, 50, 10)
     out = tmp_path / "out.npz"
     assert main(["sample", str(src), "-o", str(out), "-n", "3", "--action", "walk", "--seed", "1",
                  "--checkpoint", str(tiny_models["cvae"])]) == 0
@@ -24,6 +31,25 @@ def test_sample_cli_writes_samples_keeping_the_keys(tiny_models, tmp_path, share
     assert np.array_equal(z["positions"][:, mask], np.repeat(m.positions[mask][None], 3, 0))
     assert main(["sample", str(src), "-o", str(out), "--action", "moonwalk",
                  "--checkpoint", str(tiny_models["cvae"])]) == EXIT_BAD_INPUT
+
+
+def test_sample_cli_smoothing_is_checked_and_zero_gives_the_networks_frames(tiny_models, tmp_path, shared_data, capsys):
+    src = tmp_path / "partial.npz"
+    _, mask = _walk_partial(src, shared_data, 64, 19)
+    runs = {}
+    for s in ("0", "0.06", "0.2"):
+        out = tmp_path / f"s{s}.npz"
+        assert main(["sample", str(src), "-o", str(out), "-n", "2", "--seed", "3", "--smoothing", s,
+                     "--checkpoint", str(tiny_models["cvae"])]) == 0
+        runs[s] = np.load(out)["positions"]
+    jerk = {s: np.abs(np.diff(p[:, 19:45], 2, axis=1)).mean() for s, p in runs.items()}
+    assert jerk["0.2"] < jerk["0.06"] < jerk["0"]
+    assert all(np.array_equal(p[:, mask], runs["0"][:, mask]) for p in runs.values())
+    for bad in ("-0.1", "nan", "2"):
+        out = tmp_path / "bad.npz"
+        assert main(["sample", str(src), "-o", str(out), "--smoothing", bad,
+                     "--checkpoint", str(tiny_models["cvae"])]) == EXIT_BAD_INPUT
+        assert "--smoothing" in capsys.readouterr().err and not out.exists()
 
 
 def test_train_cli_rejects_a_bad_config(tmp_path, capsys):

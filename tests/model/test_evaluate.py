@@ -64,8 +64,10 @@ def test_evaluate_end_to_end_and_cli(tiny_models, tmp_path):
     out = tmp_path / "eval.json"
     code = main(["evaluate", "--checkpoint", str(tiny_models["cvae"]), "--noaction", str(tiny_models["noaction"]),
                  "--classifier", str(tiny_models["classifier_eval"]), "--max-windows", "3", "--samples", "2",
-                 "--json", str(out)])
-    assert code == 0 and json.loads(out.read_text())["windows"] == 3
+                 "--smoothing", "0", "--json", str(out)])
+    rough = json.loads(out.read_text())
+    assert code == 0 and rough["windows"] == 3 and rough["smoothing_s"] == 0 and res["smoothing_s"] > 0
+    assert "smoothing 0 s" in format_table(rough)
 
 
 def test_pairwise_distance_and_the_class_floor_of_fid_a():
@@ -99,3 +101,21 @@ def test_pelvis_travel_is_the_farthest_horizontal_distance_from_the_start():
     pos[0, :, 0, 2] = [0.0, 5.0, 0.0, 0.0, 0.0]  # height is not travel
     pos[1, :, 0, :2] = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.3, 0.4]
     assert np.allclose(pelvis_travel(pos), [0.3, 0.5])
+
+
+def test_matched_style_ratio_compares_the_same_classes_of_the_same_dataset():
+    """Standard windows of another dataset, or of classes the style split lacks, do not enter;
+    each class counts as often as in the style split."""
+    from humotion.model.evaluate import matched_style_ratio
+
+    style_best = np.array([20.0, 20.0, 20.0, 100.0])
+    style_labels = np.array([0, 0, 0, 1])
+    std_best = np.array([10.0, 50.0, 5.0, 1000.0, 8.0])
+    std_labels = np.array([0, 1, 2, 0, 3])
+    std_sets = np.array([1, 1, 1, 0, 1])
+    r = matched_style_ratio(style_best, style_labels, std_best, std_labels, std_sets, style_set=1)
+    assert np.isclose(r["ratio"], (3 * 20 + 100) / (3 * 10 + 50)) and r["left_out"] == []
+    r = matched_style_ratio(style_best, np.array([0, 0, 0, 4]), std_best, std_labels, std_sets, style_set=1)
+    assert np.isclose(r["ratio"], 2.0) and r["left_out"] == [4]
+    r = matched_style_ratio(style_best, style_labels, std_best, std_labels, std_sets, style_set=7)
+    assert r["ratio"] is None and "no class" in r["why"]

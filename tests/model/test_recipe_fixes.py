@@ -60,6 +60,7 @@ def test_fresh_residual_model_with_constant_root_is_world_linear_interpolation()
     for mode in ("linear", "constant"):
         model = _fresh_residual_model(mode)
         model.rigid = False  # the network's own output: interpolated joints do not keep their bones
+        model.smoothing = 0.0  # and unfiltered: a low-pass mixes the given frames' curves into the gap's ends
         out = model.complete_windows(pos[None], mask[None], torch.eye(2)[:1])[0]
         err[mode] = float(np.abs(out - lin).max())
     assert err["constant"] < 1e-4, err

@@ -3,7 +3,7 @@ import pytest
 
 from humotion.errors import ModelError
 from humotion.model import load_model
-from humotion.model.sampling import blend_residuals, read_partial
+from humotion.model.sampling import blend_residuals, read_partial, smooth_synthesized
 from humotion.motion.canonical import CANONICAL
 from humotion.motion.datasets import index_clips, load_clip
 from humotion.motion.masks import completion_mask, random_task_mask
@@ -95,6 +95,43 @@ def test_blend_residuals_meets_given_frames_continuously():
     out = blend_residuals(pred, given, mask)
     assert np.allclose(out[:, 0], 0.0, atol=1e-6)  # a constant offset is removed everywhere
     assert np.array_equal(out[:, 1], pred[:, 1])  # a joint never given is left alone
+
+
+def _accel(x):
+    return np.abs(np.diff(x, 2, axis=-3)).mean()
+
+
+def test_smooth_synthesized_lowers_jitter_and_meets_given_frames():
+    rng = np.random.default_rng(3)
+    T = 40
+    t = np.linspace(0, 1, T, dtype=np.float32)
+    truth = np.stack([np.sin(3 * t), t, t ** 2], -1)[:, None].repeat(2, 1)  # (T, 2, 3)
+    mask = np.zeros((T, 2), bool)
+    mask[:10] = mask[30:] = True
+    pred = (truth + 0.02 * rng.standard_normal((3, T, 2, 3))).astype(np.float32)
+    out = smooth_synthesized(pred, truth, mask, sigma=1.5)
+    assert out.shape == pred.shape and out.dtype == np.float32
+    assert np.allclose(out[:, mask], np.repeat(truth[mask][None], 3, 0), atol=1e-5)  # meets the given entries
+    gap = slice(10, 30)
+    assert _accel(out[:, gap]) < 0.5 * _accel(pred[:, gap])
+    assert np.abs(out[:, gap] - truth[gap]).mean() < np.abs(pred[:, gap] - truth[gap]).mean()
+    assert smooth_synthesized(pred, truth, mask, 0.0) is pred
+
+
+def test_the_model_smooths_its_synthesized_frames(tiny_models, walk):
+    """The synthesized gap is low-passed (``MotionModel.smoothing``): smoother than the
+    network's own frames, the given entries still kept to the bit."""
+    model = load_model(tiny_models["cvae"])
+    assert model.smoothing > 0
+    m = walk.slice(0, 64)
+    mask = completion_mask(64, 21, 30) & m.mask
+    partial = _partial(m, mask)
+    smooth = np.stack([s.positions for s in model.sample(partial, n=4, action="walk", seed=2)])
+    model.smoothing = 0.0
+    rough = np.stack([s.positions for s in model.sample(partial, n=4, action="walk", seed=2)])
+    gap = ~mask.all(axis=1)
+    assert _accel(smooth[:, gap]) < 0.8 * _accel(rough[:, gap])
+    assert np.array_equal(smooth[:, mask], rough[:, mask])
 
 
 def test_read_partial_npz(tmp_path, walk):
