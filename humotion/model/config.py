@@ -40,6 +40,7 @@ DEFAULTS: dict = {
         "min_frames": 24,  # shorter clips are dropped; clips shorter than a window are padded by holding the last pose
         "max_clips_per_action": None,  # for tiny test runs
         "cache": None,  # folder for the preprocessed windows (.npz)
+        "pack": None,  # a data pack (humotion.model.datapack) read instead of the clips under root
         # issue 12 (all off by default, so older configs mean what they meant):
         "merge_synonyms": False,  # one vocabulary: walking -> walk, running -> run (data.SYNONYMS)
         "speeds": [1.0],  # speed augmentation: each clip is also windowed played this many times faster
@@ -190,6 +191,10 @@ def validate(raw: dict | None, path=None) -> dict:
         raise ConfigError("must be a non-empty list of numbers in [0.5, 2]", path=path, field="data.speeds")
     if any(not isinstance(v, str) for v in cfg["data"]["holdout_styles"]):
         raise ConfigError("must be a list of style names", path=path, field="data.holdout_styles")
+    for name in ("root", "cache", "pack"):
+        v = cfg["data"][name]
+        if v is not None and (not isinstance(v, str) or not v):
+            raise ConfigError(f"must be a path or null, got {v!r}", path=path, field=f"data.{name}")
     return cfg
 
 

@@ -115,10 +115,42 @@ def _select(clips, split: str, max_per_action: int | None, holdout_styles=()):
 
 
 def action_labels(data_cfg: dict) -> list[str]:
-    """Sorted action labels of the train split of the configured datasets."""
+    """Sorted action labels of the train split of the configured datasets (a data pack's,
+    ``data.pack``, where one is named)."""
+    if data_cfg.get("pack"):
+        from humotion.model.datapack import Pack
+
+        return Pack(data_cfg["pack"], data_cfg, "train").actions
     clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
     merge = data_cfg.get("merge_synonyms", False)
     return sorted({canonical_action(c.action, merge) for c in clips if c.split == "train"})
+
+
+def select_clips(data_cfg: dict, split: str, actions: list[str]) -> list:
+    """The clips of ``split`` that the config selects, with a label among ``actions``."""
+    merge = data_cfg.get("merge_synonyms", False)
+    holdout = tuple(data_cfg.get("holdout_styles") or ())
+    clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
+    clips = [c for c in _select(clips, split, data_cfg["max_clips_per_action"], holdout)
+             if canonical_action(c.action, merge) in actions]
+    if not clips:
+        field = "data.holdout_styles" if split == "style" else "data.datasets"
+        raise InputError(f"no {split} clips for the configured datasets", field=field)
+    return clips
+
+
+def _segments(data_cfg: dict, split: str, actions: list[str], speeds: tuple) -> list:
+    """(clip, speed) segments of ``split``: from the data pack where one is named, else the clips."""
+    from humotion.model.datapack import Pack, clip_segments
+
+    if not data_cfg.get("pack"):
+        return clip_segments(select_clips(data_cfg, split, actions), data_cfg, speeds)
+    pack = Pack(data_cfg["pack"], data_cfg, split)
+    segs = [s for s in pack.segments(data_cfg["fps"]) if s.speed in speeds]
+    if {s.speed for s in segs} != set(speeds):
+        raise InputError(f"{pack.path}: holds no segments at speeds {sorted(set(speeds) - {s.speed for s in segs})}",
+                         field="data.pack")
+    return segs
 
 
 def load_windows(data_cfg: dict, split: str, actions: list[str], root: str = "position",
@@ -139,21 +171,15 @@ def load_windows(data_cfg: dict, split: str, actions: list[str], root: str = "po
         if cache.exists():
             z = np.load(cache)
             return WindowSet(**{k: z[k] for k in z.files})
-    clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
-    clips = [c for c in _select(clips, split, data_cfg["max_clips_per_action"], holdout)
-             if canonical_action(c.action, merge) in actions]
-    if not clips:
-        field = "data.holdout_styles" if split == "style" else "data.datasets"
-        raise InputError(f"no {split} clips for the configured datasets", field=field)
     pos, known, feats, fknown, acts, ids, sets = [], [], [], [], [], [], []
-    for ci, clip in enumerate(clips):
-        motion = mdata.load_clip(clip)
-        for speed in speeds:  # played `speed` times faster: resampled at fps / speed, read at fps
-            for p, k in clip_windows(motion, data_cfg["fps"] / speed, data_cfg["window"], stride, data_cfg["min_frames"]):
-                f, fk = to_features(p, k, anchor(p, k), root=root)
-                pos.append(p); known.append(k); feats.append(f); fknown.append(fk)
-                acts.append(actions.index(canonical_action(clip.action, merge))); ids.append(ci)
-                sets.append(DATASETS.index(clip.dataset))
+    for seg in _segments(data_cfg, split, actions, speeds):
+        if canonical_action(seg.action, merge) not in actions:
+            continue
+        for p, k in clip_windows(seg.motion, seg.motion.fps, data_cfg["window"], stride, data_cfg["min_frames"]):
+            f, fk = to_features(p, k, anchor(p, k), root=root)
+            pos.append(p); known.append(k); feats.append(f); fknown.append(fk)
+            acts.append(actions.index(canonical_action(seg.action, merge))); ids.append(seg.clip)
+            sets.append(DATASETS.index(seg.dataset))
     ws = WindowSet(np.stack(pos), np.stack(known), np.stack(feats), np.stack(fknown),
                    np.array(acts, np.int64), np.array(ids, np.int64), np.array(sets, np.int64))
     if cache is not None:

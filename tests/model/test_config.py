@@ -64,6 +64,9 @@ def test_unreadable_and_malformed_files(tmp_path):
         ({"train": {"bone_scale": 0.7}}, "train.bone_scale"),
         ({"data": {"speeds": [3.0]}}, "data.speeds"),
         ({"data": {"holdout_styles": [1]}}, "data.holdout_styles"),
+        ({"data": {"pack": 3}}, "data.pack"),
+        ({"data": {"pack": ""}}, "data.pack"),
+        ({"data": {"cache": ["runs"]}}, "data.cache"),
     ],
 )
 def test_issue_12_fields_are_checked(raw, field):
