@@ -90,6 +90,17 @@ def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np
     return (pred + fix.reshape(pred.shape)).astype(np.float32, copy=False)
 
 
+MAX_GUIDANCE = 20.0
+
+
+def check_guidance(scale, field: str = "guidance") -> float:
+    """``scale`` as a valid classifier-free guidance scale (0 to MAX_GUIDANCE), else InputError."""
+    if isinstance(scale, bool) or not isinstance(scale, (int, float, np.floating)) or not (
+            np.isfinite(scale) and 0 <= scale <= MAX_GUIDANCE):
+        raise InputError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {scale!r}", field=field)
+    return float(scale)
+
+
 def check_smoothing(seconds, field: str = "smoothing") -> float:
     """``seconds`` as a valid ``MotionModel.smoothing`` (0 to MAX_SMOOTHING_S), else InputError."""
     if isinstance(seconds, bool) or not isinstance(seconds, (int, float, np.floating)) or not (
@@ -255,8 +266,7 @@ class MotionModel:
         partial = self._check(partial, n)
         if not (np.isfinite(temperature) and temperature > 0):
             raise InputError(f"temperature must be a positive number, got {temperature}", field="temperature")
-        if not (np.isfinite(guidance) and 0 <= guidance <= 20):
-            raise InputError(f"guidance must be a number in [0, 20], got {guidance}", field="guidance")
+        check_guidance(guidance)
         if action is None and partial.action and self.label(partial.action) in self.actions:
             action = partial.action
         code = self.action_code(action)

@@ -34,6 +34,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same plan")
     p.add_argument("--temperature", type=float, default=None,
                    help="model sampling temperature; above 1 the candidates differ more (default: 1)")
+    p.add_argument("--guidance", type=float, default=1.0,
+                   help="classifier-free guidance scale for the action label (default 1: the plain conditional model)")
     p.add_argument("--out", required=True, help="output folder (created)")
     p.add_argument("--no-render", action="store_true", help="skip the MP4 and plots (faster)")
     p.add_argument("--no-repair", action="store_true", help="do not try to repair a failing plan")
@@ -63,6 +65,7 @@ def _robot(args):
 
 def run_plan(args) -> int:
     from humotion.fileio import prepare_out_dir
+    from humotion.model.sampling import check_guidance
     from humotion.pipeline.planner import PLAN_TEMPERATURE, plan
     from humotion.pipeline.summary import print_table
 
@@ -71,10 +74,11 @@ def run_plan(args) -> int:
 
         raise InputError("--samples must be at least 1", field="--samples")
     temperature = PLAN_TEMPERATURE if args.temperature is None else args.temperature
+    guidance = check_guidance(args.guidance, field="--guidance")  # before the output folder exists
     prepare_out_dir(args.out)
     result = plan(resolve_keyframes(args.keyframes), _robot(args), action=args.action, samples=args.samples,
                   seed=args.seed, out=args.out, render=not args.no_render, repair=not args.no_repair,
-                  temperature=temperature, max_stretch=args.max_stretch)
+                  temperature=temperature, guidance=guidance, max_stretch=args.max_stretch)
     print_table(result.summary(), Path(args.out))
     return 0 if result.passed else 1  # exit 0 only when safe and faithful
 

@@ -78,7 +78,7 @@ PLAN_TEMPERATURE = SAMPLING_TEMPERATURE
 
 
 def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None,
-               temperature: float = 1.0) -> tuple[list[Motion], str]:
+               temperature: float = 1.0, guidance: float = 1.0) -> tuple[list[Motion], str]:
     """N full human motions through the keyframes, at the keyframe file's rate, and the name
     of what made them.
 
@@ -96,7 +96,7 @@ def synthesize(kf: Keyframes, n: int, action: str | None, seed: int, model=None,
             return [interpolate_missing(kf.to_partial_motion())], "interpolation"
     kf.check_action(model.label(action) if action else None, model.actions if model.uses_actions else None)
     samples = model.sample(kf.to_partial_motion(model.fps, "the model's"), n=n, action=action, seed=seed,
-                           temperature=temperature)
+                           temperature=temperature, guidance=guidance)
     if abs(model.fps - kf.fps) > 1e-9:
         samples = [resample(s, kf.fps) for s in samples]
     # The model's feet drift between keys that hold them still: plant them.
@@ -118,6 +118,7 @@ def plan(
     model=None,
     progress: bool = True,
     temperature: float = PLAN_TEMPERATURE,
+    guidance: float = 1.0,
     max_stretch: float | None = None,
 ) -> Plan:
     """Plan a robot motion from a keyframe file, or from a recorded motion.
@@ -136,8 +137,10 @@ def plan(
         repair: try to repair when no candidate passes.
         max_repairs: how many of the best candidates to try repairing, in order.
         model: a loaded MotionModel (default: the bundled checkpoint).
-        temperature: the model's sampling temperature; above 1 the candidates differ more, so
-            the physics check has a real choice (3: 2.8x the diversity, same FID and accuracy).
+        temperature: the model's sampling temperature (1: the prior as trained; the bundled
+            model's draws differ by themselves: APD 63 mm over 50 prediction draws).
+        guidance: classifier-free guidance scale for ``action`` (1: the plain conditional
+            model; above 1 pushes the candidates towards the label, at a second decoder pass).
         max_stretch: how many times the asked duration the plan may take (default: the
             settings' ``fidelity.max_stretch``, 1.25).
     Returns:
@@ -180,7 +183,7 @@ def plan(
         asked_s = kf.duration
         timings["load_s"] = time.perf_counter() - t0
         t = time.perf_counter()
-        humans, synth = synthesize(kf, samples, action, seed, model=model, temperature=temperature)
+        humans, synth = synthesize(kf, samples, action, seed, model=model, temperature=temperature, guidance=guidance)
         timings["synthesize_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -252,6 +255,7 @@ def plan(
         "samples": samples,
         "seed": seed,
         "temperature": temperature,
+        "guidance": guidance,
         "synthesizer": synth,
         "fallback": fallback,
         "chosen_candidate": chosen.index,

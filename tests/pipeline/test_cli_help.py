@@ -111,3 +111,14 @@ def test_sample_and_plan_draw_at_the_same_temperature_by_default():
     from humotion.pipeline.planner import PLAN_TEMPERATURE
 
     assert PLAN_TEMPERATURE == SAMPLING_TEMPERATURE
+
+
+def test_plan_sample_and_evaluate_share_the_guidance_and_smoothing_defaults():
+    from humotion.model.config import SMOOTHING_S
+    from humotion.pipeline.cli import build_parser
+
+    parser = build_parser()
+    args = {c: parser.parse_args(a) for c, a in (("plan", ["plan", "wave", "--out", "o"]), ("sample", ["sample", "x.npz"]),
+                                                   ("evaluate", ["evaluate"]))}
+    assert {a.guidance for a in args.values()} == {1.0}
+    assert args["sample"].smoothing == args["evaluate"].smoothing == SMOOTHING_S

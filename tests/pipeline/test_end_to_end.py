@@ -93,6 +93,22 @@ def test_cli_bad_input_exit_2(tmp_path):
     assert r.returncode == 2 and "missing.yaml" in r.stderr
     r = _cli("plan", str(KEYFRAMES_DIR / "wave.yaml"), "--robot", "no-such-robot", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "no-such-robot" in r.stderr
+    r = _cli("plan", str(KEYFRAMES_DIR / "wave.yaml"), "--guidance", "-1", "--out", str(tmp_path / "g"))
+    assert r.returncode == 2 and "--guidance" in r.stderr and not (tmp_path / "g").exists()
+
+
+def test_guidance_reaches_the_models_draws_and_the_keys_stay_given():
+    from humotion.pipeline.keyframes import load_keyframes
+    from humotion.pipeline.planner import synthesize
+
+    kf = load_keyframes(KEYFRAMES_DIR / "wave.yaml")
+    plain, _ = synthesize(kf, 2, "wave-right-hand", seed=0)
+    guided, made_by = synthesize(kf, 2, "wave-right-hand", seed=0, guidance=2.0)
+    assert made_by == "model"
+    assert np.abs(plain[0].positions - guided[0].positions).max() > 1e-3
+    keys = kf.to_partial_motion().mask
+    for m in (plain[0], guided[0]):
+        assert np.allclose(m.positions[keys], kf.to_partial_motion().positions[keys], atol=1e-5)
 
 
 def test_stream_refuses_a_failed_plan_on_a_real_port(wave_plan, tmp_path):
