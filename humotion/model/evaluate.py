@@ -39,7 +39,7 @@ from humotion.errors import ModelError
 from humotion.model import checkpoint as ckpt
 from humotion.model import kinematics as K
 from humotion.model.config import with_defaults
-from humotion.model.data import load_windows, to_tensor
+from humotion.model.data import DATASETS, load_windows, to_tensor
 from humotion.model.features import PELVIS, Frame, anchor, from_features, to_features
 from humotion.model.networks import classifier_from_config
 from humotion.model.sampling import ASSETS, MotionModel, check_smoothing, load_model
@@ -267,13 +267,25 @@ def _generate(model: MotionModel, ws, idx, labels: np.ndarray, seed: int, batch:
 
 
 def _generation_metrics(cl: EvalClassifier, gen: np.ndarray, known: np.ndarray, labels: np.ndarray,
-                        ref_f: np.ndarray, ref_y: np.ndarray, spread: float) -> dict:
+                        ref_f: np.ndarray, ref_y: np.ndarray, spread: float, sets: np.ndarray | None = None,
+                        ref_sets: np.ndarray | None = None) -> dict:
+    """Generation figures of ``gen`` (N, S, T, J, 3); with ``sets`` (N,) and ``ref_sets`` the
+    dataset of each window and reference window, also FID_g per dataset against that
+    dataset's reference windows (``per_dataset``; datasets with >= MIN_CLASS_WINDOWS windows
+    on both sides)."""
     N, S = gen.shape[:2]
     f, p = cl(gen.reshape(N * S, *gen.shape[2:]), np.repeat(known, S, 0))
     y = np.repeat(labels, S)
     div = float(f.reshape(N, S, -1).std(axis=1).mean()) if S > 1 else 0.0
-    return {"fid_g": fid(ref_f, f), "fid_a": fid_per_class(ref_f, ref_y, f, y), "is": inception_score(p),
-            "diversity": div, "diversity_norm": div / spread, "accuracy": float((p.argmax(1) == y).mean())}
+    out = {"fid_g": fid(ref_f, f), "fid_a": fid_per_class(ref_f, ref_y, f, y), "is": inception_score(p),
+           "diversity": div, "diversity_norm": div / spread, "accuracy": float((p.argmax(1) == y).mean())}
+    if sets is not None and ref_sets is not None:
+        d = np.repeat(sets, S)
+        out["per_dataset"] = {DATASETS[k]: {"windows": int((sets == k).sum()), "fid_g": fid(ref_f[ref_sets == k], f[d == k]),
+                                            "accuracy": float((p.argmax(1) == y)[d == k].mean())}
+                              for k in np.unique(sets)
+                              if min((ref_sets == k).sum(), (sets == k).sum()) >= MIN_CLASS_WINDOWS}
+    return out
 
 
 def _subset(n: int, max_windows: int | None, seed: int) -> np.ndarray:
@@ -424,15 +436,19 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     hold = last_pose_hold(test.positions[idx], PREFIX)[:, None]
     gm = {"last_pose_hold": _generation_metrics(cl, hold, test.known[idx], labels, train_f, train.actions, spread)}
     gm["last_pose_hold"]["diversity"] = gm["last_pose_hold"]["diversity_norm"] = 0.0
+    train_sets = train.datasets if train.datasets is not None else np.zeros(len(train), np.int64)
     gm["model"] = _generation_metrics(cl, _generate(model, test, idx, labels, seed, temperature=temperature, guidance=guidance),
-                                      test.known[idx], labels, train_f, train.actions, spread)
+                                      test.known[idx], labels, train_f, train.actions, spread, sets, train_sets)
     _advance(stages)
     swapped = _swap_labels(labels, sets, seed)
     sw = _generation_metrics(cl, _generate(model, test, idx, swapped, seed + 2, temperature=temperature, guidance=guidance),
-                             test.known[idx], swapped, train_f, train.actions, spread)
+                             test.known[idx], swapped, train_f, train.actions, spread, sets, train_sets)
     moved = swapped != labels
     gm["model"]["swapped"] = {"accuracy_within_dataset": sw["accuracy"], "fid_g": sw["fid_g"],
-                              "windows": int(moved.sum()), "chance": 1.0 / len(model.actions)}
+                              "windows": int(moved.sum()), "chance": 1.0 / len(model.actions),
+                              "per_dataset": sw.get("per_dataset", {})}
+    res["real"]["fid_g_per_dataset"] = {name: fid(train_f[train_sets == DATASETS.index(name)], real_f[sets == DATASETS.index(name)])
+                                        for name in gm["model"].get("per_dataset", {})}
     gm["model"]["accuracy_other_label"] = sw["accuracy"]
     _advance(stages)
     gm["model"]["apd"] = _apd(model, test, idx, labels, seed, temperature, guidance)
@@ -508,6 +524,13 @@ def format_table(r: dict) -> str:
         lines += ["", f"Action control: asked for another label of the window's own dataset ({sw['windows']} windows), the "
                   f"classifier finds the requested label in {sw['accuracy_within_dataset']:.3f} of the draws (chance about "
                   f"{sw['chance']:.3f}); FID_g of those draws {sw['fid_g']:.2f} (own label {m['fid_g']:.2f})."]
+        per, own = sw.get("per_dataset") or {}, m.get("per_dataset") or {}
+        real = r["real"].get("fid_g_per_dataset") or {}
+        if per:
+            lines += ["", "Per dataset, FID_g against that dataset's train windows (real test windows / own label / swapped "
+                      "label; swapped-label accuracy): " + "; ".join(
+                          f"{k} {_f(real.get(k), '.2f')} / {_f(own.get(k, {}).get('fid_g'), '.2f')} / {v['fid_g']:.2f} "
+                          f"({v['accuracy']:.3f}, {v['windows']} windows)" for k, v in per.items()) + "."]
     if "apd" in m:
         a = m["apd"]
         lines += ["", f"APD of {a['draws']} prediction draws ({a['windows']} windows): {_f(a['model'])} mm; real windows of "

@@ -119,3 +119,22 @@ def test_matched_style_ratio_compares_the_same_classes_of_the_same_dataset():
     assert np.isclose(r["ratio"], 2.0) and r["left_out"] == [4]
     r = matched_style_ratio(style_best, style_labels, std_best, std_labels, std_sets, style_set=7)
     assert r["ratio"] is None and "no class" in r["why"]
+
+
+def test_generation_metrics_per_dataset_only_where_both_sides_have_enough_windows(tiny_models):
+    from humotion.model.evaluate import MIN_CLASS_WINDOWS, EvalClassifier, _generation_metrics
+
+    cl = EvalClassifier(tiny_models["classifier_eval"])
+    rng = np.random.default_rng(0)
+    N, S, T, J = 2 * MIN_CLASS_WINDOWS + 5, 2, 64, 21
+    gen = rng.normal(0, 0.3, (N, S, T, J, 3)).astype(np.float32)
+    known = np.ones((N, T, J), bool)
+    sets = np.array([0] * MIN_CLASS_WINDOWS + [2] * MIN_CLASS_WINDOWS + [1] * 5)  # too few of set 1
+    ref_f, _ = cl(rng.normal(0, 0.3, (3 * MIN_CLASS_WINDOWS, T, J, 3)).astype(np.float32), np.ones((3 * MIN_CLASS_WINDOWS, T, J), bool))
+    ref_sets = np.repeat([0, 1, 2], MIN_CLASS_WINDOWS)
+    labels = np.zeros(N, np.int64)
+    ref_y = np.zeros(len(ref_f), np.int64)
+    m = _generation_metrics(cl, gen, known, labels, ref_f, ref_y, 1.0, sets, ref_sets)
+    assert set(m["per_dataset"]) == {"cmu", "bandai2"}
+    assert all(np.isfinite(v["fid_g"]) and v["windows"] == MIN_CLASS_WINDOWS for v in m["per_dataset"].values())
+    assert "per_dataset" not in _generation_metrics(cl, gen, known, labels, ref_f, ref_y, 1.0)
