@@ -306,6 +306,13 @@ def _swap_labels(labels: np.ndarray, sets: np.ndarray, seed: int) -> np.ndarray:
     return out
 
 
+def _label_mix(labels: np.ndarray, sets: np.ndarray, wanted: np.ndarray, seed: int) -> np.ndarray:
+    """For each window, the index of a random window with the label it is asked for (``wanted``)
+    in the same dataset, so real windows stand in for a perfect generator's swapped draws."""
+    rng = np.random.default_rng(seed + 3)
+    return np.array([rng.choice(np.flatnonzero((labels == w) & (sets == d))) for w, d in zip(wanted, sets)])
+
+
 def _apd(model: MotionModel, ws, idx, labels, seed, temperature, guidance) -> dict:
     """APD of APD_DRAWS prediction draws (mm) on the first APD_WINDOWS windows, and the real
     reference: the same distance among canonicalised real windows of one class."""
@@ -447,6 +454,9 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     gm["model"]["swapped"] = {"accuracy_within_dataset": sw["accuracy"], "fid_g": sw["fid_g"],
                               "windows": int(moved.sum()), "chance": 1.0 / len(model.actions),
                               "per_dataset": sw.get("per_dataset", {})}
+    # the FID a generator of real windows would get in the requested labels' mix (no prefix)
+    mix = _label_mix(labels, sets, swapped, seed)
+    gm["model"]["swapped"]["real_label_mix_fid_g"] = fid(train_f, np.repeat(real_f[mix], GEN_SAMPLES, 0))
     res["real"]["fid_g_per_dataset"] = {name: fid(train_f[train_sets == DATASETS.index(name)], real_f[sets == DATASETS.index(name)])
                                         for name in gm["model"].get("per_dataset", {})}
     gm["model"]["accuracy_other_label"] = sw["accuracy"]
@@ -523,7 +533,8 @@ def format_table(r: dict) -> str:
         sw = m["swapped"]
         lines += ["", f"Action control: asked for another label of the window's own dataset ({sw['windows']} windows), the "
                   f"classifier finds the requested label in {sw['accuracy_within_dataset']:.3f} of the draws (chance about "
-                  f"{sw['chance']:.3f}); FID_g of those draws {sw['fid_g']:.2f} (own label {m['fid_g']:.2f})."]
+                  f"{sw['chance']:.3f}); FID_g of those draws {sw['fid_g']:.2f} (own label {m['fid_g']:.2f}; real test "
+                  f"windows in the requested labels' mix {_f(sw.get('real_label_mix_fid_g'), '.2f')})."]
         per, own = sw.get("per_dataset") or {}, m.get("per_dataset") or {}
         real = r["real"].get("fid_g_per_dataset") or {}
         if per:

@@ -91,6 +91,10 @@ def test_swapped_labels_stay_within_the_dataset():
     out = _swap_labels(labels, sets, 0)
     assert set(out[:3]) <= {0, 1, 2} and set(out[3:5]) <= {3, 4} and out[5] == 5
     assert (out[:5] != labels[:5]).all()
+    from humotion.model.evaluate import _label_mix
+
+    mix = _label_mix(labels, sets, out, 0)  # real windows of the requested labels, same dataset
+    assert (labels[mix] == out).all() and (sets[mix] == sets).all()
 
 
 def test_pelvis_travel_is_the_farthest_horizontal_distance_from_the_start():
