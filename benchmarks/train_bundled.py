@@ -7,8 +7,10 @@ classifier, the CVAE and the CVAE without labels (issue 12 recipe, ``humotion/mo
         [--pack PACK.npz] [--cache DIR]
 
 CUDA with bfloat16 autocast when a GPU is there (``--device auto``), else the CPU with one
-thread. ``--minutes`` is the wall-time budget of the whole run, split 10 / 10 / 55 / 25 % over
-the four models (each also stops at its config's ``max_steps`` x ``--steps-scale``). Writes
+thread. ``--minutes`` is the wall-time budget of the loss classifier, the CVAE and the no-label
+CVAE, split 11 / 61 / 28 % (each also stops at its config's ``max_steps`` x ``--steps-scale``);
+the evaluation classifier has no time cap and runs its 8,000 steps, to convergence (58 minutes on
+one CPU thread here). Writes
 OUT/<model>/model.pt, OUT/eval.json, OUT/eval.md and OUT/run.json (steps, minutes, device of
 each model). ``--bundle-into`` then copies the exports and a model card there (never the
 package's assets unless named).
@@ -38,19 +40,21 @@ import torch
 from humotion.model.config import CONFIG_DIR, load_config, validate
 from humotion.model.train import train
 
-STAGES = (("classifier", "classifier_v2.yaml", 0.10), ("classifier_eval", "classifier_eval_v2.yaml", 0.10),
+# The evaluation classifier has no share: it is trained to its config's max_steps, to convergence
+# (the one bundled until session 17 stopped at 559 of 8,000 steps under a 10 % share).
+STAGES = (("classifier", "classifier_v2.yaml", 0.10), ("classifier_eval", "classifier_eval_v2.yaml", None),
           ("cvae", "cvae_v2.yaml", 0.55), ("noaction", "cvae_noaction_v2.yaml", 0.25))
 
 
 def stage_config(name: str, file: str, share: float, args, out: Path) -> dict:
     """The validated config of one stage with the run's out_dir, device, budget, cache and
-    data pack; ``share`` of ``--minutes`` (of the stages run, rescaled to 1)."""
+    data pack; ``share`` of ``--minutes`` (of the stages run, rescaled to 1; None: no time cap)."""
     cfg = load_config(CONFIG_DIR / file)
     cfg["device"] = args.device
     cfg["data"]["cache"] = str(Path(args.cache) if args.cache else out / "cache")
     cfg["data"]["pack"] = args.pack
     cfg["train"]["out_dir"] = str(out / name)
-    cfg["train"]["max_minutes"] = args.minutes * share
+    cfg["train"]["max_minutes"] = None if share is None else args.minutes * share
     cfg["train"]["max_steps"] = max(1, int(cfg["train"]["max_steps"] * args.steps_scale))
     if cfg["train"]["classifier"]:
         cfg["train"]["classifier"] = args.classifier or str(out / "classifier" / "model.pt")
@@ -68,8 +72,8 @@ def chosen_stages(names: str | None, classifier: str | None) -> list[tuple[str, 
     if "classifier" not in want and not classifier and {"cvae", "noaction"} & set(want):
         raise SystemExit("--stages without 'classifier' needs --classifier PT (the loss classifier the CVAE is trained with)")
     chosen = [s for s in STAGES if s[0] in want]
-    total = sum(share for _, _, share in chosen)
-    return [(n, f, share / total) for n, f, share in chosen]
+    total = sum(share for _, _, share in chosen if share is not None)
+    return [(n, f, None if share is None else share / total) for n, f, share in chosen]
 
 
 def main() -> int:
