@@ -46,7 +46,7 @@ STAGES = (("classifier", "classifier_v2.yaml", 0.10), ("classifier_eval", "class
           ("cvae", "cvae_v2.yaml", 0.55), ("noaction", "cvae_noaction_v2.yaml", 0.25))
 
 
-def stage_config(name: str, file: str, share: float, args, out: Path) -> dict:
+def stage_config(name: str, file: str, share: float | None, args, out: Path) -> dict:
     """The validated config of one stage with the run's out_dir, device, budget, cache and
     data pack; ``share`` of ``--minutes`` (of the stages run, rescaled to 1; None: no time cap)."""
     cfg = load_config(CONFIG_DIR / file)
@@ -61,7 +61,7 @@ def stage_config(name: str, file: str, share: float, args, out: Path) -> dict:
     return validate(cfg, CONFIG_DIR / file)
 
 
-def chosen_stages(names: str | None, classifier: str | None) -> list[tuple[str, str, float]]:
+def chosen_stages(names: str | None, classifier: str | None) -> list[tuple[str, str, float | None]]:
     """The STAGES named in ``names`` (comma-separated; all when None), their budget shares
     rescaled to sum to 1. A CVAE stage needs the loss classifier: trained in the same run,
     or ``classifier`` given."""

@@ -78,6 +78,11 @@ class WindowSet:
     def __len__(self) -> int:
         return len(self.actions)
 
+    def dataset_ids(self, idx=None) -> np.ndarray:
+        """(N,) or (len(idx),) int64 dataset indices (all 0 for windows saved without them)."""
+        sets = self.datasets if self.datasets is not None else np.zeros(len(self), np.int64)
+        return sets if idx is None else sets[idx]
+
 
 def clip_windows(motion: Motion, fps: float, length: int, stride: int, min_frames: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """(positions (T,J,3), mask (T,J)) windows of one clip at ``fps``."""
@@ -118,7 +123,7 @@ def action_labels(data_cfg: dict) -> list[str]:
     """Sorted action labels of the train split of the configured datasets (a data pack's,
     ``data.pack``, where one is named)."""
     if data_cfg.get("pack"):
-        from humotion.model.datapack import Pack
+        from humotion.model.datapack import Pack  # it builds on this module
 
         return Pack(data_cfg["pack"], data_cfg, "train").actions
     clips = mdata.index_clips(data_cfg["root"], datasets=tuple(data_cfg["datasets"]))
@@ -139,12 +144,33 @@ def select_clips(data_cfg: dict, split: str, actions: list[str]) -> list:
     return clips
 
 
+@dataclass
+class Segment:
+    """One clip at one speed: ``motion`` at ``fps / speed``, labelled as its dataset spells it."""
+
+    clip: int
+    action: str
+    dataset: str
+    speed: float
+    motion: Motion
+
+
+def clip_segments(clips, data_cfg: dict, speeds) -> list[Segment]:
+    """Each clip (``humotion.motion.datasets`` records) loaded and resampled at each speed."""
+    out = []
+    for ci, clip in enumerate(clips):
+        motion = mdata.load_clip(clip)
+        for speed in speeds:  # played `speed` times faster: resampled at fps / speed, read at fps
+            out.append(Segment(ci, clip.action, clip.dataset, float(speed), resample(motion, data_cfg["fps"] / speed)))
+    return out
+
+
 def _segments(data_cfg: dict, split: str, actions: list[str], speeds: tuple) -> list:
     """(clip, speed) segments of ``split``: from the data pack where one is named, else the clips."""
-    from humotion.model.datapack import Pack, clip_segments
-
     if not data_cfg.get("pack"):
         return clip_segments(select_clips(data_cfg, split, actions), data_cfg, speeds)
+    from humotion.model.datapack import Pack  # it builds on this module
+
     pack = Pack(data_cfg["pack"], data_cfg, split)
     segs = [s for s in pack.segments(data_cfg["fps"]) if s.speed in speeds]
     if {s.speed for s in segs} != set(speeds):
@@ -217,7 +243,7 @@ def from_tensor(x: torch.Tensor, norm: Normalizer) -> np.ndarray:
 
 def labels_by_dataset(ws: WindowSet, num_actions: int) -> list[np.ndarray]:
     """For each window set index d of :data:`DATASETS`, the labels with windows of that set."""
-    sets = ws.datasets if ws.datasets is not None else np.zeros(len(ws), np.int64)
+    sets = ws.dataset_ids()
     return [np.unique(ws.actions[sets == d]) for d in range(len(DATASETS))]
 
 

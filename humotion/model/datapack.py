@@ -20,17 +20,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from humotion.errors import InputError
 from humotion.fileio import atomic_write
-from humotion.motion import datasets as mdata
+from humotion.model.data import Segment, action_labels, clip_segments, select_clips
 from humotion.motion.canonical import CANONICAL
 from humotion.motion.motion import Motion
-from humotion.motion.preprocess import resample
 
 FORMAT = "humotion-datapack-1"
 # The data settings that decide a pack's content; a config reading it must agree on them.
@@ -42,31 +40,8 @@ def pack_key(data_cfg: dict, split: str) -> str:
     return json.dumps({"format": FORMAT, "split": split, **{k: data_cfg.get(k) for k in KEY_FIELDS}}, sort_keys=True)
 
 
-@dataclass
-class Segment:
-    """One clip at one speed: ``motion`` at ``fps / speed``, labelled as its dataset spells it."""
-
-    clip: int
-    action: str
-    dataset: str
-    speed: float
-    motion: Motion
-
-
-def clip_segments(clips, data_cfg: dict, speeds) -> list[Segment]:
-    """Each clip (``humotion.motion.datasets`` records) loaded and resampled at each speed."""
-    out = []
-    for ci, clip in enumerate(clips):
-        motion = mdata.load_clip(clip)
-        for speed in speeds:  # played `speed` times faster: resampled at fps / speed, read at fps
-            out.append(Segment(ci, clip.action, clip.dataset, float(speed), resample(motion, data_cfg["fps"] / speed)))
-    return out
-
-
 def write_pack(data_cfg: dict, path, split: str = "train") -> Path:
     """Pack the ``split`` clips ``data_cfg`` selects at each of its speeds into ``path``."""
-    from humotion.model.data import action_labels, select_clips
-
     actions = action_labels(data_cfg)
     clips = select_clips(data_cfg, split, actions)
     speeds = tuple(data_cfg.get("speeds") or (1.0,)) if split == "train" else (1.0,)

@@ -417,7 +417,7 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
                                  (~gap & ws.known[i]).astype(np.float64)) for i in sidx])
         labels = ws.actions[sidx]
         per = _completion(model, ws, sidx, samples, seed, temperature, guidance, progress)
-        best[name] = (per["best"], labels, ws.datasets[sidx] if ws.datasets is not None else np.zeros(len(sidx), np.int64))
+        best[name] = (per["best"], labels, ws.dataset_ids(sidx))
         entry = {"windows": int(len(sidx)), "classifier_accuracy": float((p.argmax(1) == labels).mean()),
                  "linear_interpolation": float(lin.mean()), "real_kinematics": _real_kinematics(ws, sidx),
                  "model": _summary(per, labels, model.actions, lin)}
@@ -439,11 +439,11 @@ def evaluate(checkpoint=None, noaction=None, classifier=None, max_windows: int |
     # generation from the first frames
     stages = _bar(range(4), "generation", progress)
     labels = test.actions[idx]
-    sets = test.datasets[idx] if test.datasets is not None else np.zeros(len(idx), np.int64)
+    sets = test.dataset_ids(idx)
     hold = last_pose_hold(test.positions[idx], PREFIX)[:, None]
     gm = {"last_pose_hold": _generation_metrics(cl, hold, test.known[idx], labels, train_f, train.actions, spread)}
     gm["last_pose_hold"]["diversity"] = gm["last_pose_hold"]["diversity_norm"] = 0.0
-    train_sets = train.datasets if train.datasets is not None else np.zeros(len(train), np.int64)
+    train_sets = train.dataset_ids()
     gm["model"] = _generation_metrics(cl, _generate(model, test, idx, labels, seed, temperature=temperature, guidance=guidance),
                                       test.known[idx], labels, train_f, train.actions, spread, sets, train_sets)
     _advance(stages)

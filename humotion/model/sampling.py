@@ -72,7 +72,7 @@ def window_starts(T: int, window: int, overlap: int = OVERLAP) -> list[int]:
     return [int(round(x)) for x in np.linspace(0, T - window, n)]
 
 
-def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
     """Make synthesized windows meet their given locations continuously.
 
     The decoder reproduces the given frames only approximately, so pasting the given values
@@ -81,9 +81,10 @@ def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np
     missing frames (held after the last / before the first given frame) and added.
 
     pred: (..., T, J, 3) (windows sharing one mask); given: (T, J, 3) or like pred;
-    mask: (T, J) bool. Returns float32 like pred.
+    mask: (T, J) bool; weights: ``interpolation_weights(mask)`` where the caller has it already.
+    Returns float32 like pred.
     """
-    W = interpolation_weights(mask)
+    W = interpolation_weights(mask) if weights is None else weights
     T, J = mask.shape
     r = np.where(mask[..., None], given - pred, 0.0).astype(np.float32).reshape(-1, T, J, 3)
     fix = np.einsum("jts,nsjk->ntjk", W, r, optimize=True)
@@ -93,23 +94,26 @@ def blend_residuals(pred: np.ndarray, given: np.ndarray, mask: np.ndarray) -> np
 MAX_GUIDANCE = 20.0
 
 
+def _number_in(value, lo: float, hi: float, what: str, field: str) -> float:
+    """``value`` as a float in [lo, hi], else InputError: ``what`` must be <a number ...> in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not (
+            np.isfinite(value) and lo <= value <= hi):
+        raise InputError(f"{what} in [{lo:g}, {hi:g}], got {value!r}", field=field)
+    return float(value)
+
+
 def check_guidance(scale, field: str = "guidance") -> float:
     """``scale`` as a valid classifier-free guidance scale (0 to MAX_GUIDANCE), else InputError."""
-    if isinstance(scale, bool) or not isinstance(scale, (int, float, np.floating)) or not (
-            np.isfinite(scale) and 0 <= scale <= MAX_GUIDANCE):
-        raise InputError(f"guidance must be a number in [0, {MAX_GUIDANCE:g}], got {scale!r}", field=field)
-    return float(scale)
+    return _number_in(scale, 0.0, MAX_GUIDANCE, "guidance must be a number", field)
 
 
 def check_smoothing(seconds, field: str = "smoothing") -> float:
     """``seconds`` as a valid ``MotionModel.smoothing`` (0 to MAX_SMOOTHING_S), else InputError."""
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float, np.floating)) or not (
-            np.isfinite(seconds) and 0 <= seconds <= MAX_SMOOTHING_S):
-        raise InputError(f"smoothing must be a number of seconds in [0, {MAX_SMOOTHING_S:g}], got {seconds!r}", field=field)
-    return float(seconds)
+    return _number_in(seconds, 0.0, MAX_SMOOTHING_S, "smoothing must be a number of seconds", field)
 
 
-def smooth_synthesized(pred: np.ndarray, given: np.ndarray, mask: np.ndarray, sigma: float) -> np.ndarray:
+def smooth_synthesized(pred: np.ndarray, given: np.ndarray, mask: np.ndarray, sigma: float,
+                       weights: np.ndarray | None = None) -> np.ndarray:
     """Low-pass synthesized windows over time and make them meet their given locations again.
 
     pred: (..., T, J, 3) windows sharing one mask; given: (T, J, 3) or like pred; mask: (T, J)
@@ -120,7 +124,7 @@ def smooth_synthesized(pred: np.ndarray, given: np.ndarray, mask: np.ndarray, si
     if sigma <= 0:
         return pred
     low = gaussian_filter1d(pred, sigma, axis=-3, mode="nearest")
-    return blend_residuals(low, given, mask)
+    return blend_residuals(low, given, mask, weights)
 
 
 class MotionModel:
@@ -229,8 +233,9 @@ class MotionModel:
             pelvis = None if self.root_trajectory else fill_pelvis(positions[b], mask[b])
             world[rows] = from_features(out[rows], frames[b], self.root_mode, pelvis)
             if self.blend:
-                world[rows] = blend_residuals(world[rows], positions[b], mask[b])
-                world[rows] = smooth_synthesized(world[rows], positions[b], mask[b], self.smoothing * self.fps)
+                W = interpolation_weights(mask[b])
+                world[rows] = blend_residuals(world[rows], positions[b], mask[b], W)
+                world[rows] = smooth_synthesized(world[rows], positions[b], mask[b], self.smoothing * self.fps, W)
             if self.rigid:
                 world[rows] = set_bone_lengths(world[rows], window_lengths(positions[b], mask[b], self.bone_lengths),
                                                mask[b])
